@@ -1,0 +1,21 @@
+# impc-bench top-level config. Schema: impc_bench/config.py (Config).
+defaults:
+  - base_config
+  - scenario: "1"
+  - controller: null      # controller=NAME runs NAME alone; unset runs the scenario's list
+  - robot: default
+  - _self_
+
+ts: 0.001                 # sampling (control) period [s]
+horizon: 15               # IMPC prediction horizon N
+duration: 30.0            # episode length [s]
+seed: 0
+
+hydra:
+  job:
+    chdir: false
+  run:
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_scenario${scenario.name}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}_${hydra.job.override_dirname}

@@ -1,0 +1,3 @@
+# @package _global_
+# controller=impc runs impc alone, in any scenario
+controllers: [impc]

@@ -1,0 +1,3 @@
+# @package _global_
+# controller=tdc runs tdc alone, in any scenario
+controllers: [tdc]

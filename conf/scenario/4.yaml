@@ -1,0 +1,5 @@
+# Table I, Scenario 4: tightened velocity constraint (Fig. 8)
+name: "4"
+description: "IMPC; 2 rad, 0.8 rad/s, 4 N m"
+controllers: [impc]
+limits: {position: 2.0, velocity: 0.8, torque: 4.0}

@@ -1,0 +1,104 @@
+"""The CLI: ``python -m impc_bench [overrides]`` (Hydra). Thin: validate, run, write, report."""
+
+from __future__ import annotations
+
+import logging
+import sys
+import traceback
+from pathlib import Path
+from typing import Any
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
+from omegaconf import DictConfig
+
+from impc_bench.config import PACKAGE_ROOT, ConfigError, RunSpec, register_configs, resolve_runs
+
+log = logging.getLogger("impc_bench")
+register_configs()
+
+
+def format_table(summaries: list[dict[str, Any]]) -> str:
+    header = (f"{'run':<18} {'RMS err [1e-2 deg] j1/j2/j3':<29} {'J (39)':>9} {'max|tau| j1/j2/j3':<19} "
+              f"{'p99 [us]':>8} {'status':<10}")
+    lines = [header, "-" * len(header)]
+    for s in summaries:
+        if "error" in s:
+            lines.append(f"{s['label']:<18} FAILED: {s['error']}")
+            continue
+        rms = "/".join(f"{100 * v:.2f}" for v in s["rms_error_deg"])
+        tau = "/".join(f"{v:.2f}" for v in s["max_abs_torque"])
+        state = "diverged" if s["diverged"] else ("ok" if s["completed"] else "incomplete")
+        if s["qp_failures"]:
+            state += f" ({s['qp_failures']} QP fallbacks)"
+        lines.append(f"{s['label']:<18} {rms:<29} {s['cost_J']:>9.3f} {tau:<19} {s['step_time_us']['p99']:>8.1f} "
+                     f"{state:<10}")
+    return "\n".join(lines)
+
+
+def run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> list[dict[str, Any]]:
+    from impc_bench import outputs, plots
+    from impc_bench.runner import run_episode
+
+    single = len(runs) == 1
+    summaries, frames = [], {}
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        total = sum(int(round(cfg.duration / r.ts)) for r in runs)
+        bar = tqdm(total=total, unit="step", unit_scale=True, desc="episodes", leave=False)
+    for spec in runs:
+        run_dir = out_dir if single else out_dir / spec.label
+        if bar is not None:
+            bar.set_description(spec.label)
+        log.info("running %s (scenario %s, ts=%g s, N=%d)", spec.label, spec.scenario, spec.ts, spec.horizon)
+        try:
+            result = run_episode(cfg, spec, progress=bar.update if bar is not None else None)
+            summary = outputs.write_run(result, run_dir, cfg, plots=cfg.output.plots)
+            frames[spec.label] = outputs.timeseries_frame(result)
+        except ConfigError:
+            raise
+        except Exception as exc:  # a broken run is recorded, never lost, and never stops the others
+            log.error("run %s failed: %s\n%s", spec.label, exc, traceback.format_exc())
+            summary = {"error": f"{type(exc).__name__}: {exc}", "controller": spec.controller,
+                       "scenario": spec.scenario, "variant": spec.variant, "completed": False}
+            outputs.write_json(run_dir / "summary.json", summary)
+        summary["label"] = spec.label
+        summaries.append(summary)
+        if "error" not in summary and summary["diverged"]:
+            log.warning("run %s diverged at %.3f s: %s", spec.label, summary["diverged_at_s"],
+                        summary["divergence_reason"])
+    if bar is not None:
+        bar.close()
+    if len(frames) > 1 and cfg.output.plots:
+        limit = runs[0].limits.torque if len({r.limits.torque for r in runs}) == 1 else None
+        plots.save_comparison(frames, "", "error [deg]", out_dir / "compare_tracking_error.png",
+                              f"scenario {runs[0].scenario}: tracking errors", transform=plots.tracking_error_deg)
+        plots.save_comparison(frames, "torque", "torque [N m]", out_dir / "compare_torque.png",
+                              f"scenario {runs[0].scenario}: torques", limit=limit)
+    return summaries
+
+
+@hydra.main(config_path=str(PACKAGE_ROOT / "conf"), config_name="config", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    try:
+        runs = resolve_runs(cfg)
+    except ConfigError as exc:
+        print(f"impc_bench: error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    hydra_cfg = HydraConfig.get()
+    out_dir = Path(hydra_cfg.runtime.output_dir)
+    multirun = hydra_cfg.mode == RunMode.MULTIRUN
+    progress = bool(cfg.output.progress) and sys.stderr.isatty() and not multirun
+    try:
+        summaries = run_all(cfg, runs, out_dir, progress)
+    except ConfigError as exc:
+        print(f"impc_bench: error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    table = format_table(summaries)
+    if multirun:
+        log.info("results in %s\n%s", out_dir, table)
+    else:
+        print(f"\n{table}\n\noutputs: {out_dir}")

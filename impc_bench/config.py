@@ -1,0 +1,265 @@
+"""Typed configuration (Hydra structured configs) and the checks that run before any simulation.
+
+The dataclasses are the schema: Hydra/OmegaConf reject a value of the wrong type with its own
+message; ``validate`` adds the range checks a type cannot express and raises ``ConfigError``
+with one line naming the key and the allowed values.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Optional
+
+from hydra.core.config_store import ConfigStore
+
+N_JOINTS = 3
+PACKAGE_ROOT = Path(__file__).resolve().parent.parent
+DEFAULT_MODEL = str(PACKAGE_ROOT / "models" / "arm3dof.xml")
+MAX_HORIZON = 200
+
+
+class ConfigError(ValueError):
+    """A user error in the configuration; the CLI prints it as one line and exits with code 2."""
+
+
+@dataclass
+class LimitsConfig:
+    """Table I: symmetric limits |q_i| <= position, |qdot_i| <= velocity, |tau_i| <= torque."""
+
+    position: float = 2.0  # rad
+    velocity: float = 2.0  # rad/s
+    torque: float = 4.0  # N m
+
+
+@dataclass
+class VariantConfig:
+    """One run of a scenario; unset fields fall back to the scenario's / top-level values."""
+
+    name: str = "main"
+    limits: Optional[LimitsConfig] = None
+    horizon: Optional[int] = None
+    ts: Optional[float] = None
+    controllers: Optional[list[str]] = None
+
+
+@dataclass
+class ScenarioConfig:
+    name: str = "1"
+    description: str = ""
+    controllers: list[str] = field(default_factory=lambda: ["impc", "tdc", "tsmc"])
+    limits: LimitsConfig = field(default_factory=LimitsConfig)
+    # Empty: one run with the scenario's limits. Scenario 6 and the Ts sweep list several.
+    variants: list[VariantConfig] = field(default_factory=list)
+
+
+@dataclass
+class ReferenceConfig:
+    """q_ref_i(t) = A_i (1 - cos(2 pi t / T)); inferred from Section V-A (see reference.py)."""
+
+    amplitude: list[float] = field(default_factory=lambda: [0.5, 0.2, 0.8])  # rad
+    period: float = 5.0  # s
+    offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # rad, q_ref(0) and the start pose
+
+
+@dataclass
+class RobotConfig:
+    """Variations of the simulated arm; the controllers' parameters never follow them."""
+
+    model_path: str = DEFAULT_MODEL
+    payload_mass: float = 0.0  # kg, point mass at the tool tip
+    mass_scale: float = 1.0  # scales every link mass and inertia
+    friction_scale: float = 1.0  # scales viscous damping and Coulomb frictionloss
+
+
+@dataclass
+class SensorConfig:
+    """Incremental encoder on the motor shaft behind the gear (Section V-A)."""
+
+    encoder_counts_per_rev: int = 2000
+    gear_ratio: float = 100.0
+
+
+@dataclass
+class PlantConfig:
+    physics_timestep: float = 0.0002  # s, MuJoCo step; the control period is an integer multiple
+    integrator: str = "Euler"  # MuJoCo integrator name: Euler, RK4, implicit, implicitfast
+    # Divergence: the episode stops when a joint goes this far (rad) or this fast (rad/s).
+    divergence_position: float = 3.5
+    divergence_velocity: float = 30.0
+
+
+@dataclass
+class TDCConfig:
+    """Time-delay control, paper ref. [36]; gains from Section V-A."""
+
+    kp: float = 64.0
+    kd: float = 16.0
+    gbar: list[float] = field(default_factory=lambda: [14.0, 32.0, 80.0])
+
+
+@dataclass
+class TSMCConfig:
+    """TDC with adaptive sliding mode, paper ref. [40]; see controllers/tsmc.py for the law."""
+
+    kp: float = 64.0
+    kd: float = 16.0
+    gbar: list[float] = field(default_factory=lambda: [14.0, 32.0, 80.0])
+    epsilon: list[float] = field(default_factory=lambda: [0.002, 0.001, 0.001])
+    alpha: float = 50.0
+    phi: float = 2.5e4
+
+
+@dataclass
+class IMPCConfig:
+    """Incremental MPC, Section III-B; Q and R from Section V-A."""
+
+    gbar: list[float] = field(default_factory=lambda: [14.0, 32.0, 80.0])
+    # diag of Q in blocks (q, qdot, q_prev, qdot_prev), each applied to all three joints
+    q_weights: list[float] = field(default_factory=lambda: [500.0, 10.0, 50.0, 1.0])
+    r_weights: list[float] = field(default_factory=lambda: [5.0, 5.0, 5.0])
+    solver: str = "daqp"
+    # Soft state constraints (exact penalty): cost slack_linear*s + slack_quadratic*s^2 per slack.
+    slack_linear: float = 1.0e5
+    slack_quadratic: float = 10.0
+    state_constraints: bool = True
+    tolerance: float = 1.0e-8  # solver feasibility/optimality tolerance where the backend has one
+    max_iterations: int = 1000
+
+
+@dataclass
+class OutputConfig:
+    plots: bool = True
+    progress: bool = True  # tqdm bar when attached to a terminal
+
+
+@dataclass
+class Config:
+    scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
+    # Set by `controller=NAME`; None runs the scenario's own list.
+    controllers: Optional[list[str]] = None
+    ts: float = 0.001  # control (sampling) period, s
+    horizon: int = 15
+    duration: float = 30.0  # s
+    seed: int = 0
+    reference: ReferenceConfig = field(default_factory=ReferenceConfig)
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    sensor: SensorConfig = field(default_factory=SensorConfig)
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    tdc: TDCConfig = field(default_factory=TDCConfig)
+    tsmc: TSMCConfig = field(default_factory=TSMCConfig)
+    impc: IMPCConfig = field(default_factory=IMPCConfig)
+    output: OutputConfig = field(default_factory=OutputConfig)
+
+
+def register_configs() -> None:
+    ConfigStore.instance().store(name="base_config", node=Config)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One fully resolved episode: which controller, with which limits, horizon and period."""
+
+    scenario: str
+    variant: str
+    controller: str
+    limits: LimitsConfig
+    horizon: int
+    ts: float
+
+    @property
+    def label(self) -> str:
+        return self.controller if self.variant == "main" else f"{self.variant}/{self.controller}"
+
+
+def _require(ok: bool, key: str, allowed: str, value: Any) -> None:
+    if not ok:
+        raise ConfigError(f"{key}={value!r} is not allowed: expected {allowed}")
+
+
+def _is_multiple(value: float, step: float) -> bool:
+    ratio = value / step
+    return abs(ratio - round(ratio)) < 1e-6 and round(ratio) >= 1
+
+
+def _check_limits(prefix: str, limits: LimitsConfig) -> None:
+    for name in ("position", "velocity", "torque"):
+        value = getattr(limits, name)
+        _require(math.isfinite(value) and value > 0, f"{prefix}.{name}", "a positive number", value)
+
+
+def _check_gbar(prefix: str, gbar: list[float]) -> None:
+    _require(len(gbar) == N_JOINTS, f"{prefix}.gbar", f"a list of {N_JOINTS} numbers", list(gbar))
+    _require(all(g > 0 for g in gbar), f"{prefix}.gbar", "positive entries", list(gbar))
+
+
+def _check_common(cfg: Any) -> None:
+    _require(cfg.duration > 0, "duration", "a number > 0 (seconds)", cfg.duration)
+    step = cfg.plant.physics_timestep
+    _require(step > 0, "plant.physics_timestep", "a number > 0 (seconds)", step)
+    amp = list(cfg.reference.amplitude)
+    _require(len(amp) == N_JOINTS, "reference.amplitude", f"a list of {N_JOINTS} numbers (rad)", amp)
+    offset = list(cfg.reference.offset)
+    _require(len(offset) == N_JOINTS, "reference.offset", f"a list of {N_JOINTS} numbers (rad)", offset)
+    _require(cfg.reference.period > 0, "reference.period", "a number > 0 (seconds)", cfg.reference.period)
+    robot = cfg.robot
+    _require(robot.payload_mass >= 0, "robot.payload_mass", "a number >= 0 (kg)", robot.payload_mass)
+    _require(robot.mass_scale > 0, "robot.mass_scale", "a number > 0", robot.mass_scale)
+    _require(robot.friction_scale >= 0, "robot.friction_scale", "a number >= 0", robot.friction_scale)
+    _require(Path(robot.model_path).is_file(), "robot.model_path", "an existing MJCF file", robot.model_path)
+    _require(cfg.sensor.encoder_counts_per_rev >= 1, "sensor.encoder_counts_per_rev", "an integer >= 1",
+             cfg.sensor.encoder_counts_per_rev)
+    _require(cfg.sensor.gear_ratio > 0, "sensor.gear_ratio", "a number > 0", cfg.sensor.gear_ratio)
+    integrators = ("Euler", "RK4", "implicit", "implicitfast")
+    _require(cfg.plant.integrator in integrators, "plant.integrator", f"one of {integrators}",
+             cfg.plant.integrator)
+    for name in ("tdc", "tsmc", "impc"):
+        _check_gbar(name, getattr(cfg, name).gbar)
+    _require(len(cfg.tsmc.epsilon) == N_JOINTS and all(e > 0 for e in cfg.tsmc.epsilon), "tsmc.epsilon",
+             f"a list of {N_JOINTS} positive numbers", list(cfg.tsmc.epsilon))
+    _require(len(cfg.impc.q_weights) == 4 and all(w >= 0 for w in cfg.impc.q_weights), "impc.q_weights",
+             "a list of 4 numbers >= 0 (q, qdot, q_prev, qdot_prev)", list(cfg.impc.q_weights))
+    _require(len(cfg.impc.r_weights) == N_JOINTS and all(w > 0 for w in cfg.impc.r_weights),
+             "impc.r_weights", f"a list of {N_JOINTS} positive numbers", list(cfg.impc.r_weights))
+
+
+def resolve_runs(cfg: Any) -> list[RunSpec]:
+    """Validate ``cfg`` and expand the scenario (and its variants) into episodes to run."""
+    from impc_bench.controllers import CONTROLLERS  # registry; imported here to keep config light
+
+    _check_common(cfg)
+    scenario = cfg.scenario
+    variants = list(scenario.variants) or [VariantConfig()]
+    runs: list[RunSpec] = []
+    for variant in variants:
+        prefix = "scenario" if variant.name == "main" else f"scenario.variants[{variant.name}]"
+        limits = variant.limits if variant.limits is not None else scenario.limits
+        _check_limits(f"{prefix}.limits", limits)
+        horizon = variant.horizon if variant.horizon is not None else cfg.horizon
+        _require(1 <= horizon <= MAX_HORIZON, "horizon", f"an integer in [1, {MAX_HORIZON}]", horizon)
+        ts = variant.ts if variant.ts is not None else cfg.ts
+        _require(ts > 0, "ts", "a number > 0 (seconds)", ts)
+        step = cfg.plant.physics_timestep
+        _require(_is_multiple(ts, step), "ts", f"an integer multiple of plant.physics_timestep={step}", ts)
+        _require(ts <= cfg.duration, "ts", f"at most duration={cfg.duration}", ts)
+        start = list(cfg.reference.offset)  # q_ref(0): the arm starts there, at rest
+        _require(all(abs(s) < limits.position for s in start), "reference.offset",
+                 f"a start pose strictly inside |q| < {limits.position} rad (the scenario's position limit)",
+                 start)
+        peak = max(abs(o) + abs(2.0 * a) for o, a in zip(start, cfg.reference.amplitude))
+        _require(peak <= cfg.plant.divergence_position, "reference.amplitude",
+                 f"|offset_i| + 2|A_i| <= plant.divergence_position={cfg.plant.divergence_position}",
+                 list(cfg.reference.amplitude))
+        names = cfg.controllers if cfg.controllers is not None else (
+            variant.controllers if variant.controllers is not None else scenario.controllers)
+        for name in names:
+            _require(name in CONTROLLERS, "controller", f"one of {sorted(CONTROLLERS)}", name)
+            runs.append(RunSpec(str(scenario.name), variant.name, name, limits, int(horizon), float(ts)))
+    if any(r.controller == "impc" for r in runs):
+        from impc_bench.qp import available_solvers
+
+        solvers = available_solvers()
+        _require(cfg.impc.solver in solvers, "impc.solver", f"one of the installed solvers {solvers}",
+                 cfg.impc.solver)
+    return runs

@@ -1,0 +1,187 @@
+"""Pure math of the IMPC (Section III-B): prediction model, condensing, reference increment, QP data.
+
+No I/O, no state. Notation: n joints, x = (q, qdot) in R^2n, X = (x(k), x(k-1)) in R^4n,
+N the horizon, decision variables z = (du_0, ..., du_{N-1}, slacks).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def prediction_model(gbar: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
+    """A (4n x 4n) and B (4n x n) of the nominal incremental system, eqs. (11)-(13)."""
+    n = len(gbar)
+    eye, zero = np.eye(n), np.zeros((n, n))
+    a1 = np.block([[eye, ts * eye], [zero, 2.0 * eye]])  # eq. (11)
+    a2 = np.block([[zero, zero], [zero, -eye]])
+    a = np.block([[a1, a2], [np.eye(2 * n), np.zeros((2 * n, 2 * n))]])  # eq. (12)
+    b = np.zeros((4 * n, n))
+    b[n:2 * n] = np.diag(gbar) * ts
+    return a, b
+
+
+def condense(a: np.ndarray, b: np.ndarray, horizon: int) -> tuple[np.ndarray, np.ndarray]:
+    """Phi, Gamma with stacked X_{k+i|k} = Phi X(k) + Gamma du, i = 0..N-1, eq. (16).
+
+    Phi is (N*4n x 4n), Gamma is (N*4n x N*n); block row 0 is X(k) itself (Gamma row zero).
+    """
+    nx, nu = b.shape
+    phi = np.zeros((horizon * nx, nx))
+    gamma = np.zeros((horizon * nx, horizon * nu))
+    power = np.eye(nx)
+    for i in range(horizon):
+        phi[i * nx:(i + 1) * nx] = power
+        if i > 0:
+            # X_i = A X_{i-1} + B du_{i-1}
+            gamma[i * nx:(i + 1) * nx] = a @ gamma[(i - 1) * nx:i * nx]
+            gamma[i * nx:(i + 1) * nx, (i - 1) * nu:i * nu] = b
+        power = a @ power
+    return phi, gamma
+
+
+def stacked_state(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """X(k) = (q(k), qdot(k), q(k-1), qdot(k-1)) for k = 1..K-1 from (K, n) sequences: (K-1, 4n)."""
+    return np.hstack([q[1:], qd[1:], q[:-1], qd[:-1]])
+
+
+def reference_increment(gbar: np.ndarray, ts: float, qd_ref: np.ndarray) -> np.ndarray:
+    """du_ref(k) = B^+ (X_ref(k+1) - A X_ref(k)), eq. (14), for a (K, n) velocity reference.
+
+    B^+ = (B^T B)^-1 B^T picks the velocity rows of X_ref(k+1) - A X_ref(k), so
+    du_ref(k) = (qdot_ref(k+1) - 2 qdot_ref(k) + qdot_ref(k-1)) / (gbar ts). Row j of the
+    result belongs to k = j + 1 (it needs k-1 and k+1): shape (K-2, n).
+    """
+    second_difference = qd_ref[2:] - 2.0 * qd_ref[1:-1] + qd_ref[:-2]
+    return second_difference / (np.asarray(gbar) * ts)
+
+
+def weight_matrices(q_weights, r_weights, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Q = diag(w_q I, w_qd I, w_qprev I, w_qdprev I) and R = diag(r), Section V-A."""
+    q = np.diag(np.repeat(np.asarray(q_weights, float), n))
+    r = np.diag(np.asarray(r_weights, float))
+    return q, r
+
+
+@dataclass(frozen=True)
+class CondensedQP:
+    """The QP of OCP (18), built once per episode; per step only p = (X(k), u(k-1)) changes.
+
+        min_z 1/2 z' H z + (G p + g_ref[k])' z   s.t.  lower0 + L p <= C z <= upper0 + U p,
+                                                      z_lower <= z <= z_upper
+
+    Every row of C has unit norm (bounds scaled alike): the position rows' du coefficients are
+    ~gbar ts^2 ~ 1e-5, which without scaling made ProxQP report false infeasibility.
+    """
+
+    horizon: int
+    n: int
+    n_slack: int
+    hessian: np.ndarray
+    linear_map: np.ndarray  # G: (nz x 5n), times p = (X, u_prev)
+    constraint: np.ndarray  # C: (m x nz)
+    lower0: np.ndarray
+    lower_map: np.ndarray
+    upper0: np.ndarray
+    upper_map: np.ndarray
+    z_lower: np.ndarray
+    z_upper: np.ndarray
+    # pieces for the per-episode reference term
+    gamma_q: np.ndarray  # Gamma' Qbar, (N n x N 4n)
+    r_weight: np.ndarray  # R (n x n)
+    n_input_rows: int
+    slack_linear: float
+
+    @property
+    def n_variables(self) -> int:
+        return self.horizon * self.n + self.n_slack
+
+    def reference_linear_terms(self, x_ref_stacked: np.ndarray, du_ref: np.ndarray) -> np.ndarray:
+        """g_ref[k] = -2 (Gamma' Qbar Xref_k + R du_ref_k) for every step k, shape (K, nz).
+
+        ``x_ref_stacked[j]`` is X_ref(j) and ``du_ref[j]`` is du_ref(j), for j = 0..K+N-1.
+        Loops over the horizon once per episode (not per step) to keep memory at K x nz.
+        """
+        n, horizon = self.n, self.horizon
+        nx = 4 * n
+        k_steps = x_ref_stacked.shape[0] - horizon + 1
+        out = np.zeros((k_steps, self.n_variables))
+        out[:, horizon * n:] = self.slack_linear  # exact-penalty weight on the slacks
+        du_part = out[:, :horizon * n]
+        for i in range(horizon):
+            block = self.gamma_q[:, i * nx:(i + 1) * nx]  # (N n x 4n)
+            du_part -= 2.0 * x_ref_stacked[i:i + k_steps] @ block.T
+            du_part[:, i * n:(i + 1) * n] -= 2.0 * du_ref[i:i + k_steps] @ self.r_weight.T
+        return out
+
+    def objective(self, z: np.ndarray, p: np.ndarray, g_ref: np.ndarray) -> float:
+        return float(0.5 * z @ self.hessian @ z + (self.linear_map @ p + g_ref) @ z)
+
+
+def build_condensed_qp(gbar, ts: float, horizon: int, q_weights, r_weights, position_limit: float,
+                       velocity_limit: float, torque_limit: float, state_constraints: bool = True,
+                       slack_linear: float = 1e5, slack_quadratic: float = 10.0) -> CondensedQP:
+    """Condense OCP (17)-(18) into a dense QP with soft state and hard input constraints."""
+    gbar = np.asarray(gbar, float)
+    n = len(gbar)
+    nx, nu = 4 * n, n
+    a, b = prediction_model(gbar, ts)
+    phi, gamma = condense(a, b, horizon)
+    q, r = weight_matrices(q_weights, r_weights, n)
+    q_bar = np.kron(np.eye(horizon), q)
+    r_bar = np.kron(np.eye(horizon), r)
+    n_du = horizon * nu
+    n_slack = 2 * n if (state_constraints and horizon > 1) else 0
+    nz = n_du + n_slack
+    np_ = nx + nu  # parameter p = (X(k), u(k-1))
+
+    gamma_q = gamma.T @ q_bar
+    hessian = np.zeros((nz, nz))
+    hessian[:n_du, :n_du] = 2.0 * (gamma_q @ gamma + r_bar)  # eq. (17a) condensed
+    hessian[n_du:, n_du:] = 2.0 * slack_quadratic * np.eye(n_slack)
+    hessian = 0.5 * (hessian + hessian.T)
+    linear_map = np.zeros((nz, np_))
+    linear_map[:n_du, :nx] = 2.0 * gamma_q @ phi
+
+    # eq. (17c): u(k) + sum_{m<=i} du_m within +-tau_max (hard)
+    cumulative = np.kron(np.tril(np.ones((horizon, horizon))), np.eye(nu))
+    input_rows = np.hstack([cumulative, np.zeros((n_du, n_slack))])
+    input_scale = 1.0 / np.linalg.norm(input_rows, axis=1)
+    tile = np.kron(np.ones((horizon, 1)), np.eye(nu))  # u_prev repeated over the horizon
+    input_map = np.zeros((n_du, np_))
+    input_map[:, nx:] = -tile
+    rows = [input_rows * input_scale[:, None]]
+    lower0 = [-torque_limit * input_scale]
+    upper0 = [torque_limit * input_scale]
+    lower_map = [input_map * input_scale[:, None]]
+    upper_map = [input_map * input_scale[:, None]]
+
+    if n_slack:
+        # eq. (17d), soft: x_{k+i|k} for i = 1..N-1 (i = 0 is measured; the x(k-1) half of X
+        # repeats earlier rows). Two one-sided rows per bound, one slack per joint and signal.
+        select = np.concatenate([np.arange(i * nx, i * nx + 2 * n) for i in range(1, horizon)])
+        gamma_s, phi_s = gamma[select], phi[select]
+        limit = np.tile(np.concatenate([np.full(n, position_limit), np.full(n, velocity_limit)]), horizon - 1)
+        slack_cols = np.tile(np.eye(2 * n), (horizon - 1, 1))
+        for sign in (1.0, -1.0):
+            # sign * (Phi_s X + Gamma_s du) - s <= limit
+            block = np.hstack([sign * gamma_s, -slack_cols])
+            scale = 1.0 / np.linalg.norm(block, axis=1)
+            rows.append(block * scale[:, None])
+            lower0.append(np.full(len(scale), -np.inf))
+            upper0.append(limit * scale)
+            state_map = np.zeros((len(scale), np_))
+            state_map[:, :nx] = -sign * phi_s * scale[:, None]
+            lower_map.append(np.zeros_like(state_map))
+            upper_map.append(state_map)
+
+    z_lower = np.full(nz, -np.inf)
+    z_lower[n_du:] = 0.0
+    return CondensedQP(
+        horizon=horizon, n=n, n_slack=n_slack, hessian=hessian, linear_map=linear_map,
+        constraint=np.vstack(rows), lower0=np.concatenate(lower0), lower_map=np.vstack(lower_map),
+        upper0=np.concatenate(upper0), upper_map=np.vstack(upper_map), z_lower=z_lower,
+        z_upper=np.full(nz, np.inf), gamma_q=gamma_q, r_weight=r, n_input_rows=n_du, slack_linear=float(slack_linear),
+    )

@@ -1,0 +1,121 @@
+"""The simulated arm: MuJoCo physics, zero-order-hold torque, encoder quantisation.
+
+The plant knows nothing about controllers. Each control period it (1) reports what the real
+robot's encoders would report, (2) takes a torque and holds it for ``ts`` seconds while MuJoCo
+integrates with ``physics_timestep``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from impc_bench.config import ConfigError
+
+
+def load_model(model_path: str) -> mujoco.MjModel:
+    try:
+        return mujoco.MjModel.from_xml_path(model_path)
+    except ValueError as exc:  # MuJoCo's own parse message, passed through on one line
+        raise ConfigError(f"robot.model_path={model_path!r}: {' '.join(str(exc).split())}") from exc
+
+
+def apply_variations(model: mujoco.MjModel, payload_mass: float, mass_scale: float,
+                     friction_scale: float) -> None:
+    """Scale links, frictions and set the tool-tip payload in place (robot.* config keys)."""
+    payload = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "payload")
+    links = [b for b in range(1, model.nbody) if b != payload]
+    model.body_mass[links] *= mass_scale
+    model.body_inertia[links] *= mass_scale
+    if payload >= 0:
+        model.body_mass[payload] = max(payload_mass, 1e-9)
+        model.body_inertia[payload] = 1e-12  # a point mass
+    elif payload_mass > 0:
+        raise ConfigError("robot.payload_mass > 0 needs a body named 'payload' in the MJCF model")
+    model.dof_damping[:] *= friction_scale
+    model.dof_frictionloss[:] *= friction_scale
+
+
+def quantise(q: np.ndarray, resolution: float, out: np.ndarray) -> np.ndarray:
+    """Encoder reading: the joint angle rounded to whole counts of ``resolution`` rad."""
+    np.divide(q, resolution, out=out)
+    np.rint(out, out=out)
+    out *= resolution
+    return out
+
+
+class ArmPlant:
+    """MuJoCo arm stepped at the control period with a zero-order hold on torque."""
+
+    def __init__(self, cfg, ts: float) -> None:
+        self.model = load_model(cfg.robot.model_path)
+        apply_variations(self.model, cfg.robot.payload_mass, cfg.robot.mass_scale, cfg.robot.friction_scale)
+        self.model.opt.timestep = cfg.plant.physics_timestep
+        self.model.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{cfg.plant.integrator.upper()}")
+        self.data = mujoco.MjData(self.model)
+        mujoco.mj_setConst(self.model, self.data)
+        ratio = ts / cfg.plant.physics_timestep
+        if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+            raise ConfigError(f"ts={ts!r} is not allowed: expected an integer multiple of "
+                              f"plant.physics_timestep={cfg.plant.physics_timestep}")
+        self.substeps = int(round(ratio))
+        self.ts = ts
+        self.n_joints = self.model.nu
+        # 2000 counts per motor revolution behind a 1:gear_ratio gear
+        self.resolution = 2.0 * math.pi / (cfg.sensor.encoder_counts_per_rev * cfg.sensor.gear_ratio)
+        self.torque_limit = self.model.actuator_ctrlrange[:, 1].copy()
+        self.divergence_position = cfg.plant.divergence_position
+        self.divergence_velocity = cfg.plant.divergence_velocity
+        n = self.n_joints
+        self.q_meas = np.zeros(n)
+        self.qd_meas = np.zeros(n)
+        self._q_meas_prev = np.zeros(n)
+
+    def reset(self, q0: np.ndarray) -> None:
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:] = q0
+        mujoco.mj_forward(self.model, self.data)
+        quantise(self.data.qpos, self.resolution, self.q_meas)
+        self._q_meas_prev[:] = self.q_meas  # at rest before t = 0
+        self.qd_meas[:] = 0.0
+
+    @property
+    def q_true(self) -> np.ndarray:
+        return self.data.qpos
+
+    @property
+    def qd_true(self) -> np.ndarray:
+        return self.data.qvel
+
+    def measure(self) -> None:
+        """Refresh ``q_meas`` (quantised) and ``qd_meas`` (backward difference over ts)."""
+        self._q_meas_prev[:] = self.q_meas
+        quantise(self.data.qpos, self.resolution, self.q_meas)
+        np.subtract(self.q_meas, self._q_meas_prev, out=self.qd_meas)
+        self.qd_meas /= self.ts
+
+    def advance(self, torque: np.ndarray) -> None:
+        """Hold ``torque`` (already within the hardware limit) for one control period."""
+        self.data.ctrl[:] = torque
+        mujoco.mj_step(self.model, self.data, nstep=self.substeps)
+
+    def failure(self) -> str | None:
+        """Why the simulation can no longer be trusted, or None (cheap enough for every step)."""
+        q, qd = self.data.qpos, self.data.qvel
+        # NaN fails both comparisons, so one test covers non-finite and runaway states
+        if not (np.abs(q).max() <= self.divergence_position and np.abs(qd).max() <= self.divergence_velocity):
+            if not (np.isfinite(q).all() and np.isfinite(qd).all()):
+                return "non-finite state"
+            if np.abs(q).max() > self.divergence_position:
+                return f"joint position beyond {self.divergence_position} rad"
+            return f"joint velocity beyond {self.divergence_velocity} rad/s"
+        warnings = self.data.warning.number
+        if warnings.any():
+            return f"MuJoCo warning {mujoco.mjtWarning(int(np.argmax(warnings > 0))).name}"
+        return None
+
+    def mass_matrix(self, out: np.ndarray) -> np.ndarray:
+        mujoco.mj_fullM(self.model, self.data, out)
+        return out

@@ -1,0 +1,74 @@
+"""Figures drawn only from recorded data (timeseries.csv frames and summaries), matplotlib Agg."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Mapping
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from impc_bench.outputs import atomic_write  # noqa: E402
+
+COLORS = {"impc": "tab:blue", "tdc": "tab:red", "tsmc": "tab:green"}
+N_JOINTS = 3
+
+
+def save(fig: plt.Figure, path: Path) -> None:
+    atomic_write(Path(path), lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    plt.close(fig)
+
+
+def tracking_error_deg(frame: pd.DataFrame, joint: int) -> np.ndarray:
+    return np.degrees(frame[f"q_ref_{joint}"].to_numpy() - frame[f"q_meas_{joint}"].to_numpy())
+
+
+def draw_limit(ax: plt.Axes, limit: float | None) -> None:
+    if limit is not None:
+        for sign in (1, -1):
+            ax.axhline(sign * limit, color="k", ls="--", lw=0.8)
+
+
+def save_run_figure(frame: pd.DataFrame, summary: Mapping[str, Any], path: Path) -> None:
+    """Tracking error (deg) and torque (N m) of each joint for one run."""
+    fig, axes = plt.subplots(N_JOINTS, 2, figsize=(11, 7), sharex=True)
+    t = frame["t"].to_numpy()
+    color = COLORS.get(summary["controller"], "tab:blue")
+    for j in range(1, N_JOINTS + 1):
+        axes[j - 1, 0].plot(t, tracking_error_deg(frame, j), color=color, lw=0.7)
+        axes[j - 1, 0].set_ylabel(f"joint {j} error [deg]")
+        axes[j - 1, 1].plot(t, frame[f"torque_{j}"], color=color, lw=0.7)
+        axes[j - 1, 1].set_ylabel(f"joint {j} torque [N m]")
+        draw_limit(axes[j - 1, 1], summary["limits"]["torque"])
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    title = f"scenario {summary['scenario']} {summary['variant']} — {summary['controller']}"
+    if summary.get("diverged"):
+        title += f" (diverged at {summary['diverged_at_s']:.3f} s)"
+    fig.suptitle(title)
+    fig.tight_layout()
+    save(fig, path)
+
+
+def save_comparison(frames: Mapping[str, pd.DataFrame], column: str, ylabel: str, path: Path,
+                    title: str, transform=None, limit: float | None = None) -> None:
+    """One subplot per joint, one line per labelled run."""
+    fig, axes = plt.subplots(N_JOINTS, 1, figsize=(10, 7), sharex=True)
+    for label, frame in frames.items():
+        controller = label.split("/")[-1]
+        for j in range(1, N_JOINTS + 1):
+            y = transform(frame, j) if transform else frame[f"{column}_{j}"].to_numpy()
+            axes[j - 1].plot(frame["t"], y, lw=0.7, label=label, color=COLORS.get(label, None)
+                             if label == controller else None)
+    for j, ax in enumerate(axes, start=1):
+        ax.set_ylabel(f"joint {j} {ylabel}")
+        draw_limit(ax, limit)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    save(fig, path)

@@ -1,0 +1,47 @@
+"""QP backend registry: native persistent backends plus every solver qpsolvers finds."""
+
+from __future__ import annotations
+
+import importlib.util
+from functools import partial
+from typing import Callable
+
+from impc_bench.qp.base import QPBackend
+
+NATIVE = {"daqp": ("daqp", "impc_bench.qp.daqp_backend", "DAQPBackend"),
+          "proxsuite": ("proxsuite", "impc_bench.qp.proxsuite_backend", "ProxSuiteBackend")}
+QPSOLVERS_PREFIX = "qpsolvers_"
+
+
+def _qpsolvers_names() -> list[str]:
+    if importlib.util.find_spec("qpsolvers") is None:
+        return []
+    import qpsolvers
+
+    return sorted(qpsolvers.available_solvers)
+
+
+def available_solvers() -> list[str]:
+    """Names accepted by ``impc.solver``: native backends, qpsolvers' solvers (plain where the name
+    is free, and always as ``qpsolvers_<name>``)."""
+    names = [n for n, (module, _, _) in NATIVE.items() if importlib.util.find_spec(module) is not None]
+    for solver in _qpsolvers_names():
+        if solver not in NATIVE:
+            names.append(solver)
+        names.append(QPSOLVERS_PREFIX + solver)
+    return names
+
+
+def backend_factory(name: str) -> Callable[..., QPBackend]:
+    if name in NATIVE:
+        _, module, cls = NATIVE[name]
+        return getattr(importlib.import_module(module), cls)
+    solver = name[len(QPSOLVERS_PREFIX):] if name.startswith(QPSOLVERS_PREFIX) else name
+    if solver not in _qpsolvers_names():
+        raise ValueError(f"impc.solver={name!r} is not allowed: expected one of {available_solvers()}")
+    from impc_bench.qp.qpsolvers_backend import QPSolversBackend
+
+    return partial(QPSolversBackend, solver=solver)
+
+
+__all__ = ["QPBackend", "available_solvers", "backend_factory"]

@@ -1,0 +1,41 @@
+"""Any solver qpsolvers knows (osqp, quadprog, clarabel, ...), called through ``solve_qp``.
+
+The generic path for comparison: it rebuilds the one-sided form and calls qpsolvers every step,
+so it is several times slower than the native persistent backends.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import qpsolvers
+
+from impc_bench.qp.base import QPBackend
+
+
+class QPSolversBackend(QPBackend):
+    def __init__(self, hessian, constraint, z_lower, z_upper, tolerance=1e-8, max_iterations=1000,
+                 solver: str = "quadprog") -> None:
+        super().__init__(hessian, constraint, z_lower, z_upper, tolerance, max_iterations)
+        self.name = solver
+        self.solver = solver
+        self._g_matrix = np.vstack([constraint, -constraint])
+        self._lb = np.where(np.isfinite(z_lower), z_lower, -np.inf)
+        self._ub = np.where(np.isfinite(z_upper), z_upper, np.inf)
+        kwargs: dict = {}
+        if solver in ("osqp", "proxqp", "clarabel", "scs", "piqp"):
+            kwargs = {"eps_abs": tolerance, "eps_rel": 0.0} if solver in ("osqp", "proxqp", "scs") else {}
+        self._kwargs = kwargs
+
+    def solve(self, g, lower, upper):
+        h = np.concatenate([upper, -lower])
+        finite = np.isfinite(h)
+        lb = self._lb if np.isfinite(self._lb).any() else None
+        ub = self._ub if np.isfinite(self._ub).any() else None
+        try:
+            z = qpsolvers.solve_qp(self.hessian, g, self._g_matrix[finite], h[finite], lb=lb, ub=ub,
+                                   solver=self.solver, **self._kwargs)
+        except Exception:  # a solver's own error is a failed step, handled by the controller's fallback
+            z = None
+        if z is None or not np.all(np.isfinite(z)):
+            return np.zeros(self.hessian.shape[0]), False, 0
+        return z, True, 0
