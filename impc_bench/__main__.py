@@ -1,4 +1,4 @@
-from impc_bench.app import main
+from impc_bench.app import cli
 
 if __name__ == "__main__":
-    main()
+    cli()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import re
 import sys
 import traceback
 from pathlib import Path
@@ -102,3 +103,23 @@ def main(cfg: DictConfig) -> None:
         log.info("results in %s\n%s", out_dir, table)
     else:
         print(f"\n{table}\n\noutputs: {out_dir}")
+
+
+_NUMERIC_GROUP = re.compile(r"^(scenario)=(\d+(?:,\d+)*)$")
+
+
+def quote_numeric_groups(argv: list[str]) -> list[str]:
+    """``scenario=3`` -> ``scenario='3'``: Hydra's override parser turns a bare 3 into an int, which
+    it then refuses as a config-group choice (a known Hydra limitation)."""
+    fixed = []
+    for arg in argv:
+        match = _NUMERIC_GROUP.match(arg)
+        if match:
+            arg = f"{match.group(1)}=" + ",".join(f"'{v}'" for v in match.group(2).split(","))
+        fixed.append(arg)
+    return fixed
+
+
+def cli() -> None:
+    sys.argv[1:] = quote_numeric_groups(sys.argv[1:])
+    main()

@@ -124,7 +124,7 @@ class IMPCConfig:
     slack_linear: float = 1.0e5
     slack_quadratic: float = 10.0
     state_constraints: bool = True
-    tolerance: float = 1.0e-8  # solver feasibility/optimality tolerance where the backend has one
+    tolerance: float = 1.0e-10  # solver feasibility/optimality tolerance where the backend has one
     max_iterations: int = 1000
 
 

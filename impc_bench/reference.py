@@ -21,7 +21,7 @@ class CosineReference:
     offset: np.ndarray  # (n,) rad
 
     @classmethod
-    def from_config(cls, cfg) -> "CosineReference":
+    def from_config(cls, cfg) -> CosineReference:
         return cls(np.asarray(cfg.amplitude, float), float(cfg.period), np.asarray(cfg.offset, float))
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -52,7 +52,7 @@ class ReferenceTable:
     OFFSET = 1
 
     @classmethod
-    def build(cls, reference: CosineReference, ts: float, n_steps: int, lookahead: int) -> "ReferenceTable":
+    def build(cls, reference: CosineReference, ts: float, n_steps: int, lookahead: int) -> ReferenceTable:
         k = np.arange(-cls.OFFSET, n_steps + lookahead + 1)
         q, qd, qdd = reference.sample(k * ts)
         return cls(ts, n_steps, q, qd, qdd)

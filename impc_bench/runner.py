@@ -8,8 +8,9 @@ returns preallocated arrays plus the summary metrics.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable, Optional
+from typing import Any
 
 import numpy as np
 
@@ -34,8 +35,8 @@ class EpisodeResult:
     summary: dict[str, Any] = field(default_factory=dict)
 
 
-def run_episode(cfg: Any, spec: RunSpec, progress: Optional[Callable[[int], None]] = None,
-                interrupted: Optional[Callable[[], bool]] = None) -> EpisodeResult:
+def run_episode(cfg: Any, spec: RunSpec, progress: Callable[[int], None] | None = None,
+                interrupted: Callable[[], bool] | None = None) -> EpisodeResult:
     """Simulate one episode of ``spec``. ``progress(k)`` is called every 1000 steps."""
     ts = spec.ts
     n_steps = int(round(cfg.duration / ts))
@@ -59,7 +60,7 @@ def run_episode(cfg: Any, spec: RunSpec, progress: Optional[Callable[[int], None
     q_true, qd_true, q_meas, qd_meas, torque_rec = (rec[k] for k in VECTOR_SIGNALS[2:])
     hardware = plant.torque_limit
     applied = np.zeros(n)
-    failure: Optional[str] = None
+    failure: str | None = None
     completed = True
     clock = time.perf_counter_ns
     wall_start = time.perf_counter()
@@ -98,7 +99,7 @@ def run_episode(cfg: Any, spec: RunSpec, progress: Optional[Callable[[int], None
     return result
 
 
-def summarise(cfg: Any, result: EpisodeResult, qd_ref_next: np.ndarray, failure: Optional[str],
+def summarise(cfg: Any, result: EpisodeResult, qd_ref_next: np.ndarray, failure: str | None,
               completed: bool, wall_time_s: float) -> dict[str, Any]:
     spec, s = result.spec, result.signals
     lim = spec.limits

@@ -61,16 +61,28 @@ class IMPC(Controller):
         self._p[:n] = q0
         self._p[n:2 * n] = 0.0
 
+    def _fill_problem(self, k: int) -> None:
+        """Linear term and bounds of step k's QP from the parameter vector p, into buffers."""
+        np.dot(self.qp.linear_map, self._p, out=self._g)
+        self._g += self.g_ref[k]
+        np.dot(self._bounds_map, self._p, out=self._bounds)
+        self._bounds += self._bounds0
+
+    def problem_at(self, k: int, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(g, lower, upper) of step k for p = (q, qdot, q_prev, qdot_prev, u_prev); copies, for tests."""
+        saved = self._p.copy()
+        self._p[:] = p
+        self._fill_problem(k)
+        self._p[:] = saved
+        return self._g.copy(), self._bounds[:self._m].copy(), self._bounds[self._m:].copy()
+
     def step(self, k: int, q: np.ndarray, qd: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
         n, p = self.n_joints, self._p
         p[2 * n:4 * n] = p[:2 * n]  # x(k-1)
         p[:n] = q
         p[n:2 * n] = qd
         p[4 * n:] = u_prev
-        np.dot(self.qp.linear_map, p, out=self._g)
-        self._g += self.g_ref[k]
-        np.dot(self._bounds_map, p, out=self._bounds)
-        self._bounds += self._bounds0
+        self._fill_problem(k)
         z, ok, iterations = self.backend.solve(self._g, self._bounds[:self._m], self._bounds[self._m:])
         self.iterations = iterations
         if ok:

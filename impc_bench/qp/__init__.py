@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import importlib.util
+from collections.abc import Callable
 from functools import partial
-from typing import Callable
 
 from impc_bench.qp.base import QPBackend
 

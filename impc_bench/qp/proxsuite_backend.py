@@ -23,6 +23,7 @@ class ProxSuiteBackend(QPBackend):
         s.eps_rel = 0.0
         s.max_iter = max_iterations
         s.verbose = False
+        s.eps_primal_inf = 1e-8  # default 1e-4 flags feasible soft-constrained steps as infeasible
         s.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         self._l_box = np.clip(z_lower, -PROX_INF, PROX_INF)
         self._u_box = np.clip(z_upper, -PROX_INF, PROX_INF)
@@ -42,4 +43,14 @@ class ProxSuiteBackend(QPBackend):
             self._qp.update(g=g, l=self._lower, u=self._upper)
         self._qp.solve()
         info = self._qp.results.info
-        return self._qp.results.x, info.status == self._solved, int(info.iter)
+        iterations = int(info.iter)
+        if info.status != self._solved:
+            # Warm-started from the previous step, ProxQP sometimes reports primal infeasibility
+            # for a problem a cold start solves (seen on Scenario 3 steps): retry once, cold.
+            settings = self._qp.settings
+            settings.initial_guess = proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS
+            self._qp.solve()
+            settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            info = self._qp.results.info
+            iterations += int(info.iter)
+        return self._qp.results.x, info.status == self._solved, iterations

@@ -21,10 +21,15 @@ class QPSolversBackend(QPBackend):
         self._g_matrix = np.vstack([constraint, -constraint])
         self._lb = np.where(np.isfinite(z_lower), z_lower, -np.inf)
         self._ub = np.where(np.isfinite(z_upper), z_upper, np.inf)
-        kwargs: dict = {}
-        if solver in ("osqp", "proxqp", "clarabel", "scs", "piqp"):
-            kwargs = {"eps_abs": tolerance, "eps_rel": 0.0} if solver in ("osqp", "proxqp", "scs") else {}
-        self._kwargs = kwargs
+        # each solver's own name for its tolerance and iteration limit
+        settings = {
+            "daqp": {"primal_tol": tolerance, "iter_limit": max_iterations},
+            "osqp": {"eps_abs": tolerance, "eps_rel": 0.0, "max_iter": max_iterations, "polish": True},
+            "proxqp": {"eps_abs": tolerance, "eps_rel": 0.0, "max_iter": max_iterations},
+            "scs": {"eps_abs": tolerance, "eps_rel": 0.0, "max_iters": max_iterations},
+            "clarabel": {"tol_feas": tolerance, "tol_gap_abs": tolerance, "max_iter": max_iterations},
+        }
+        self._kwargs = settings.get(solver, {})
 
     def solve(self, g, lower, upper):
         h = np.concatenate([upper, -lower])
