@@ -16,7 +16,7 @@ from impc_bench.impc_math import (
     reference_increment,
     weight_matrices,
 )
-from impc_bench.qp import backend_factory
+from impc_bench.qp import QPBackend, backend_factory
 from impc_bench.reference import CosineReference, ReferenceTable
 from impc_bench.runner import run_episode
 
@@ -153,12 +153,9 @@ def test_backends_match_exact_solver_on_active_steps(scenario3_problems, solver,
     assert worst < 1e-5
 
 
-class _FailingBackend:
-    def __init__(self, *args, **kwargs):
-        pass
-
-    def solve(self, g, lower, upper):
-        return np.full(len(g), np.nan), False, 7
+class _FailingBackend(QPBackend):
+    def _solve(self):
+        return np.full(len(self.g), np.nan), False, 7
 
 
 def test_failed_solve_holds_previous_torque(cfg):

@@ -36,13 +36,15 @@ class IMPC(Controller):
             slack_linear=float(params.slack_linear), slack_quadratic=float(params.slack_quadratic))
         self.backend_cls = backend_factory(params.solver)
         qp = self.qp
-        m = qp.constraint.shape[0]
-        self._m = m
-        self._bounds0 = np.concatenate([qp.lower0, qp.upper0])
-        self._bounds_map = np.vstack([qp.lower_map, qp.upper_map])
-        self._bounds = np.zeros(2 * m)
+        # Only the input rows (a prefix) have finite lower bounds; the one-sided state rows keep
+        # lower = -inf for the whole episode, so per step we compute g, every upper bound and
+        # the input rows' lower bounds: three small mat-vecs into the backend's own buffers.
+        self._n_lower = qp.n_input_rows
+        if not (np.isfinite(qp.lower0[:self._n_lower]).all() and np.isneginf(qp.lower0[self._n_lower:]).all()):
+            raise AssertionError("condensed QP: finite lower bounds must be the input-row prefix")
+        self._lower_map = np.ascontiguousarray(qp.lower_map[:self._n_lower])
+        self._lower0 = qp.lower0[:self._n_lower].copy()
         self._p = np.zeros(5 * n_joints)  # (q, qdot, q_prev, qdot_prev, u_prev)
-        self._g = np.zeros(qp.n_variables)
         self._n_du = horizon * n_joints
         self.torque_limit = float(limits.torque)
         self.z = np.zeros(qp.n_variables)  # last solution, for tests and diagnostics
@@ -57,16 +59,21 @@ class IMPC(Controller):
         self.backend = self.backend_cls(self.qp.hessian, self.qp.constraint, self.qp.z_lower, self.qp.z_upper,
                                         tolerance=float(self.params.tolerance),
                                         max_iterations=int(self.params.max_iterations))
+        self.backend.lower[:] = self.qp.lower0  # -inf rows stay so; the prefix is refilled each step
         # at rest before t = 0: x(-1) = (q0, 0)
         self._p[:n] = q0
         self._p[n:2 * n] = 0.0
 
     def _fill_problem(self, k: int) -> None:
-        """Linear term and bounds of step k's QP from the parameter vector p, into buffers."""
-        np.dot(self.qp.linear_map, self._p, out=self._g)
-        self._g += self.g_ref[k]
-        np.dot(self._bounds_map, self._p, out=self._bounds)
-        self._bounds += self._bounds0
+        """Linear term and bounds of step k's QP from the parameter vector p, into the backend."""
+        b, qp, p = self.backend, self.qp, self._p
+        np.dot(qp.linear_map, p, out=b.g)
+        b.g += self.g_ref[k]
+        np.dot(qp.upper_map, p, out=b.upper)
+        b.upper += qp.upper0
+        lower = b.lower[:self._n_lower]
+        np.dot(self._lower_map, p, out=lower)
+        lower += self._lower0
 
     def problem_at(self, k: int, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(g, lower, upper) of step k for p = (q, qdot, q_prev, qdot_prev, u_prev); copies, for tests."""
@@ -74,7 +81,7 @@ class IMPC(Controller):
         self._p[:] = p
         self._fill_problem(k)
         self._p[:] = saved
-        return self._g.copy(), self._bounds[:self._m].copy(), self._bounds[self._m:].copy()
+        return self.backend.g.copy(), self.backend.lower.copy(), self.backend.upper.copy()
 
     def step(self, k: int, q: np.ndarray, qd: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
         n, p = self.n_joints, self._p
@@ -83,7 +90,7 @@ class IMPC(Controller):
         p[n:2 * n] = qd
         p[4 * n:] = u_prev
         self._fill_problem(k)
-        z, ok, iterations = self.backend.solve(self._g, self._bounds[:self._m], self._bounds[self._m:])
+        z, ok, iterations = self.backend.solve()
         self.iterations = iterations
         if ok:
             self.status = STATUS_OK

@@ -1,4 +1,5 @@
-"""DAQP (dual active-set) used natively: one persistent ``daqp.Model``, hot-started each step."""
+"""DAQP (dual active-set) used natively: one persistent ``daqp.Model``, hot-started each step
+from the previous step's working set."""
 
 from __future__ import annotations
 
@@ -7,40 +8,32 @@ import numpy as np
 
 from impc_bench.qp.base import QPBackend
 
-DAQP_INF = 1e30  # DAQP's own infinity
-
 
 class DAQPBackend(QPBackend):
     name = "daqp"
 
-    def __init__(self, hessian, constraint, z_lower, z_upper, tolerance=1e-8, max_iterations=1000) -> None:
-        super().__init__(hessian, constraint, z_lower, z_upper, tolerance, max_iterations)
-        nz = hessian.shape[0]
-        self._nz = nz
-        # simple bounds first, then the general rows (DAQP's convention)
-        self._upper = np.concatenate([np.clip(z_upper, -DAQP_INF, DAQP_INF), np.zeros(constraint.shape[0])])
-        self._lower = np.concatenate([np.clip(z_lower, -DAQP_INF, DAQP_INF), np.zeros(constraint.shape[0])])
+    def _bound_buffers(self, m: int) -> tuple[np.ndarray, np.ndarray]:
+        # DAQP takes simple bounds first, then the general rows, in one array per side: the
+        # general-row buffers are views into those arrays, so nothing is copied per step.
+        nz = self.hessian.shape[0]
+        self._upper_all = np.concatenate([self.z_upper, np.full(m, np.inf)])
+        self._lower_all = np.concatenate([self.z_lower, np.full(m, -np.inf)])
         self._model = daqp.Model()
         self._ready = False
-        self._settings = {"primal_tol": max(tolerance, 1e-12), "iter_limit": max_iterations}
+        return self._lower_all[nz:], self._upper_all[nz:]
 
-    def _fill(self, lower, upper) -> None:
-        nz = self._nz
-        np.clip(upper, -DAQP_INF, DAQP_INF, out=self._upper[nz:])
-        np.clip(lower, -DAQP_INF, DAQP_INF, out=self._lower[nz:])
-
-    def solve(self, g, lower, upper):
-        self._fill(lower, upper)
+    def _solve(self):
         if not self._ready:
-            sense = np.zeros(len(self._upper), dtype=np.int32)
-            flag, _ = self._model.setup(self.hessian, g, self.constraint, self._upper, self._lower, sense)
+            sense = np.zeros(len(self._upper_all), dtype=np.int32)
+            flag, _ = self._model.setup(self.hessian, self.g, self.constraint, self._upper_all, self._lower_all,
+                                        sense)
             if flag < 0:
                 raise RuntimeError(f"DAQP setup failed with exit flag {flag}")
             settings = self._model.settings
-            settings.update(self._settings)
+            settings.update({"primal_tol": max(self.tolerance, 1e-12), "iter_limit": self.max_iterations})
             self._model.settings = settings
             self._ready = True
         else:
-            self._model.update(f=g, bupper=self._upper, blower=self._lower)
+            self._model.update(f=self.g, bupper=self._upper_all, blower=self._lower_all)
         z, _, flag, info = self._model.solve()
         return z, flag == 1, int(info["iterations"])

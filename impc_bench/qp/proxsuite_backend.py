@@ -13,7 +13,7 @@ PROX_INF = 1e20
 class ProxSuiteBackend(QPBackend):
     name = "proxsuite"
 
-    def __init__(self, hessian, constraint, z_lower, z_upper, tolerance=1e-8, max_iterations=1000) -> None:
+    def __init__(self, hessian, constraint, z_lower, z_upper, tolerance=1e-10, max_iterations=1000) -> None:
         super().__init__(hessian, constraint, z_lower, z_upper, tolerance, max_iterations)
         nz, m = hessian.shape[0], constraint.shape[0]
         # variable bounds as box constraints
@@ -32,9 +32,10 @@ class ProxSuiteBackend(QPBackend):
         self._ready = False
         self._solved = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
 
-    def solve(self, g, lower, upper):
-        np.clip(lower, -PROX_INF, PROX_INF, out=self._lower)
-        np.clip(upper, -PROX_INF, PROX_INF, out=self._upper)
+    def _solve(self):
+        g = self.g
+        np.clip(self.lower, -PROX_INF, PROX_INF, out=self._lower)
+        np.clip(self.upper, -PROX_INF, PROX_INF, out=self._upper)
         if not self._ready:
             self._qp.init(self.hessian, g, None, None, self.constraint, self._lower, self._upper,
                           self._l_box, self._u_box)

@@ -13,7 +13,7 @@ from impc_bench.qp.base import QPBackend
 
 
 class QPSolversBackend(QPBackend):
-    def __init__(self, hessian, constraint, z_lower, z_upper, tolerance=1e-8, max_iterations=1000,
+    def __init__(self, hessian, constraint, z_lower, z_upper, tolerance=1e-10, max_iterations=1000,
                  solver: str = "quadprog") -> None:
         super().__init__(hessian, constraint, z_lower, z_upper, tolerance, max_iterations)
         self.name = solver
@@ -31,7 +31,8 @@ class QPSolversBackend(QPBackend):
         }
         self._kwargs = settings.get(solver, {})
 
-    def solve(self, g, lower, upper):
+    def _solve(self):
+        g, lower, upper = self.g, self.lower, self.upper
         h = np.concatenate([upper, -lower])
         finite = np.isfinite(h)
         lb = self._lb if np.isfinite(self._lb).any() else None
