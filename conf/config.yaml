@@ -14,6 +14,9 @@ seed: 0
 hydra:
   job:
     chdir: false
+  callbacks:
+    sweep_report:
+      _target_: impc_bench.callbacks.SweepReport
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_scenario${scenario.name}
   sweep:

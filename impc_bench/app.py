@@ -39,6 +39,8 @@ def format_table(summaries: list[dict[str, Any]]) -> str:
 
 
 def run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> list[dict[str, Any]]:
+    import pandas as pd
+
     from impc_bench import outputs, plots
     from impc_bench.runner import run_episode
 
@@ -54,6 +56,17 @@ def run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> lis
         run_dir = out_dir if single else out_dir / spec.label
         if bar is not None:
             bar.set_description(spec.label)
+        previous = outputs.read_summary(run_dir) if cfg.output.skip_existing else None
+        if (previous and previous.get("completed") and "error" not in previous
+                and previous.get("config_hash") == outputs.config_hash(cfg, spec.label)
+                and (run_dir / "timeseries.csv").is_file()):
+            log.info("skipping %s: complete outputs for the same config in %s", spec.label, run_dir)
+            previous["label"] = spec.label
+            summaries.append(previous)
+            frames[spec.label] = pd.read_csv(run_dir / "timeseries.csv")
+            if bar is not None:
+                bar.update(int(round(cfg.duration / spec.ts)))
+            continue
         log.info("running %s (scenario %s, ts=%g s, N=%d)", spec.label, spec.scenario, spec.ts, spec.horizon)
         try:
             result = run_episode(cfg, spec, progress=bar.update if bar is not None else None)

@@ -132,6 +132,8 @@ class IMPCConfig:
 class OutputConfig:
     plots: bool = True
     progress: bool = True  # tqdm bar when attached to a terminal
+    # Reuse a run folder whose summary.json is complete and has the same config hash
+    skip_existing: bool = False
 
 
 @dataclass

@@ -1,0 +1,172 @@
+"""The paper's Figs. 3-12 and Table II from recorded runs (timeseries.csv and summary.json only).
+
+Each figure is a PNG plus a CSV (long format: panel, series, t, value) holding exactly the
+plotted points, downsampled to at most ~3000 points per series to keep results/ small.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from impc_bench.outputs import write_csv  # noqa: E402
+from impc_bench.plots import save  # noqa: E402
+
+MAX_POINTS = 3000
+PAPER_TABLE2 = {  # Table II (1e-2 deg) and the costs J of eq. (39), Section V-B
+    "tdc": [2.38, 1.50, 8.56, 16.2475],
+    "tsmc": [1.36, 1.16, 3.05, 16.1185],
+    "impc": [1.17, 0.68, 3.93, 3.3716],
+}
+STYLE = {"IMPC": "tab:blue", "TDC": "tab:red", "TSMC": "tab:green"}
+
+
+@dataclass
+class Run:
+    frame: pd.DataFrame
+    summary: dict
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.frame["t"].to_numpy()
+
+    def error_deg(self, joint: int) -> np.ndarray:
+        return np.degrees(self.frame[f"q_ref_{joint}"].to_numpy() - self.frame[f"q_meas_{joint}"].to_numpy())
+
+    def col(self, name: str) -> np.ndarray:
+        return self.frame[name].to_numpy()
+
+
+def load_run(folder: Path) -> Run:
+    return Run(pd.read_csv(folder / "timeseries.csv"), json.loads((folder / "summary.json").read_text()))
+
+
+@dataclass
+class Panel:
+    ylabel: str
+    lines: list[tuple[str, np.ndarray, np.ndarray]] = field(default_factory=list)
+    hlines: list[float] = field(default_factory=list)
+    reduce: str = "stride"  # or "max": the maximum over each window (timing plots keep their spikes)
+
+
+def _downsample(t: np.ndarray, y: np.ndarray, reduce: str) -> tuple[np.ndarray, np.ndarray]:
+    stride = max(1, int(np.ceil(len(t) / MAX_POINTS)))
+    if stride == 1:
+        return t, y
+    if reduce == "max":
+        n = len(t) // stride * stride
+        return t[:n:stride], y[:n].reshape(-1, stride).max(axis=1)
+    return t[::stride], y[::stride]
+
+
+def save_figure(path_png: Path, title: str, panels: list[Panel], ncols: int = 1) -> None:
+    nrows = int(np.ceil(len(panels) / ncols))
+    fig, axes = plt.subplots(nrows, ncols, figsize=(6.5 * ncols, 2.1 * nrows + 0.8), sharex=True, squeeze=False)
+    rows = []
+    for ax, panel in zip(axes.T.ravel() if ncols > 1 else axes.ravel(), panels):
+        for label, t, y in panel.lines:
+            td, yd = _downsample(t, y, panel.reduce)
+            ax.plot(td, yd, lw=0.8, label=label, color=STYLE.get(label))
+            rows.append(pd.DataFrame({"panel": panel.ylabel, "series": label, "t": td, "value": yd}))
+        for h in panel.hlines:
+            ax.axhline(h, color="k", ls="--", lw=0.8)
+        ax.set_ylabel(panel.ylabel, fontsize=9)
+        ax.grid(alpha=0.3)
+        if len(panel.lines) > 1:
+            ax.legend(fontsize=7, loc="upper right")
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    save(fig, path_png)
+    write_csv(path_png.with_suffix(".csv"), pd.concat(rows, ignore_index=True), float_format="%.6g")
+
+
+def _errors(runs: dict[str, Run], joints=(1, 2, 3)) -> list[Panel]:
+    return [Panel(f"joint {j} error [deg]", [(k, r.t, r.error_deg(j)) for k, r in runs.items()]) for j in joints]
+
+
+def _torques(runs: dict[str, Run], limit: float | None = None) -> list[Panel]:
+    hl = [limit, -limit] if limit else []
+    return [Panel(f"joint {j} torque [N m]", [(k, r.t, r.col(f"torque_{j}")) for k, r in runs.items()], hl)
+            for j in (1, 2, 3)]
+
+
+def build_figures(root: Path, out: Path) -> dict[str, Run]:
+    """Read the reproduce runs below ``root`` and write Figs. 3-12 into ``out``. Returns the runs."""
+    r: dict[str, Run] = {}
+    for key, folder in {
+        "s1_impc": "scenario_1/impc", "s1_tdc": "scenario_1/tdc", "s1_tsmc": "scenario_1/tsmc",
+        "s2": "scenario_2", "s3": "scenario_3", "s4": "scenario_4", "s5": "scenario_5",
+        **{f"s6_s{s}_N{n}": f"scenario_6/s{s}_N{n}/impc" for s in (1, 3) for n in (8, 12, 15)},
+        **{f"ts_{t}": f"scenario_ts_sweep/ts{t}/impc" for t in ("0.001", "0.005", "0.01", "0.02")},
+    }.items():
+        r[key] = load_run(root / folder)
+    out.mkdir(parents=True, exist_ok=True)
+    s1 = {"IMPC": r["s1_impc"], "TDC": r["s1_tdc"], "TSMC": r["s1_tsmc"]}
+    save_figure(out / "fig03_s1_tracking_errors.png", "Fig. 3 — Scenario 1: tracking errors", _errors(s1))
+    save_figure(out / "fig04_s1_torques.png", "Fig. 4 — Scenario 1: torques", _torques(s1, 4.0))
+    timing = [Panel("IMPC step time [us], max per window",
+                    [("IMPC", r["s1_impc"].t, r["s1_impc"].col("controller_time_us"))], [1000.0, 200.0], "max"),
+              Panel("IMPC step time [us], every step (stride)",
+                    [("IMPC", r["s1_impc"].t, r["s1_impc"].col("controller_time_us"))], [200.0])]
+    save_figure(out / "fig05_s1_computing_time.png", "Fig. 5 — Scenario 1: IMPC computing time per step "
+                "(lines: 1 ms period, 0.2 ms)", timing)
+
+    def limited(key: str, name: str, signal: str | None, scale: float, unit: str, limit: float | None,
+                torque_limit: float, fig: str, title: str) -> None:
+        pair = {"S1": r["s1_impc"], name: r[key]}
+        panels = _errors(pair)
+        if signal:
+            ref = [("reference", pair["S1"].t, np.degrees(pair["S1"].col(f"{signal.replace('meas', 'ref')}_3")))]
+            lines = [(k, v.t, scale * v.col(f"{signal}_3")) for k, v in pair.items()]
+            panels.append(Panel(f"joint 3 {unit}", ref + lines, [scale * limit, -scale * limit]))
+        panels += _torques(pair, torque_limit)
+        save_figure(out / fig, title, panels, ncols=2)
+
+    deg = float(np.degrees(1.0))
+    limited("s2", "S2", None, 1, "", None, 2.0, "fig06_s2_input_limit.png",
+            "Fig. 6 — Scenario 2 (2 N m) vs Scenario 1: tracking errors and torques")
+    limited("s3", "S3", "q_meas", deg, "position [deg]", 1.1, 4.0, "fig07_s3_position_limit.png",
+            "Fig. 7 — Scenario 3 (1.1 rad) vs Scenario 1: errors, joint-3 position, torques")
+    limited("s4", "S4", "qd_meas", deg, "velocity [deg/s]", 0.8, 4.0, "fig08_s4_velocity_limit.png",
+            "Fig. 8 — Scenario 4 (0.8 rad/s) vs Scenario 1: errors, joint-3 velocity, torques")
+    limited("s5", "S5", "q_meas", deg, "position [deg]", 1.1, 2.0, "fig09_s5_position_input_limit.png",
+            "Fig. 9 — Scenario 5 (1.1 rad, 2 N m) vs Scenario 1: errors, joint-3 position, torques")
+
+    s6_1 = {f"N={n}": r[f"s6_s1_N{n}"] for n in (8, 12, 15)}
+    save_figure(out / "fig10_s6_s1_horizons.png", "Fig. 10 — Scenario 6: Scenario 1 with N = 8, 12, 15",
+                _errors(s6_1))
+    s6_3 = {f"N={n}": r[f"s6_s3_N{n}"] for n in (8, 12, 15)}
+    ref3 = r["s6_s3_N15"]
+    position = Panel("joint 3 position [deg]", [("reference", ref3.t, np.degrees(ref3.col("q_ref_3")))]
+                     + [(k, v.t, np.degrees(v.col("q_meas_3"))) for k, v in s6_3.items()], [63.03, -63.03])
+    save_figure(out / "fig11_s6_s3_horizons.png", "Fig. 11 — Scenario 6: Scenario 3 with N = 8, 12, 15",
+                _errors(s6_3) + [position])
+    sweep = {f"Ts={t} s": r[f"ts_{t}"] for t in ("0.001", "0.005", "0.01", "0.02")}
+    save_figure(out / "fig12_ts_sweep_joint1.png", "Fig. 12 — Scenario 1, IMPC: joint-1 tracking error vs Ts",
+                [Panel(f"joint 1 error [deg], {k}", [(k, v.t, v.error_deg(1))]) for k, v in sweep.items()])
+    return r
+
+
+def table2(runs: dict[str, Run]) -> pd.DataFrame:
+    """Table II and J of eq. (39): ours beside the paper's."""
+    rows = []
+    for i, quantity in enumerate(["rms_error_joint1_1e-2deg", "rms_error_joint2_1e-2deg",
+                                  "rms_error_joint3_1e-2deg", "cost_J"]):
+        row = {"quantity": quantity}
+        for name in ("tdc", "tsmc", "impc"):
+            s = runs[f"s1_{name}"].summary
+            ours = s["cost_J"] if i == 3 else 100.0 * s["rms_error_deg"][i]
+            row[name.upper()] = round(ours, 4)
+            row[f"{name.upper()}_paper"] = PAPER_TABLE2[name][i]
+        rows.append(row)
+    return pd.DataFrame(rows)

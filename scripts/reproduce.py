@@ -1,0 +1,98 @@
+#!/usr/bin/env python
+"""Regenerate everything in results/: Table II, Figs. 3-12, the run table and REPORT.md.
+
+    python scripts/reproduce.py            # reuse complete runs with the same config, run the rest
+    python scripts/reproduce.py --redo     # run everything again
+
+Runs go through the CLI as Hydra multiruns on the joblib launcher (one job per core, BLAS
+single-threaded); raw run folders land in outputs/reproduce/ (not committed), the downsampled
+figure data, PNGs and the report in results/ (committed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+SCENARIOS = ["6", "ts_sweep", "1", "3", "5", "2", "4"]  # longest first, for the two workers
+EPISODES = {"1": 3, "2": 1, "3": 1, "4": 1, "5": 1, "6": 6, "ts_sweep": 4}
+# Diagnostics for the report: Scenario 1 without friction and/or with an almost ideal encoder
+DIAGNOSTICS = ["robot.friction_scale=0,1", "sensor.encoder_counts_per_rev=2000,2000000"]
+
+
+def sweep(runs_dir: Path, subdir: str, overrides: list[str], jobs: int, redo: bool, duration: float | None,
+          expected: int) -> int:
+    cmd = [sys.executable, "-m", "impc_bench", "-m", "hydra/launcher=joblib", f"hydra.launcher.n_jobs={jobs}",
+           f"hydra.sweep.dir={runs_dir}", f"hydra.sweep.subdir={subdir}", "output.plots=false",
+           f"output.skip_existing={'false' if redo else 'true'}", *overrides]
+    if duration is not None:
+        cmd.append(f"duration={duration}")
+    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1", MPLBACKEND="Agg")
+    start = time.time()
+    log_path = runs_dir / f"{subdir.split('_')[0]}_sweep.log"
+    runs_dir.mkdir(parents=True, exist_ok=True)
+    seen: set[Path] = set()
+    with open(log_path, "w") as log:
+        proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT)
+        while True:
+            done = proc.poll() is not None
+            for path in sorted(runs_dir.rglob("summary.json")):
+                if path not in seen and path.stat().st_mtime >= start - 1:
+                    seen.add(path)
+                    summary = json.loads(path.read_text())
+                    state = "FAILED" if "error" in summary else ("diverged" if summary.get("diverged") else "ok")
+                    print(f"  [{len(seen)}/{expected}] {path.parent.relative_to(runs_dir)}: {state} "
+                          f"({time.time() - start:.0f} s)", flush=True)
+            if done:
+                break
+            time.sleep(1.0)
+    if proc.returncode != 0:
+        print(f"sweep failed (exit {proc.returncode}); see {log_path}", file=sys.stderr)
+    return proc.returncode
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[1])
+    parser.add_argument("--redo", action="store_true", help="rerun runs whose outputs are already complete")
+    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1), help="parallel jobs")
+    parser.add_argument("--runs-dir", type=Path, default=ROOT / "outputs" / "reproduce")
+    parser.add_argument("--results", type=Path, default=ROOT / "results")
+    parser.add_argument("--duration", type=float, default=None,
+                        help="episode length override (a quick smoke test; numbers then differ from the report)")
+    args = parser.parse_args()
+    t0 = time.time()
+    n_main = sum(EPISODES.values())
+    print(f"reproduce: {n_main} paper episodes + 12 diagnostic episodes, {args.jobs} jobs, runs in {args.runs_dir}")
+    print("1/3 scenarios 1-6 and the Ts sweep")
+    rc = sweep(args.runs_dir, "scenario_${scenario.name}", ["scenario=" + ",".join(f"'{s}'" for s in SCENARIOS)],
+               args.jobs, args.redo, args.duration, n_main)
+    print("2/3 diagnostics (Scenario 1: friction off, fine encoder)")
+    rc |= sweep(args.runs_dir / "diagnostics", "fs${robot.friction_scale}_enc${sensor.encoder_counts_per_rev}",
+                ["scenario='1'", *DIAGNOSTICS], args.jobs, args.redo, args.duration, 12)
+    print("3/3 figures, Table II, report")
+    from impc_bench import report
+    from impc_bench.aggregate import collect
+    from impc_bench.figures import build_figures, table2
+    from impc_bench.outputs import write_csv
+
+    runs = build_figures(args.runs_dir, args.results)
+    write_csv(args.results / "table2.csv", table2(runs))
+    all_runs = collect(args.runs_dir)
+    write_csv(args.results / "runs.csv", all_runs)
+    wall = time.time() - t0
+    report.write_report(args.results, runs, all_runs, wall_time_s=wall, jobs=args.jobs, duration=args.duration)
+    failed = all_runs[all_runs["error"].notna()] if "error" in all_runs else all_runs.iloc[:0]
+    print(f"done in {wall:.0f} s: {len(all_runs)} runs, {len(failed)} failed; results in {args.results}")
+    return 1 if (rc or len(failed)) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
