@@ -1,7 +1,8 @@
 """The paper's Figs. 3-12 and Table II from recorded runs (timeseries.csv and summary.json only).
 
-Each figure is a PNG plus a CSV (long format: panel, series, t, value) holding exactly the
-plotted points, downsampled to at most ~3000 points per series to keep results/ small.
+Each figure is a PNG plus a CSV holding exactly the plotted points: column ``t`` and one column
+per plotted line named ``<panel> | <series>`` (empty where a series has no point at that time),
+downsampled to at most ~2000 points per series to keep results/ small.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import pandas as pd  # noqa: E402
 from impc_bench.outputs import write_csv  # noqa: E402
 from impc_bench.plots import save  # noqa: E402
 
-MAX_POINTS = 3000
+MAX_POINTS = 2000
 PAPER_TABLE2 = {  # Table II (1e-2 deg) and the costs J of eq. (39), Section V-B
     "tdc": [2.38, 1.50, 8.56, 16.2475],
     "tsmc": [1.36, 1.16, 3.05, 16.1185],
@@ -71,11 +72,21 @@ def save_figure(path_png: Path, title: str, panels: list[Panel], ncols: int = 1)
     nrows = int(np.ceil(len(panels) / ncols))
     fig, axes = plt.subplots(nrows, ncols, figsize=(6.5 * ncols, 2.1 * nrows + 0.8), sharex=True, squeeze=False)
     rows = []
-    for ax, panel in zip(axes.T.ravel() if ncols > 1 else axes.ravel(), panels):
+    # one colour per series label across all panels; the reference is drawn thin and black
+    labels = list(dict.fromkeys(label for panel in panels for label, _, _ in panel.lines if label != "reference"))
+    palette = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    colors = {label: STYLE.get(label, palette[i % len(palette)]) for i, label in enumerate(labels)}
+    flat = list(axes.T.ravel() if ncols > 1 else axes.ravel())
+    for ax in flat[len(panels):]:
+        ax.set_visible(False)
+    for ax, panel in zip(flat, panels):
         for label, t, y in panel.lines:
             td, yd = _downsample(t, y, panel.reduce)
-            ax.plot(td, yd, lw=0.8, label=label, color=STYLE.get(label))
-            rows.append(pd.DataFrame({"panel": panel.ylabel, "series": label, "t": td, "value": yd}))
+            if label == "reference":
+                ax.plot(td, yd, lw=0.7, ls="-.", color="k", label=label)
+            else:
+                ax.plot(td, yd, lw=0.8, label=label, color=colors[label])
+            rows.append(pd.Series(yd, index=np.round(td, 9), name=f"{panel.ylabel} | {label}"))
         for h in panel.hlines:
             ax.axhline(h, color="k", ls="--", lw=0.8)
         ax.set_ylabel(panel.ylabel, fontsize=9)
@@ -84,10 +95,15 @@ def save_figure(path_png: Path, title: str, panels: list[Panel], ncols: int = 1)
             ax.legend(fontsize=7, loc="upper right")
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
+    if len(panels) < len(flat):  # the last visible panel of a short column carries the x label too
+        flat[len(panels) - 1].set_xlabel("time [s]")
+        flat[len(panels) - 1].tick_params(labelbottom=True)
     fig.suptitle(title, fontsize=11)
     fig.tight_layout()
     save(fig, path_png)
-    write_csv(path_png.with_suffix(".csv"), pd.concat(rows, ignore_index=True), float_format="%.6g")
+    table = pd.concat(rows, axis=1).sort_index()
+    table.index.name = "t"
+    write_csv(path_png.with_suffix(".csv"), table.reset_index(), float_format="%.6g")
 
 
 def _errors(runs: dict[str, Run], joints=(1, 2, 3)) -> list[Panel]:
@@ -110,14 +126,17 @@ def build_figures(root: Path, out: Path) -> dict[str, Run]:
         **{f"ts_{t}": f"scenario_ts_sweep/ts{t}/impc" for t in ("0.001", "0.005", "0.01", "0.02")},
     }.items():
         r[key] = load_run(root / folder)
+    if (root / "timing" / "summary.json").is_file():
+        r["timing"] = load_run(root / "timing")  # Scenario 1 IMPC alone, run serially for clean timings
     out.mkdir(parents=True, exist_ok=True)
     s1 = {"IMPC": r["s1_impc"], "TDC": r["s1_tdc"], "TSMC": r["s1_tsmc"]}
     save_figure(out / "fig03_s1_tracking_errors.png", "Fig. 3 — Scenario 1: tracking errors", _errors(s1))
     save_figure(out / "fig04_s1_torques.png", "Fig. 4 — Scenario 1: torques", _torques(s1, 4.0))
+    clock = r.get("timing", r["s1_impc"])
     timing = [Panel("IMPC step time [us], max per window",
-                    [("IMPC", r["s1_impc"].t, r["s1_impc"].col("controller_time_us"))], [1000.0, 200.0], "max"),
-              Panel("IMPC step time [us], every step (stride)",
-                    [("IMPC", r["s1_impc"].t, r["s1_impc"].col("controller_time_us"))], [200.0])]
+                    [("IMPC", clock.t, clock.col("controller_time_us"))], [1000.0, 200.0], "max"),
+              Panel("IMPC step time [us], every 10th step",
+                    [("IMPC", clock.t, clock.col("controller_time_us"))], [200.0])]
     save_figure(out / "fig05_s1_computing_time.png", "Fig. 5 — Scenario 1: IMPC computing time per step "
                 "(lines: 1 ms period, 0.2 ms)", timing)
 

@@ -77,17 +77,19 @@ def write_report(results: Path, runs: dict[str, Run], all_runs: pd.DataFrame, wa
         f"TDC {_fmt(dU['tdc'], digits=3)}, TSMC {_fmt(dU['tsmc'], digits=3)} N m | {_verdict(smooth)} |")
     below = rms["impc"] < rms["tdc"]
     add(f"| IMPC's RMS error is below TDC's on every joint (Table II) | IMPC {_fmt(rms['impc'])}, TDC "
-        f"{_fmt(rms['tdc'])} (1e-2 deg); below on joints {[j + 1 for j in np.flatnonzero(below)]} | "
+        f"{_fmt(rms['tdc'])} (1e-2 deg); below on joints {[int(j) + 1 for j in np.flatnonzero(below)]} | "
         f"{_verdict(bool(below.all()))} |")
     below_tsmc = rms["tsmc"] < rms["tdc"]
     tsmc_ok = bool(below_tsmc.all()) and 0.5 < tsmc["cost_J"] / tdc["cost_J"] < 2
     add(f"| TSMC's errors are below TDC's, its J about equal (Table II) | TSMC {_fmt(rms['tsmc'])}; J "
         f"{tsmc['cost_J']:.2f} vs {tdc['cost_J']:.2f} | {_verdict(tsmc_ok)} |")
-    p99 = imp["step_time_us"]["p99"]
-    frac = float(np.mean(runs["s1_impc"].col("controller_time_us") < 200.0))
-    add(f"| Most IMPC steps take < 0.2 ms at N = 15 (Fig. 5) | {100 * frac:.1f} % of steps < 0.2 ms; p50 "
-        f"{imp['step_time_us']['p50']:.1f} us, p99 {p99:.1f} us, max {imp['step_time_us']['max']:.0f} us, "
-        f"{imp['deadline_misses']} steps over 1 ms | {_verdict(frac > 0.5)} |")
+    timing = runs.get("timing", runs["s1_impc"])  # the serial timing run, if there is one
+    imp_t = timing.summary
+    frac = float(np.mean(timing.col("controller_time_us") < 200.0))
+    p99 = imp_t["step_time_us"]["p99"]
+    add(f"| Most IMPC steps take < 0.2 ms at N = 15 (Fig. 5; serial run, DAQP) | {100 * frac:.1f} % of steps "
+        f"< 0.2 ms; p50 {imp_t['step_time_us']['p50']:.1f} us, p99 {p99:.1f} us, max "
+        f"{imp_t['step_time_us']['max']:.0f} us, {imp_t['deadline_misses']} steps over 1 ms | {_verdict(frac > 0.5)} |")
     t2, t5 = max(s["s2"]["max_abs_torque"]), max(s["s5"]["max_abs_torque"])
     add(f"| Input limits are never exceeded (Scenarios 2, 5: 2 N m) | max abs torque S2 {t2:.4f}, S5 {t5:.4f} N m; "
         f"S1 IMPC {max(imp['max_abs_torque']):.3f} (limit 4) | {_verdict(t2 <= 2 + 1e-9 and t5 <= 2 + 1e-9)} |")
@@ -101,11 +103,15 @@ def write_report(results: Path, runs: dict[str, Run], all_runs: pd.DataFrame, wa
     stable = not any(s[k]["diverged"] for k in ("s2", "s3", "s4", "s5"))
     diverged = [k for k in ("s2", "s3", "s4", "s5") if s[k]["diverged"]] or "none"
     add(f"| Scenarios 2-5 stay stable | diverged: {diverged} | {_verdict(stable)} |")
-    for sc in ("1", "3"):
+    for sc, joints in (("1", (1, 2, 3)), ("3", (1, 2))):
         errs = np.array([s[f"s6_s{sc}_N{n}"]["rms_error_deg"] for n in (8, 12, 15)]) * 100
-        falling = bool(np.all(errs[0] >= errs[1]) and np.all(errs[1] >= errs[2]))
-        add(f"| Scenario {sc}: errors fall from N = 8 to 12 to 15 (Figs. 10, 11) | RMS per joint N=8: "
-            f"{_fmt(errs[0])}; N=12: {_fmt(errs[1])}; N=15: {_fmt(errs[2])} | {_verdict(falling)} |")
+        falling = [j for j in joints if errs[0, j - 1] >= errs[1, j - 1] >= errs[2, j - 1]]
+        add(f"| Scenario {sc}: errors fall from N = 8 to 12 to 15 on joints {list(joints)} (Figs. 10, 11) | "
+            f"RMS per joint N=8: {_fmt(errs[0])}; N=12: {_fmt(errs[1])}; N=15: {_fmt(errs[2])}; falls on joints "
+            f"{falling} | {_verdict(len(falling) == len(joints))} |")
+    near = [float(np.mean(np.abs(runs[f"s6_s3_N{n}"].error_deg(3)))) for n in (8, 12, 15)]
+    add(f"| Scenario 3: joint 3 stays closer to the reference with larger N (Fig. 11) | mean abs joint-3 error "
+        f"N=8/12/15: {_fmt(near)} deg | {_verdict(near[0] >= near[1] >= near[2])} |")
     ts_err = [s[f"ts_{t}"]["rms_error_deg"][0] * 100 for t in ("0.001", "0.005", "0.01", "0.02")]
     grow = bool(np.all(np.diff(ts_err) > 0))
     div = s["ts_0.02"]["diverged"]

@@ -71,13 +71,20 @@ def main() -> int:
     t0 = time.time()
     n_main = sum(EPISODES.values())
     print(f"reproduce: {n_main} paper episodes + 12 diagnostic episodes, {args.jobs} jobs, runs in {args.runs_dir}")
-    print("1/3 scenarios 1-6 and the Ts sweep")
+    print("1/4 scenarios 1-6 and the Ts sweep")
     rc = sweep(args.runs_dir, "scenario_${scenario.name}", ["scenario=" + ",".join(f"'{s}'" for s in SCENARIOS)],
                args.jobs, args.redo, args.duration, n_main)
-    print("2/3 diagnostics (Scenario 1: friction off, fine encoder)")
+    print("2/4 diagnostics (Scenario 1: friction off, fine encoder)")
     rc |= sweep(args.runs_dir / "diagnostics", "fs${robot.friction_scale}_enc${sensor.encoder_counts_per_rev}",
                 ["scenario='1'", *DIAGNOSTICS], args.jobs, args.redo, args.duration, 12)
-    print("3/3 figures, Table II, report")
+    print("3/4 Fig. 5 timing: Scenario 1 IMPC alone, serially (parallel jobs distort latency)")
+    timing_cmd = [sys.executable, "-m", "impc_bench", "scenario='1'", "controller=impc", "output.plots=false",
+                  f"hydra.run.dir={args.runs_dir / 'timing'}",
+                  f"output.skip_existing={'false' if args.redo else 'true'}"]
+    if args.duration is not None:
+        timing_cmd.append(f"duration={args.duration}")
+    rc |= subprocess.run(timing_cmd, cwd=ROOT, capture_output=True, text=True).returncode
+    print("4/4 figures, Table II, report")
     from impc_bench import report
     from impc_bench.aggregate import collect
     from impc_bench.figures import build_figures, table2
