@@ -1,0 +1,60 @@
+"""CI regression of J (eq. 39): full-length runs checked against tests/regression/thresholds.yaml."""
+
+from __future__ import annotations
+
+import json
+
+import pandas as pd
+import pytest
+import yaml
+from conftest import make_cfg
+
+from impc_bench import regress
+from impc_bench.aggregate import flatten
+from impc_bench.config import resolve_runs
+from impc_bench.runner import run_episode
+
+
+def _rows(*overrides: str) -> list[dict]:
+    cfg = make_cfg(*overrides)
+    return [flatten(run_episode(cfg, spec).summary) for spec in resolve_runs(cfg)]
+
+
+@pytest.fixture(scope="module")
+def full_runs() -> pd.DataFrame:
+    rows = _rows("scenario='1'") + _rows("scenario='2'") + _rows("scenario='5'") + _rows("scenario=ts_sweep")
+    return pd.DataFrame(rows)
+
+
+@pytest.mark.slow
+def test_full_length_runs_meet_thresholds(full_runs):
+    thresholds = yaml.safe_load(regress.DEFAULT_THRESHOLDS.read_text())
+    broken = regress.check(full_runs, thresholds)
+    assert not broken, "\n".join(" | ".join(b) for b in broken)
+
+
+def test_check_reports_a_regression():
+    thresholds = yaml.safe_load(regress.DEFAULT_THRESHOLDS.read_text())
+    entry = thresholds["runs"][0]
+    row = {"scenario": entry["scenario"], "variant": "main", "controller": entry["controller"], "diverged": False,
+           "cost_J": 2 * entry["cost_J"], **{f"rms_error_deg_{j}": 0.0 for j in (1, 2, 3)}}
+    broken = regress.check(pd.DataFrame([row]), {"runs": [entry]})
+    assert len(broken) == 1 and "cost_J" in broken[0][0]
+    row["cost_J"] = 0.5 * entry["cost_J"]
+    assert regress.check(pd.DataFrame([row]), {"runs": [entry]}) == []
+
+
+def test_regress_cli_exit_codes(tmp_path, capsys):
+    # a folder of run folders, as a sweep leaves it: one run that breaks its bound
+    thresholds = {"runs": [{"scenario": "1", "controller": "tdc", "cost_J": 1.0, "rms_error_deg": [1, 1, 1]}]}
+    (tmp_path / "t.yaml").write_text(yaml.safe_dump(thresholds))
+    run = tmp_path / "runs" / "tdc"
+    run.mkdir(parents=True)
+    summary = {"scenario": "1", "variant": "main", "controller": "tdc", "cost_J": 3.0, "diverged": False,
+               "rms_error_deg": [0.1, 0.1, 0.1], "completed": True}
+    (run / "summary.json").write_text(json.dumps(summary))
+    assert regress.main([str(tmp_path / "runs"), "--thresholds", str(tmp_path / "t.yaml")]) == 1
+    assert "cost_J" in capsys.readouterr().out
+    summary["cost_J"] = 0.5
+    (run / "summary.json").write_text(json.dumps(summary))
+    assert regress.main([str(tmp_path / "runs"), "--thresholds", str(tmp_path / "t.yaml")]) == 0
