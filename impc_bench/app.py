@@ -81,6 +81,9 @@ def run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> lis
             outputs.write_json(run_dir / "summary.json", summary)
         summary["label"] = spec.label
         summaries.append(summary)
+        if not summary.get("completed", True) and "error" not in summary:
+            log.warning("run %s interrupted at %.3f s; partial outputs written", spec.label, summary["simulated_s"])
+            break
         if "error" not in summary and summary["diverged"]:
             log.warning("run %s diverged at %.3f s: %s", spec.label, summary["diverged_at_s"],
                         summary["divergence_reason"])
@@ -97,14 +100,20 @@ def run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> lis
 
 @hydra.main(config_path=str(PACKAGE_ROOT / "conf"), config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    hydra_cfg = HydraConfig.get()
+    out_dir = Path(hydra_cfg.runtime.output_dir)
+    multirun = hydra_cfg.mode == RunMode.MULTIRUN
     try:
         runs = resolve_runs(cfg)
     except ConfigError as exc:
         print(f"impc_bench: error: {exc}", file=sys.stderr)
+        if multirun:  # one bad job must not stop the sweep: record it, the sweep report lists it
+            from impc_bench.outputs import write_json
+
+            write_json(out_dir / "summary.json", {"error": f"ConfigError: {exc}", "completed": False,
+                                                  "overrides": list(hydra_cfg.overrides.task)})
+            return
         sys.exit(2)
-    hydra_cfg = HydraConfig.get()
-    out_dir = Path(hydra_cfg.runtime.output_dir)
-    multirun = hydra_cfg.mode == RunMode.MULTIRUN
     progress = bool(cfg.output.progress) and sys.stderr.isatty() and not multirun
     try:
         summaries = run_all(cfg, runs, out_dir, progress)
@@ -112,10 +121,14 @@ def main(cfg: DictConfig) -> None:
         print(f"impc_bench: error: {exc}", file=sys.stderr)
         sys.exit(2)
     table = format_table(summaries)
+    interrupted = any(not s.get("completed", True) and "error" not in s for s in summaries)
     if multirun:
         log.info("results in %s\n%s", out_dir, table)
     else:
         print(f"\n{table}\n\noutputs: {out_dir}")
+    if interrupted:
+        print("impc_bench: interrupted; the last run's outputs are partial (completed: false)", file=sys.stderr)
+        sys.exit(130)
 
 
 _NUMERIC_GROUP = re.compile(r"^(scenario)=(\d+(?:,\d+)*)$")

@@ -30,3 +30,6 @@ class SweepReport(Callback):
             why = row["error"] if isinstance(row["error"], str) else (
                 f"diverged at {row['diverged_at_s']:.3f} s" if row["diverged"] else "incomplete")
             print(f"  {row['run_dir']}: {why}")
+        if frame["error"].notna().any():
+            # diverged runs are results; runs that failed to run make the sweep fail
+            raise SystemExit(1)

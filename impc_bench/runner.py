@@ -35,8 +35,7 @@ class EpisodeResult:
     summary: dict[str, Any] = field(default_factory=dict)
 
 
-def run_episode(cfg: Any, spec: RunSpec, progress: Callable[[int], None] | None = None,
-                interrupted: Callable[[], bool] | None = None) -> EpisodeResult:
+def run_episode(cfg: Any, spec: RunSpec, progress: Callable[[int], None] | None = None) -> EpisodeResult:
     """Simulate one episode of ``spec``. ``progress(k)`` is called every 1000 steps."""
     ts = spec.ts
     n_steps = int(round(cfg.duration / ts))
@@ -65,31 +64,33 @@ def run_episode(cfg: Any, spec: RunSpec, progress: Callable[[int], None] | None 
     clock = time.perf_counter_ns
     wall_start = time.perf_counter()
     k = 0
-    for k in range(n_steps):
-        plant.measure()
-        q_true[k] = plant.q_true
-        qd_true[k] = plant.qd_true
-        q_meas[k] = plant.q_meas
-        qd_meas[k] = plant.qd_meas
-        t0 = clock()
-        command = controller.step(k, plant.q_meas, plant.qd_meas, applied)
-        step_time[k] = clock() - t0
-        status[k] = controller.status
-        iterations[k] = controller.iterations
-        slack[k] = controller.slack_used
-        np.clip(command, -hardware, hardware, out=applied)  # the actuator's hardware limit
-        torque_rec[k] = applied
-        plant.advance(applied)
-        failure = plant.failure()
-        if failure is not None:
-            break
-        if progress is not None and k % 1000 == 999:
-            progress(1000)
-            if interrupted is not None and interrupted():
-                completed = False
+    try:
+        for k in range(n_steps):
+            plant.measure()
+            q_true[k] = plant.q_true
+            qd_true[k] = plant.qd_true
+            q_meas[k] = plant.q_meas
+            qd_meas[k] = plant.qd_meas
+            t0 = clock()
+            command = controller.step(k, plant.q_meas, plant.qd_meas, applied)
+            step_time[k] = clock() - t0
+            status[k] = controller.status
+            iterations[k] = controller.iterations
+            slack[k] = controller.slack_used
+            np.clip(command, -hardware, hardware, out=applied)  # the actuator's hardware limit
+            torque_rec[k] = applied
+            plant.advance(applied)
+            failure = plant.failure()
+            if failure is not None:
                 break
+            if progress is not None and k % 1000 == 999:
+                progress(1000)
+    except KeyboardInterrupt:
+        # Ctrl-C: keep what was recorded; the summary says completed: false and the caller stops
+        completed = False
+        k -= 1  # step k was not (fully) recorded
     wall = time.perf_counter() - wall_start
-    used = k + 1
+    used = max(k + 1, 1)
     result = EpisodeResult(
         spec=spec, t=np.arange(used) * ts, signals={name: a[:used] for name, a in rec.items()},
         step_time_ns=step_time[:used], status=status[:used], iterations=iterations[:used],

@@ -1,0 +1,105 @@
+"""Failed runs are recorded, interrupted runs are marked, reruns are identical, long runs don't leak."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+import tracemalloc
+
+import numpy as np
+import pandas as pd
+from conftest import make_cfg
+from test_cli import run_cli
+
+from impc_bench.config import resolve_runs
+from impc_bench.runner import run_episode
+
+TIMING_KEYS = {"step_time_us", "deadline_misses", "wall_time_s", "real_time_factor", "provenance"}
+
+
+def test_divergence_is_recorded_with_files(tmp_path):
+    proc = run_cli(tmp_path, "controller=tdc", "tdc.kp=-400", "duration=5")  # positive position feedback
+    assert proc.returncode == 0, proc.stderr
+    run = tmp_path / "run"
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["diverged"] and 0 < summary["diverged_at_s"] < 5 and summary["divergence_reason"]
+    frame = pd.read_csv(run / "timeseries.csv")
+    assert len(frame) == round(summary["diverged_at_s"] / 0.001) + 1
+    assert (run / "tracking.png").is_file()
+    assert "diverged" in proc.stdout
+
+
+def test_same_command_gives_identical_numbers(tmp_path):
+    outputs = []
+    for name in ("a", "b"):
+        (tmp_path / name).mkdir()
+        proc = run_cli(tmp_path / name, "duration=1", "output.plots=false")
+        assert proc.returncode == 0, proc.stderr
+        outputs.append(tmp_path / name / "run")
+    for controller in ("impc", "tdc", "tsmc"):
+        s1, s2 = (json.loads((o / controller / "summary.json").read_text()) for o in outputs)
+        assert {k: v for k, v in s1.items() if k not in TIMING_KEYS} == \
+            {k: v for k, v in s2.items() if k not in TIMING_KEYS}
+        f1, f2 = (pd.read_csv(o / controller / "timeseries.csv").drop(columns="controller_time_us") for o in outputs)
+        pd.testing.assert_frame_equal(f1, f2, check_exact=True)
+
+
+def test_skip_existing_reuses_complete_runs(tmp_path):
+    args = ("controller=tdc", "duration=0.3", "output.skip_existing=true")
+    assert run_cli(tmp_path, *args).returncode == 0
+    summary = tmp_path / "run" / "summary.json"
+    first = summary.stat().st_mtime_ns
+    proc = run_cli(tmp_path, *args)
+    assert proc.returncode == 0 and summary.stat().st_mtime_ns == first
+    proc = run_cli(tmp_path, "controller=tdc", "duration=0.3", "output.skip_existing=true", "tdc.kp=70")
+    assert proc.returncode == 0 and summary.stat().st_mtime_ns != first  # another config: rerun
+
+
+def test_interrupted_run_is_marked_incomplete(tmp_path):
+    cmd = [sys.executable, "-m", "impc_bench", "controller=tdc", "duration=120", "output.plots=false",
+           f"hydra.run.dir={tmp_path / 'run'}"]
+    proc = subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    log = tmp_path / "run" / "app.log"
+    deadline = time.time() + 60
+    while time.time() < deadline and not (log.is_file() and "running tdc" in log.read_text()):
+        time.sleep(0.1)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["completed"] is False and not summary["diverged"]
+    frame = pd.read_csv(tmp_path / "run" / "timeseries.csv")
+    assert 100 < len(frame) < 120_000
+    assert len(frame) == round(summary["simulated_s"] / 0.001)
+    assert not list((tmp_path / "run").glob(".*.csv"))  # no temp file left behind
+
+
+def test_failing_job_does_not_stop_the_sweep(tmp_path):
+    proc = run_cli(tmp_path, "-m", "controller=tdc", "ts=0.0013,0.001", "duration=0.2")
+    assert proc.returncode == 1  # the sweep reports its failure...
+    summaries = {p.parent.name: json.loads(p.read_text()) for p in (tmp_path / "sweep").glob("*/summary.json")}
+    assert len(summaries) == 2  # ...after running every job
+    bad = [s for s in summaries.values() if "error" in s]
+    good = [s for s in summaries.values() if "error" not in s]
+    assert len(bad) == 1 and "ts=0.0013" in bad[0]["error"] and good[0]["completed"]
+    assert "1 failed" in proc.stdout and "ts=0.0013" in proc.stdout
+
+
+def test_soak_twenty_episodes_no_growth():
+    cfg = make_cfg("controller=impc", "duration=0.5", "scenario='3'")
+    spec = resolve_runs(cfg)[0]
+    run_episode(cfg, spec)  # warm-up: imports, caches
+    tracemalloc.start()
+    medians, memory = [], []
+    for _ in range(20):
+        result = run_episode(cfg, spec)
+        medians.append(np.median(result.step_time_ns))
+        del result
+        memory.append(tracemalloc.get_traced_memory()[0])
+    tracemalloc.stop()
+    assert memory[-1] - memory[4] < 1_000_000, memory  # bytes still allocated: no growth
+    assert np.median(medians[-5:]) < 1.5 * np.median(medians[:5]), medians
