@@ -83,7 +83,9 @@ class SensorConfig:
 
 @dataclass
 class PlantConfig:
-    physics_timestep: float = 0.0002  # s, MuJoCo step; the control period is an integer multiple
+    # s, MuJoCo step; the control period is an integer multiple. Euler at 0.2 ms stays within the
+    # spread of converged answers and is the cheapest setting that does (scripts/check_integrator.py).
+    physics_timestep: float = 0.0002
     integrator: str = "Euler"  # MuJoCo integrator name: Euler, RK4, implicit, implicitfast
     # Divergence: the episode stops when a joint goes this far (rad) or this fast (rad/s).
     divergence_position: float = 3.5

@@ -65,6 +65,8 @@ class ArmPlant:
         self.n_joints = self.model.nu
         # 2000 counts per motor revolution behind a 1:gear_ratio gear
         self.resolution = 2.0 * math.pi / (cfg.sensor.encoder_counts_per_rev * cfg.sensor.gear_ratio)
+        self._inv_resolution = 1.0 / self.resolution
+        self._inv_ts = 1.0 / ts
         self.torque_limit = self.model.actuator_ctrlrange[:, 1].copy()
         self.divergence_position = cfg.plant.divergence_position
         self.divergence_velocity = cfg.plant.divergence_velocity
@@ -91,10 +93,13 @@ class ArmPlant:
 
     def measure(self) -> None:
         """Refresh ``q_meas`` (quantised) and ``qd_meas`` (backward difference over ts)."""
-        self._q_meas_prev[:] = self.q_meas
-        quantise(self.data.qpos, self.resolution, self.q_meas)
-        np.subtract(self.q_meas, self._q_meas_prev, out=self.qd_meas)
-        self.qd_meas /= self.ts
+        q_meas = self.q_meas
+        self._q_meas_prev[:] = q_meas
+        np.multiply(self.data.qpos, self._inv_resolution, out=q_meas)  # quantise(): in counts, rounded
+        np.rint(q_meas, out=q_meas)
+        q_meas *= self.resolution
+        np.subtract(q_meas, self._q_meas_prev, out=self.qd_meas)
+        self.qd_meas *= self._inv_ts
 
     def advance(self, torque: np.ndarray) -> None:
         """Hold ``torque`` (already within the hardware limit) for one control period."""
@@ -102,17 +107,18 @@ class ArmPlant:
         mujoco.mj_step(self.model, self.data, nstep=self.substeps)
 
     def failure(self) -> str | None:
-        """Why the simulation can no longer be trusted, or None (cheap enough for every step)."""
-        q, qd = self.data.qpos, self.data.qvel
-        # NaN fails both comparisons, so one test covers non-finite and runaway states
-        if not (np.abs(q).max() <= self.divergence_position and np.abs(qd).max() <= self.divergence_velocity):
-            if not (np.isfinite(q).all() and np.isfinite(qd).all()):
-                return "non-finite state"
-            if np.abs(q).max() > self.divergence_position:
-                return f"joint position beyond {self.divergence_position} rad"
-            return f"joint velocity beyond {self.divergence_velocity} rad/s"
+        """Why the simulation can no longer be trusted, or None. Cheap enough for every step:
+        plain-float tests on the 3 + 3 state entries (a NaN fails ``isfinite`` of their sum)."""
+        q, qd = self.data.qpos.tolist(), self.data.qvel.tolist()
+        p_lim, v_lim = self.divergence_position, self.divergence_velocity
+        if not math.isfinite(sum(q) + sum(qd)):
+            return "non-finite state"
+        if max(q) > p_lim or min(q) < -p_lim:
+            return f"joint position beyond {p_lim} rad"
+        if max(qd) > v_lim or min(qd) < -v_lim:
+            return f"joint velocity beyond {v_lim} rad/s"
         warnings = self.data.warning.number
-        if warnings.any():
+        if warnings.any():  # e.g. mjWARN_BADQACC: MuJoCo found an unstable state and reset it
             return f"MuJoCo warning {mujoco.mjtWarning(int(np.argmax(warnings > 0))).name}"
         return None
 

@@ -101,6 +101,11 @@ def write_report(results: Path, runs: dict[str, Run], all_runs: pd.DataFrame, wa
         f"1.1 rad by {v3 * 1e3:.2f} mrad (S3), {v5 * 1e3:.2f} mrad (S5); past 0.8 rad/s by {v4:.4f} rad/s (S4) | "
         f"{_verdict(slight)} |")
     stable = not any(s[k]["diverged"] for k in ("s2", "s3", "s4", "s5"))
+    s2_rms = np.array(s["s2"]["rms_error_deg"]) * 100
+    larger = bool(np.all(s2_rms >= rms["impc"] * 0.999))
+    add(f"| Scenario 2: errors larger than in Scenario 1, still stable (Fig. 6) | RMS S2 {_fmt(s2_rms)} vs S1 "
+        f"{_fmt(rms['impc'])} (1e-2 deg); diverged: {s['s2']['diverged']} | "
+        f"{_verdict(larger and not s['s2']['diverged'])} (see below: joint 2 cannot follow) |")
     diverged = [k for k in ("s2", "s3", "s4", "s5") if s[k]["diverged"]] or "none"
     add(f"| Scenarios 2-5 stay stable | diverged: {diverged} | {_verdict(stable)} |")
     for sc, joints in (("1", (1, 2, 3)), ("3", (1, 2))):
@@ -168,6 +173,12 @@ the admissible set (the paper: "gradually converges").
 keeps rising at phi|s| and the switching term chatters between the hardware limits. The adaptive law of
 ref. [40] is inferred (see `impc_bench/controllers/tsmc.py`); with the fine encoder and no friction TSMC
 is the most accurate controller (table above), so the law works where its assumptions hold.
+
+**Scenario 2's bound really binds, and joint 2 cannot follow.** Returning joint 2 towards upright
+needs gravity plus 1.5 N m of Coulomb friction, more than 2 N m at the larger angles: IMPC holds
+-2 N m for part of every period (Fig. 6), joint 2 lags the reference by tens of degrees, and because
+the position feedback is slow the lag accumulates over the first periods before it settles. The torque
+bound itself is never exceeded. The paper's arm evidently had more margin at 2 N m.
 
 **TDC saturates.** TDC's joint-1 torque spikes reach the 5 N m hardware limit: one encoder count of
 acceleration noise is 31 rad/s^2 x 0.071 kg m^2 = 2.2 N m. The paper's TDC is also visibly noisy (Fig. 4).

@@ -58,6 +58,7 @@ def run_episode(cfg: Any, spec: RunSpec, progress: Callable[[int], None] | None 
     slack = np.zeros(n_steps, dtype=bool)
     q_true, qd_true, q_meas, qd_meas, torque_rec = (rec[k] for k in VECTOR_SIGNALS[2:])
     hardware = plant.torque_limit
+    hardware_low = -hardware
     applied = np.zeros(n)
     failure: str | None = None
     completed = True
@@ -77,7 +78,8 @@ def run_episode(cfg: Any, spec: RunSpec, progress: Callable[[int], None] | None 
             status[k] = controller.status
             iterations[k] = controller.iterations
             slack[k] = controller.slack_used
-            np.clip(command, -hardware, hardware, out=applied)  # the actuator's hardware limit
+            np.minimum(command, hardware, out=applied)  # the actuator's hardware limit
+            np.maximum(applied, hardware_low, out=applied)
             torque_rec[k] = applied
             plant.advance(applied)
             failure = plant.failure()

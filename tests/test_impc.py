@@ -193,7 +193,7 @@ def test_scenario2_respects_torque_bound():
     assert np.abs(result.signals["torque"]).max() <= 2.0 + 1e-9
 
 
-@pytest.mark.parametrize("scenario,signal,limit", [("3", "q_meas", 1.1), ("4", "qd_meas", 0.8)])
+@pytest.mark.parametrize("scenario,signal,limit", [("3", "q_meas", 1.1), ("4", "qd_meas", 0.8), ("5", "q_meas", 1.1)])
 def test_state_constraints_hold_joint3_near_bound(scenario, signal, limit):
     cfg = make_cfg(f"scenario='{scenario}'", "duration=6.5")
     result = run_episode(cfg, resolve_runs(cfg)[0])

@@ -51,7 +51,7 @@ def test_zero_order_hold_timing(cfg):
     plant.advance(torque)
     assert plant.data.time == pytest.approx(0.001)
     np.testing.assert_array_equal(plant.data.ctrl, torque)  # held over the whole period
-    # the same period integrated by hand with five physics steps gives the same state
+    # the same period integrated by hand with five 0.2 ms physics steps gives the same state
     model, data = plant.model, mujoco.MjData(plant.model)
     data.ctrl[:] = torque
     for _ in range(5):

@@ -103,5 +103,6 @@ class IMPC(Controller):
             self.slack_used = False
             self.torque[:] = u_prev
         # removes solver-tolerance overshoot only; the QP already enforces (17c)
-        np.clip(self.torque, -self.torque_limit, self.torque_limit, out=self.torque)
+        np.minimum(self.torque, self.torque_limit, out=self.torque)
+        np.maximum(self.torque, -self.torque_limit, out=self.torque)
         return self.torque

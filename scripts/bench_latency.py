@@ -1,0 +1,194 @@
+#!/usr/bin/env python
+"""Per-step IMPC latency for every QP backend, horizon and scenario, plus episode throughput.
+
+    python scripts/bench_latency.py                 # full benchmark (~2 min), run it alone
+    python scripts/bench_latency.py --quick         # tiny setting, for the test suite
+
+For each scenario (1: reachable, 3: constraints active) and horizon, one closed-loop DAQP episode
+records the measured states; then every backend's controller replays exactly those steps
+(``controller.step`` with the recorded q, qdot and previous torque: everything the controller
+does per step), timed with perf_counter_ns. The floor is the unconstrained closed-form first move
+of the same cost (one mat-vec for g, one for -H^-1 g). Writes results/bench_latency.csv and .png,
+results/bench_throughput.csv (real-time factor of full episodes) and results/bench_machine.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+ROOT = Path(__file__).resolve().parent.parent
+SLOW_US = 2000.0
+sys.path.insert(0, str(ROOT / "tests"))
+
+
+def machine() -> dict:
+    cpu = "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    from impc_bench.outputs import provenance
+
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), **provenance()}
+
+
+def percentiles(ns: np.ndarray, period: float) -> dict:
+    us = ns / 1e3
+    return {"p50_us": np.percentile(us, 50), "p90_us": np.percentile(us, 90), "p99_us": np.percentile(us, 99),
+            "max_us": us.max(), "deadline_misses": int((us > period * 1e6).sum()), "steps": len(us)}
+
+
+def bench_latency(scenarios, horizons, duration, generic_stride) -> pd.DataFrame:
+    from conftest import make_cfg
+
+    from impc_bench.config import resolve_runs
+    from impc_bench.controllers import build_controller
+    from impc_bench.qp import available_solvers
+    from impc_bench.reference import CosineReference, ReferenceTable
+    from impc_bench.runner import run_episode
+
+    natives = [s for s in ("daqp", "proxsuite") if s in available_solvers()]
+    generic = [s for s in available_solvers() if s.startswith("qpsolvers_")]
+    rows = []
+    too_slow: set[str] = set()  # backends whose p50 passed SLOW_US: larger N are skipped, not waited for
+    clock = time.perf_counter_ns
+    for scenario in scenarios:
+        too_slow.clear()
+        for horizon in horizons:
+            cfg = make_cfg(f"scenario='{scenario}'", "controller=impc", f"horizon={horizon}", f"duration={duration}")
+            spec = resolve_runs(cfg)[0]
+            recorded = run_episode(cfg, spec).signals
+            q, qd, u = recorded["q_meas"], recorded["qd_meas"], recorded["torque"]
+            steps = len(q)
+            table = ReferenceTable.build(CosineReference.from_config(cfg.reference), spec.ts, steps, horizon + 2)
+            for solver in natives + generic + ["unconstrained"]:
+                if solver in too_slow:
+                    continue
+                name = "daqp" if solver == "unconstrained" else solver
+                cfg.impc.solver = name
+                ctrl = build_controller(cfg, spec)
+                ctrl.reset(table, q[0].copy())
+                # every step for DAQP and the floor; a sample of the steps for the slow backends
+                stride = 1 if solver in ("daqp", "unconstrained") else generic_stride
+                times = np.zeros(len(range(1, steps, stride)), dtype=np.int64)
+                failures = 0
+                if solver == "unconstrained":
+                    qp = ctrl.qp
+                    first = -np.linalg.solve(qp.hessian, np.eye(qp.n_variables))[:3]  # rows of -H^-1
+                    g = np.zeros(qp.n_variables)
+                    p = np.zeros(15)
+                    du = np.zeros(3)
+                    for i, k in enumerate(range(1, steps, stride)):
+                        t0 = clock()
+                        p[:3], p[3:6], p[6:9], p[9:12], p[12:] = q[k], qd[k], q[k - 1], qd[k - 1], u[k - 1]
+                        np.dot(qp.linear_map, p, out=g)
+                        g += ctrl.g_ref[k]
+                        np.dot(first, g, out=du)
+                        times[i] = clock() - t0
+                else:
+                    ctrl.step(0, q[0], qd[0], np.zeros(3))
+                    for i, k in enumerate(range(1, steps, stride)):
+                        if stride > 1:  # the controller's memory of x(k-1) must match the replayed step
+                            ctrl._p[:6] = np.concatenate([q[k - 1], qd[k - 1]])
+                        t0 = clock()
+                        ctrl.step(k, q[k], qd[k], u[k - 1])
+                        times[i] = clock() - t0
+                        failures += ctrl.status != 0
+                label = {"daqp": "daqp (native)", "proxsuite": "proxsuite (native)"}.get(solver, solver)
+                rows.append({"scenario": scenario, "horizon": horizon, "backend": label, "qp_failures": failures,
+                             **percentiles(times, spec.ts)})
+                print(f"  scenario {scenario} N={horizon:<3d} {label:<24s} p50 {rows[-1]['p50_us']:8.1f} us  "
+                      f"p99 {rows[-1]['p99_us']:8.1f} us  fails {failures}", flush=True)
+                if rows[-1]["p50_us"] > SLOW_US:
+                    too_slow.add(solver)
+                    print(f"    {label}: p50 over {SLOW_US / 1000:.0f} ms, larger horizons skipped", flush=True)
+    return pd.DataFrame(rows)
+
+
+def bench_throughput(duration: float) -> pd.DataFrame:
+    from conftest import make_cfg
+
+    from impc_bench.config import resolve_runs
+    from impc_bench.runner import run_episode
+
+    rows = []
+    for controller in ("impc", "tdc", "tsmc"):
+        cfg = make_cfg(f"controller={controller}", f"duration={duration}")
+        summary = run_episode(cfg, resolve_runs(cfg)[0]).summary
+        rows.append({"controller": controller, "scenario": "1", "duration_s": duration,
+                     "wall_time_s": summary["wall_time_s"], "real_time_factor": summary["real_time_factor"],
+                     "step_p50_us": summary["step_time_us"]["p50"], "step_p99_us": summary["step_time_us"]["p99"]})
+        print(f"  {controller}: {duration:.0f} s simulated in {summary['wall_time_s']:.2f} s "
+              f"(real-time factor {summary['real_time_factor']:.1f})", flush=True)
+    return pd.DataFrame(rows)
+
+
+def plot(frame: pd.DataFrame, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from impc_bench.plots import save
+
+    scenarios = sorted(frame["scenario"].unique())
+    fig, axes = plt.subplots(1, len(scenarios), figsize=(6 * len(scenarios), 4.5), sharey=True, squeeze=False)
+    for ax, scenario in zip(axes[0], scenarios):
+        part = frame[frame["scenario"] == scenario]
+        for i, (backend, rows) in enumerate(part.groupby("backend", sort=False)):
+            color = f"C{i}"
+            ax.plot(rows["horizon"], rows["p99_us"], "o-", color=color, label=f"{backend} p99")
+            ax.plot(rows["horizon"], rows["p50_us"], "x--", color=color, lw=0.8)
+        ax.axhline(1000, color="k", lw=1)
+        ax.axhline(200, color="k", ls=":", lw=1)
+        ax.text(part["horizon"].min(), 1050, "1 ms period", fontsize=8)
+        ax.text(part["horizon"].min(), 210, "0.2 ms", fontsize=8)
+        ax.set_yscale("log")
+        ax.set_xlabel("horizon N")
+        ax.set_title(f"Scenario {scenario}" + (" (constraints active)" if scenario == "3" else " (reachable)"))
+        ax.grid(alpha=0.3, which="both")
+    axes[0][0].set_ylabel("IMPC step time [us] (solid p99, dashed p50)")
+    axes[0][-1].legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    save(fig, path)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true", help="tiny setting (seconds), for tests")
+    parser.add_argument("--out", type=Path, default=ROOT / "results")
+    args = parser.parse_args()
+    from impc_bench.outputs import write_csv, write_json
+
+    if args.quick:
+        scenarios, horizons, duration, stride, episode = ["3"], [5, 8], 0.3, 10, 0.3
+    else:
+        scenarios, horizons, duration, stride, episode = ["1", "3"], [8, 12, 15, 30, 60], 6.0, 20, 30.0
+    start = time.time()
+    print("latency (replayed closed-loop steps):")
+    latency = bench_latency(scenarios, horizons, duration, stride)
+    print("episode throughput (Scenario 1, physics included):")
+    throughput = bench_throughput(episode)
+    args.out.mkdir(parents=True, exist_ok=True)
+    write_csv(args.out / "bench_latency.csv", latency, float_format="%.2f")
+    write_csv(args.out / "bench_throughput.csv", throughput, float_format="%.3f")
+    plot(latency, args.out / "bench_latency.png")
+    write_json(args.out / "bench_machine.json", {**machine(), "benchmark_wall_s": round(time.time() - start, 1),
+                                                  "quick": args.quick})
+    print(f"done in {time.time() - start:.0f} s -> {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

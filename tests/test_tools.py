@@ -1,0 +1,68 @@
+"""The scripts and launchers a user runs besides the CLI: benchmark, reproduce, aggregation, submitit."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from test_cli import run_cli
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_latency_benchmark_quick_writes_well_formed_csv(tmp_path):
+    proc = subprocess.run([sys.executable, "scripts/bench_latency.py", "--quick", "--out", str(tmp_path)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    latency = pd.read_csv(tmp_path / "bench_latency.csv")
+    assert {"scenario", "horizon", "backend", "p50_us", "p90_us", "p99_us", "max_us", "deadline_misses"} <= set(
+        latency.columns)
+    assert {"daqp (native)", "proxsuite (native)", "unconstrained"} <= set(latency["backend"])
+    assert (latency["p50_us"] <= latency["p99_us"]).all() and (latency["p99_us"] <= latency["max_us"]).all()
+    throughput = pd.read_csv(tmp_path / "bench_throughput.csv")
+    assert set(throughput["controller"]) == {"impc", "tdc", "tsmc"} and (throughput["real_time_factor"] > 0).all()
+    assert (tmp_path / "bench_latency.png").stat().st_size > 10_000
+    assert json.loads((tmp_path / "bench_machine.json").read_text())["cores"] >= 1
+
+
+def test_reproduce_pipeline_on_short_episodes(tmp_path):
+    proc = subprocess.run([sys.executable, "scripts/reproduce.py", "--duration", "0.4", "--runs-dir",
+                           str(tmp_path / "runs"), "--results", str(tmp_path / "results")], cwd=ROOT,
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    results = tmp_path / "results"
+    table = pd.read_csv(results / "table2.csv")
+    assert list(table["quantity"])[-1] == "cost_J" and table.loc[3, "IMPC_paper"] == pytest.approx(3.3716)
+    for n in range(3, 13):
+        png = sorted(results.glob(f"fig{n:02d}_*.png"))
+        assert len(png) == 1, n
+        data = pd.read_csv(png[0].with_suffix(".csv"))
+        assert "t" in data.columns and data.shape[1] >= 2 and len(data) > 10
+    report = (results / "REPORT.md").read_text()
+    assert "Smoke-test run" in report and "| J, eq. (39) |" in report
+    assert "[17/17]" in proc.stdout and "done in" in proc.stdout  # progress and total wall time
+    runs = pd.read_csv(results / "runs.csv")
+    assert len(runs) == 17 + 12 + 1 and runs["error"].isna().all()
+
+
+def test_aggregate_cli(tmp_path):
+    assert run_cli(tmp_path, "-m", "controller=tdc,tsmc", "duration=0.2").returncode == 0
+    proc = subprocess.run([sys.executable, "-m", "impc_bench.aggregate", str(tmp_path / "sweep"), "-o",
+                           str(tmp_path / "all.csv")], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    frame = pd.read_csv(tmp_path / "all.csv")
+    assert sorted(frame["controller"]) == ["tdc", "tsmc"] and "rms_error_deg_3" in frame
+
+
+def test_submitit_local_launcher_two_job_sweep(tmp_path):
+    pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
+    proc = run_cli(tmp_path, "-m", "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=5",
+                   "controller=tdc", "ts=0.001,0.002", "duration=0.2")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    summaries = [json.loads(p.read_text()) for p in (tmp_path / "sweep").glob("*/summary.json")]
+    assert sorted(s["ts"] for s in summaries) == [0.001, 0.002]
+    assert all(s["completed"] for s in summaries)
