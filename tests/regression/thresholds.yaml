@@ -2,39 +2,39 @@ margin: 0.2
 runs:
 - scenario: '1'
   controller: impc
-  cost_J: 0.9493
+  cost_J: 0.9446
   rms_error_deg:
-  - 0.0621
-  - 0.07227
-  - 0.01376
+  - 0.0598
+  - 0.07223
+  - 0.01377
 - scenario: '1'
   controller: tdc
-  cost_J: 41.11
+  cost_J: 40.73
   rms_error_deg:
-  - 0.06012
-  - 0.06867
-  - 0.06881
+  - 0.0595
+  - 0.06873
+  - 0.06887
 - scenario: '1'
   controller: tsmc
-  cost_J: 987.3
+  cost_J: 988.4
   rms_error_deg:
-  - 0.01983
-  - 0.04559
-  - 0.1264
+  - 0.01902
+  - 0.04254
+  - 0.1276
 - scenario: '2'
   controller: impc
-  cost_J: 66.88
+  cost_J: 66.82
   rms_error_deg:
-  - 1.256
-  - 21.71
+  - 1.243
+  - 21.7
   - 0.01346
 - scenario: '5'
   controller: impc
-  cost_J: 115.2
+  cost_J: 115.3
   rms_error_deg:
-  - 1.25
-  - 20.95
-  - 19.3
+  - 1.248
+  - 20.96
+  - 19.29
 relations:
 - type: cost_ratio
   scenario: '1'
