@@ -34,6 +34,7 @@ class TSMC(TimeDelayBase):
         self._s = np.zeros(n_joints)
         self._abs_s = np.zeros(n_joints)
         self._rate = np.zeros(n_joints)
+        self._inside = np.zeros(n_joints, dtype=bool)
 
     def reset(self, reference: ReferenceTable, q0: np.ndarray) -> None:
         super().reset(reference, q0)
@@ -47,9 +48,9 @@ class TSMC(TimeDelayBase):
         self._s += self._ed
         self._s += self.kp * self._integral
         np.abs(self._s, out=self._abs_s)
-        outside = self._abs_s > self.epsilon
-        np.multiply(self._abs_s, self.phi, out=self._rate)
-        self._rate[~outside] = -self.alpha
+        np.less_equal(self._abs_s, self.epsilon, out=self._inside)
+        np.multiply(self._abs_s, self.phi, out=self._rate)  # rises as phi |s| outside the band...
+        np.copyto(self._rate, -self.alpha, where=self._inside)  # ...and decays at alpha inside it
         self.gain += self.ts * self._rate
         np.maximum(self.gain, 0.0, out=self.gain)
         # K o sat(s / eps), reusing _s as the buffer
