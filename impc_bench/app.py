@@ -70,8 +70,7 @@ def run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> lis
         log.info("running %s (scenario %s, ts=%g s, N=%d)", spec.label, spec.scenario, spec.ts, spec.horizon)
         try:
             result = run_episode(cfg, spec, progress=bar.update if bar is not None else None)
-            summary = outputs.write_run(result, run_dir, cfg, plots=cfg.output.plots)
-            frames[spec.label] = outputs.timeseries_frame(result)
+            summary, frames[spec.label] = outputs.write_run(result, run_dir, cfg, plots=cfg.output.plots)
         except ConfigError:
             raise
         except Exception as exc:  # a broken run is recorded, never lost, and never stops the others

@@ -95,8 +95,10 @@ def config_hash(cfg: Any, label: str) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
-def write_run(result: EpisodeResult, run_dir: Path, cfg: Any, plots: bool = True) -> dict[str, Any]:
-    """Write timeseries.csv, the run's PNG and (last) summary.json into ``run_dir``."""
+def write_run(result: EpisodeResult, run_dir: Path, cfg: Any,
+              plots: bool = True) -> tuple[dict[str, Any], pd.DataFrame]:
+    """Write timeseries.csv, the run's PNG and (last) summary.json into ``run_dir``; returns the
+    summary as written and the timeseries frame."""
     run_dir = Path(run_dir)
     frame = timeseries_frame(result)
     write_csv(run_dir / "timeseries.csv", frame)
@@ -109,7 +111,7 @@ def write_run(result: EpisodeResult, run_dir: Path, cfg: Any, plots: bool = True
     summary["provenance"] = provenance()
     summary["config"] = OmegaConf.to_container(cfg, resolve=True)
     write_json(run_dir / "summary.json", summary)
-    return summary
+    return summary, frame
 
 
 def read_summary(run_dir: Path) -> dict[str, Any] | None:

@@ -8,8 +8,10 @@ For each scenario (1: reachable, 3: constraints active) and horizon, one closed-
 records the measured states; then every backend's controller replays exactly those steps
 (``controller.step`` with the recorded q, qdot and previous torque: everything the controller
 does per step), timed with perf_counter_ns. The floor is the unconstrained closed-form first move
-of the same cost (one mat-vec for g, one for -H^-1 g). Writes results/bench_latency.csv and .png,
-results/bench_throughput.csv (real-time factor of full episodes) and results/bench_machine.json.
+of the same cost (one mat-vec for g, one for -H^-1 g). DAQP and the floor are replayed 5 times and
+the median of each statistic is kept (this 2-core VM's timings vary between runs). Writes
+results/bench_latency.csv and .png, results/bench_throughput.csv (real-time factor of full
+episodes) and results/bench_machine.json.
 """
 
 from __future__ import annotations
@@ -49,11 +51,44 @@ def percentiles(ns: np.ndarray, period: float) -> dict:
             "max_us": us.max(), "deadline_misses": int((us > period * 1e6).sum()), "steps": len(us)}
 
 
-def bench_latency(scenarios, horizons, duration, generic_stride) -> pd.DataFrame:
+def replay(cfg, spec, table, q, qd, u, solver, stride, clock) -> tuple[np.ndarray, int]:
+    """Time ``solver``'s controller on the recorded steps (every ``stride``-th); (times in ns, failures)."""
+    from impc_bench.controllers import build_controller
+
+    ctrl = build_controller(cfg, spec)
+    ctrl.reset(table, q[0].copy())
+    steps = len(q)
+    times = np.zeros(len(range(1, steps, stride)), dtype=np.int64)
+    failures = 0
+    if solver == "unconstrained":
+        qp = ctrl.qp
+        first = -np.linalg.solve(qp.hessian, np.eye(qp.n_variables))[:3]  # rows of -H^-1
+        g = np.zeros(qp.n_variables)
+        p = np.zeros(15)
+        du = np.zeros(3)
+        for i, k in enumerate(range(1, steps, stride)):
+            t0 = clock()
+            p[:3], p[3:6], p[6:9], p[9:12], p[12:] = q[k], qd[k], q[k - 1], qd[k - 1], u[k - 1]
+            np.dot(qp.linear_map, p, out=g)
+            g += ctrl.g_ref[k]
+            np.dot(first, g, out=du)
+            times[i] = clock() - t0
+        return times, 0
+    ctrl.step(0, q[0], qd[0], np.zeros(3))
+    for i, k in enumerate(range(1, steps, stride)):
+        if stride > 1:  # the controller's memory of x(k-1) must match the replayed step
+            ctrl._p[:6] = np.concatenate([q[k - 1], qd[k - 1]])
+        t0 = clock()
+        ctrl.step(k, q[k], qd[k], u[k - 1])
+        times[i] = clock() - t0
+        failures += ctrl.status != 0
+    return times, failures
+
+
+def bench_latency(scenarios, horizons, duration, generic_stride, repeats=1) -> pd.DataFrame:
     from conftest import make_cfg
 
     from impc_bench.config import resolve_runs
-    from impc_bench.controllers import build_controller
     from impc_bench.qp import available_solvers
     from impc_bench.reference import CosineReference, ReferenceTable
     from impc_bench.runner import run_episode
@@ -77,37 +112,18 @@ def bench_latency(scenarios, horizons, duration, generic_stride) -> pd.DataFrame
                     continue
                 name = "daqp" if solver == "unconstrained" else solver
                 cfg.impc.solver = name
-                ctrl = build_controller(cfg, spec)
-                ctrl.reset(table, q[0].copy())
                 # every step for DAQP and the floor; a sample of the steps for the slow backends
                 stride = 1 if solver in ("daqp", "unconstrained") else generic_stride
-                times = np.zeros(len(range(1, steps, stride)), dtype=np.int64)
-                failures = 0
-                if solver == "unconstrained":
-                    qp = ctrl.qp
-                    first = -np.linalg.solve(qp.hessian, np.eye(qp.n_variables))[:3]  # rows of -H^-1
-                    g = np.zeros(qp.n_variables)
-                    p = np.zeros(15)
-                    du = np.zeros(3)
-                    for i, k in enumerate(range(1, steps, stride)):
-                        t0 = clock()
-                        p[:3], p[3:6], p[6:9], p[9:12], p[12:] = q[k], qd[k], q[k - 1], qd[k - 1], u[k - 1]
-                        np.dot(qp.linear_map, p, out=g)
-                        g += ctrl.g_ref[k]
-                        np.dot(first, g, out=du)
-                        times[i] = clock() - t0
-                else:
-                    ctrl.step(0, q[0], qd[0], np.zeros(3))
-                    for i, k in enumerate(range(1, steps, stride)):
-                        if stride > 1:  # the controller's memory of x(k-1) must match the replayed step
-                            ctrl._p[:6] = np.concatenate([q[k - 1], qd[k - 1]])
-                        t0 = clock()
-                        ctrl.step(k, q[k], qd[k], u[k - 1])
-                        times[i] = clock() - t0
-                        failures += ctrl.status != 0
+                # the default backend and the floor are repeated and the median of each statistic kept
+                stats = []
+                for _ in range(repeats if solver in ("daqp", "unconstrained") else 1):
+                    times, failures = replay(cfg, spec, table, q, qd, u, solver, stride, clock)
+                    stats.append(percentiles(times, spec.ts))
+                summary = {key: float(np.median([st[key] for st in stats])) for key in stats[0]}
+                summary["repeats"] = len(stats)
                 label = {"daqp": "daqp (native)", "proxsuite": "proxsuite (native)"}.get(solver, solver)
                 rows.append({"scenario": scenario, "horizon": horizon, "backend": label, "qp_failures": failures,
-                             **percentiles(times, spec.ts)})
+                             **summary})
                 print(f"  scenario {scenario} N={horizon:<3d} {label:<24s} p50 {rows[-1]['p50_us']:8.1f} us  "
                       f"p99 {rows[-1]['p99_us']:8.1f} us  fails {failures}", flush=True)
                 if rows[-1]["p50_us"] > SLOW_US:
@@ -116,7 +132,7 @@ def bench_latency(scenarios, horizons, duration, generic_stride) -> pd.DataFrame
     return pd.DataFrame(rows)
 
 
-def bench_throughput(duration: float) -> pd.DataFrame:
+def bench_throughput(duration: float, repeats: int = 1) -> pd.DataFrame:
     from conftest import make_cfg
 
     from impc_bench.config import resolve_runs
@@ -125,12 +141,16 @@ def bench_throughput(duration: float) -> pd.DataFrame:
     rows = []
     for controller in ("impc", "tdc", "tsmc"):
         cfg = make_cfg(f"controller={controller}", f"duration={duration}")
-        summary = run_episode(cfg, resolve_runs(cfg)[0]).summary
-        rows.append({"controller": controller, "scenario": "1", "duration_s": duration,
-                     "wall_time_s": summary["wall_time_s"], "real_time_factor": summary["real_time_factor"],
-                     "step_p50_us": summary["step_time_us"]["p50"], "step_p99_us": summary["step_time_us"]["p99"]})
-        print(f"  {controller}: {duration:.0f} s simulated in {summary['wall_time_s']:.2f} s "
-              f"(real-time factor {summary['real_time_factor']:.1f})", flush=True)
+        runs = [run_episode(cfg, resolve_runs(cfg)[0]).summary for _ in range(repeats)]
+        wall = float(np.median([r["wall_time_s"] for r in runs]))
+        rows.append({"controller": controller, "scenario": "1", "duration_s": duration, "repeats": repeats,
+                     "wall_time_s": wall, "real_time_factor": duration / wall,
+                     "real_time_factor_min": min(r["real_time_factor"] for r in runs),
+                     "real_time_factor_max": max(r["real_time_factor"] for r in runs),
+                     "step_p50_us": float(np.median([r["step_time_us"]["p50"] for r in runs])),
+                     "step_p99_us": float(np.median([r["step_time_us"]["p99"] for r in runs]))})
+        print(f"  {controller}: {duration:.0f} s simulated in {wall:.2f} s, median of {repeats} "
+              f"(real-time factor {duration / wall:.1f})", flush=True)
     return pd.DataFrame(rows)
 
 
@@ -172,14 +192,14 @@ def main() -> int:
     from impc_bench.outputs import write_csv, write_json
 
     if args.quick:
-        scenarios, horizons, duration, stride, episode = ["3"], [5, 8], 0.3, 10, 0.3
+        scenarios, horizons, duration, stride, episode, repeats = ["3"], [5, 8], 0.3, 10, 0.3, 1
     else:
-        scenarios, horizons, duration, stride, episode = ["1", "3"], [8, 12, 15, 30, 60], 6.0, 20, 30.0
+        scenarios, horizons, duration, stride, episode, repeats = ["1", "3"], [8, 12, 15, 30, 60], 6.0, 20, 30.0, 5
     start = time.time()
     print("latency (replayed closed-loop steps):")
-    latency = bench_latency(scenarios, horizons, duration, stride)
+    latency = bench_latency(scenarios, horizons, duration, stride, repeats)
     print("episode throughput (Scenario 1, physics included):")
-    throughput = bench_throughput(episode)
+    throughput = bench_throughput(episode, min(repeats, 3))
     args.out.mkdir(parents=True, exist_ok=True)
     write_csv(args.out / "bench_latency.csv", latency, float_format="%.2f")
     write_csv(args.out / "bench_throughput.csv", throughput, float_format="%.3f")
