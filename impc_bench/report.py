@@ -154,8 +154,9 @@ joint angle to 31 urad; the backward-difference velocity then jumps in steps of 
 double-difference acceleration in steps of 31 rad/s^2. TDC and TSMC feed that acceleration straight into
 the torque (times gbar^-1, up to 0.07 kg m^2), so their torque increments are large and J, whose R-term
 weighs du, is large. IMPC filters through its optimisation, so its du, and J, are an order of magnitude
-smaller: the paper's main claim holds, for the reason the paper gives. With the fine encoder the Js of all
-controllers collapse (table above): on this plant J measures noise propagation more than tracking.
+smaller: the paper's main claim holds, for the reason the paper gives. With the fine encoder IMPC's and
+TDC's Js collapse to about 0.002 (TSMC's only once friction is off too; table above): on this plant J
+measures noise propagation more than tracking.
 
 **IMPC's position feedback is slow.** With the paper's Q, R and N = 15 at Ts = 1 ms (a 15 ms horizon)
 and no terminal cost, the unconstrained IMPC's nominal closed loop has a position mode with a time
