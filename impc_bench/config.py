@@ -126,6 +126,8 @@ class IMPCConfig:
     slack_linear: float = 1.0e5
     slack_quadratic: float = 10.0
     state_constraints: bool = True
+    # Solve the separable OCP as one QP per joint (same optimum; faster for long horizons)
+    split_joints: bool = False
     tolerance: float = 1.0e-10  # solver feasibility/optimality tolerance where the backend has one
     max_iterations: int = 1000
 

@@ -107,21 +107,23 @@ def bench_latency(scenarios, horizons, duration, generic_stride, repeats=1) -> p
             q, qd, u = recorded["q_meas"], recorded["qd_meas"], recorded["torque"]
             steps = len(q)
             table = ReferenceTable.build(CosineReference.from_config(cfg.reference), spec.ts, steps, horizon + 2)
-            for solver in natives + generic + ["unconstrained"]:
+            for solver in natives + ["daqp_split"] + generic + ["unconstrained"]:
                 if solver in too_slow:
                     continue
-                name = "daqp" if solver == "unconstrained" else solver
+                name = "daqp" if solver in ("unconstrained", "daqp_split") else solver
                 cfg.impc.solver = name
+                cfg.impc.split_joints = solver == "daqp_split"  # three per-joint QPs, same optimum
                 # every step for DAQP and the floor; a sample of the steps for the slow backends
-                stride = 1 if solver in ("daqp", "unconstrained") else generic_stride
+                stride = 1 if solver in ("daqp", "daqp_split", "unconstrained") else generic_stride
                 # the default backend and the floor are repeated and the median of each statistic kept
                 stats = []
-                for _ in range(repeats if solver in ("daqp", "unconstrained") else 1):
+                for _ in range(repeats if solver in ("daqp", "daqp_split", "unconstrained") else 1):
                     times, failures = replay(cfg, spec, table, q, qd, u, solver, stride, clock)
                     stats.append(percentiles(times, spec.ts))
                 summary = {key: float(np.median([st[key] for st in stats])) for key in stats[0]}
                 summary["repeats"] = len(stats)
-                label = {"daqp": "daqp (native)", "proxsuite": "proxsuite (native)"}.get(solver, solver)
+                label = {"daqp": "daqp (native)", "proxsuite": "proxsuite (native)",
+                         "daqp_split": "daqp (native, split_joints)"}.get(solver, solver)
                 rows.append({"scenario": scenario, "horizon": horizon, "backend": label, "qp_failures": failures,
                              **summary})
                 print(f"  scenario {scenario} N={horizon:<3d} {label:<24s} p50 {rows[-1]['p50_us']:8.1f} us  "

@@ -221,3 +221,30 @@ def test_slow_position_mode_shrinks_with_horizon():
         assert slowest < 1.0  # stable
         time_constants.append(-0.001 / np.log(slowest))
     assert time_constants[0] > time_constants[1] > time_constants[2] > 1.0
+
+
+@pytest.mark.parametrize("scenario", ["1", "3"])
+def test_split_joints_gives_the_same_torques(scenario):
+    """OCP (18) is separable per joint: three small QPs reproduce the single QP's torques."""
+    cfg = make_cfg(f"scenario='{scenario}'", "controller=impc", "duration=4", "horizon=10")
+    spec = resolve_runs(cfg)[0]
+    s = run_episode(cfg, spec).signals
+    table = ReferenceTable.build(CosineReference.from_config(cfg.reference), spec.ts, 4000, 12)
+    whole = build_controller(cfg, spec)
+    cfg.impc.split_joints = True
+    split = build_controller(cfg, spec)
+    assert len(split.blocks) == 3 and len(whole.blocks) == 1
+    worst = 0.0
+    slack_steps = 0
+    for ctrl in (whole, split):
+        ctrl.reset(table, np.zeros(3))
+    for k in range(len(s["q_meas"])):
+        u_prev = s["torque"][k - 1] if k else np.zeros(3)
+        a = whole.step(k, s["q_meas"][k], s["qd_meas"][k], u_prev).copy()
+        b = split.step(k, s["q_meas"][k], s["qd_meas"][k], u_prev)
+        worst = max(worst, np.abs(a - b).max())
+        assert whole.slack_used == split.slack_used
+        slack_steps += whole.slack_used
+    assert worst < 1e-6
+    if scenario == "3":
+        assert slack_steps > 0  # the comparison covered steps with active soft constraints

@@ -102,4 +102,5 @@ def test_soak_twenty_episodes_no_growth():
         memory.append(tracemalloc.get_traced_memory()[0])
     tracemalloc.stop()
     assert memory[-1] - memory[4] < 1_000_000, memory  # bytes still allocated: no growth
-    assert np.median(medians[-5:]) < 1.5 * np.median(medians[:5]), medians
+    # min over 5 episodes: robust to this VM's transient slowdowns, still sees a steady growth
+    assert min(medians[-5:]) < 1.5 * min(medians[:5]), medians

@@ -21,7 +21,8 @@ def test_latency_benchmark_quick_writes_well_formed_csv(tmp_path):
     latency = pd.read_csv(tmp_path / "bench_latency.csv")
     assert {"scenario", "horizon", "backend", "p50_us", "p90_us", "p99_us", "max_us", "deadline_misses"} <= set(
         latency.columns)
-    assert {"daqp (native)", "proxsuite (native)", "unconstrained"} <= set(latency["backend"])
+    assert {"daqp (native)", "daqp (native, split_joints)", "proxsuite (native)", "unconstrained"} <= set(
+        latency["backend"])
     assert (latency["p50_us"] <= latency["p99_us"]).all() and (latency["p99_us"] <= latency["max_us"]).all()
     throughput = pd.read_csv(tmp_path / "bench_throughput.csv")
     assert set(throughput["controller"]) == {"impc", "tdc", "tsmc"} and (throughput["real_time_factor"] > 0).all()

@@ -9,18 +9,40 @@ Deviation from the paper, named: the paper treats (17d) as hard. The measured st
 lie outside the admissible set (TDE error, quantisation), which makes the hard QP infeasible,
 so each state row gets a slack with an exact (L1 + small L2) penalty; the slacks stay zero
 whenever the hard problem is feasible and the penalty is large enough. ``slack_used`` records it.
+
+``impc.split_joints``: with the paper's diagonal gbar, Q and R and per-joint limits, OCP (18) is
+separable: it is exactly the sum of one QP per joint. ``split_joints=true`` solves those three
+small QPs instead of the one large QP: the same optimum (a test checks the torques agree), fewer
+active-set operations per solve, so faster for long horizons and slower for short ones (three
+solver calls). Default false: the paper's single QP.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from impc_bench.controllers.base import STATUS_FALLBACK, STATUS_OK, Controller
-from impc_bench.impc_math import build_condensed_qp, reference_increment, stacked_state
-from impc_bench.qp import backend_factory
+from impc_bench.impc_math import CondensedQP, build_condensed_qp, reference_increment, stacked_state
+from impc_bench.qp import QPBackend, backend_factory
 from impc_bench.reference import ReferenceTable
 
 SLACK_USED_TOL = 1e-6
+
+
+@dataclass
+class _Block:
+    """One QP of the step: the joints it covers, its condensed data and its solver."""
+
+    joints: slice  # the joints it covers (contiguous)
+    p_index: np.ndarray | None  # where its parameters sit in the full p; None = all of p
+    qp: CondensedQP
+    lower_map: np.ndarray  # rows of the input constraints (the only finite lower bounds)
+    lower0: np.ndarray
+    p: np.ndarray  # its parameter vector buffer
+    g_ref: np.ndarray | None = None
+    backend: QPBackend | None = None
 
 
 class IMPC(Controller):
@@ -30,58 +52,80 @@ class IMPC(Controller):
         super().__init__(params, ts, horizon, limits, n_joints)
         self.lookahead = horizon + 1
         self.gbar = np.asarray(params.gbar, float)
-        self.qp = build_condensed_qp(
-            self.gbar, ts, horizon, params.q_weights, params.r_weights, limits.position, limits.velocity,
-            limits.torque, state_constraints=bool(params.state_constraints),
-            slack_linear=float(params.slack_linear), slack_quadratic=float(params.slack_quadratic))
         self.backend_cls = backend_factory(params.solver)
-        qp = self.qp
+        self.torque_limit = float(limits.torque)
+        groups = [slice(j, j + 1) for j in range(n_joints)] if params.split_joints else [slice(0, n_joints)]
+        self.blocks = [self._block(joints, params) for joints in groups]
+        self._p = np.zeros(5 * n_joints)  # (q, qdot, q_prev, qdot_prev, u_prev) of all joints
+        self._du = np.zeros(n_joints)
+        # the single-QP case exposes its parts directly (tests, benchmarks)
+        self.qp = self.blocks[0].qp
+        self.z = np.zeros(self.qp.n_variables)  # last solution of the first block
+
+    def _block(self, joints: slice, params) -> _Block:
+        limits, n = self.limits, self.n_joints
+        count = joints.stop - joints.start
+        qp = build_condensed_qp(
+            self.gbar[joints], self.ts, self.horizon, params.q_weights, np.asarray(params.r_weights)[joints],
+            limits.position, limits.velocity, limits.torque, state_constraints=bool(params.state_constraints),
+            slack_linear=float(params.slack_linear), slack_quadratic=float(params.slack_quadratic))
         # Only the input rows (a prefix) have finite lower bounds; the one-sided state rows keep
         # lower = -inf for the whole episode, so per step we compute g, every upper bound and
         # the input rows' lower bounds: three small mat-vecs into the backend's own buffers.
-        self._n_lower = qp.n_input_rows
-        if not (np.isfinite(qp.lower0[:self._n_lower]).all() and np.isneginf(qp.lower0[self._n_lower:]).all()):
+        m_lower = qp.n_input_rows
+        if not (np.isfinite(qp.lower0[:m_lower]).all() and np.isneginf(qp.lower0[m_lower:]).all()):
             raise AssertionError("condensed QP: finite lower bounds must be the input-row prefix")
-        self._lower_map = np.ascontiguousarray(qp.lower_map[:self._n_lower])
-        self._lower0 = qp.lower0[:self._n_lower].copy()
-        self._p = np.zeros(5 * n_joints)  # (q, qdot, q_prev, qdot_prev, u_prev)
-        self._n_du = horizon * n_joints
-        self.torque_limit = float(limits.torque)
-        self.z = np.zeros(qp.n_variables)  # last solution, for tests and diagnostics
+        indices = np.arange(n)[joints]
+        p_index = None if count == n else np.concatenate([k * n + indices for k in range(5)])
+        return _Block(joints, p_index, qp, np.ascontiguousarray(qp.lower_map[:m_lower]),
+                      qp.lower0[:m_lower].copy(), np.zeros(5 * count))
+
+    @property
+    def backend(self) -> QPBackend:
+        return self.blocks[0].backend
+
+    @property
+    def g_ref(self) -> np.ndarray:
+        return self.blocks[0].g_ref
 
     def reset(self, reference: ReferenceTable, q0: np.ndarray) -> None:
         n = self.n_joints
-        x_ref = stacked_state(reference.q, reference.qd)  # row j: X_ref(j), j = 0 .. end
-        du_ref = reference_increment(self.gbar, self.ts, reference.qd)  # row j: du_ref(j)
-        steps = min(len(du_ref), len(x_ref)) - self.horizon + 1
-        self.g_ref = self.qp.reference_linear_terms(x_ref[:steps + self.horizon - 1],
-                                                    du_ref[:steps + self.horizon - 1])
-        self.backend = self.backend_cls(self.qp.hessian, self.qp.constraint, self.qp.z_lower, self.qp.z_upper,
-                                        tolerance=float(self.params.tolerance),
-                                        max_iterations=int(self.params.max_iterations))
-        self.backend.lower[:] = self.qp.lower0  # -inf rows stay so; the prefix is refilled each step
+        for block in self.blocks:
+            j = block.joints
+            x_ref = stacked_state(reference.q[:, j], reference.qd[:, j])  # row i: X_ref(i)
+            du_ref = reference_increment(self.gbar[j], self.ts, reference.qd[:, j])  # row i: du_ref(i)
+            steps = min(len(du_ref), len(x_ref)) - self.horizon + 1
+            block.g_ref = block.qp.reference_linear_terms(x_ref[:steps + self.horizon - 1],
+                                                          du_ref[:steps + self.horizon - 1])
+            qp = block.qp
+            block.backend = self.backend_cls(qp.hessian, qp.constraint, qp.z_lower, qp.z_upper,
+                                             tolerance=float(self.params.tolerance),
+                                             max_iterations=int(self.params.max_iterations))
+            block.backend.lower[:] = qp.lower0  # -inf rows stay so; the prefix is refilled each step
         # at rest before t = 0: x(-1) = (q0, 0)
         self._p[:n] = q0
         self._p[n:2 * n] = 0.0
 
-    def _fill_problem(self, k: int) -> None:
+    def _fill_problem(self, k: int, block: _Block) -> None:
         """Linear term and bounds of step k's QP from the parameter vector p, into the backend."""
-        b, qp, p = self.backend, self.qp, self._p
+        b, qp = block.backend, block.qp
+        p = self._p if block.p_index is None else np.take(self._p, block.p_index, out=block.p)
         np.dot(qp.linear_map, p, out=b.g)
-        b.g += self.g_ref[k]
+        b.g += block.g_ref[k]
         np.dot(qp.upper_map, p, out=b.upper)
         b.upper += qp.upper0
-        lower = b.lower[:self._n_lower]
-        np.dot(self._lower_map, p, out=lower)
-        lower += self._lower0
+        lower = b.lower[:len(block.lower0)]
+        np.dot(block.lower_map, p, out=lower)
+        lower += block.lower0
 
     def problem_at(self, k: int, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(g, lower, upper) of step k for p = (q, qdot, q_prev, qdot_prev, u_prev); copies, for tests."""
+        """(g, lower, upper) of step k's (first) QP for p = (q, qdot, q_prev, qdot_prev, u_prev); copies."""
         saved = self._p.copy()
         self._p[:] = p
-        self._fill_problem(k)
+        self._fill_problem(k, self.blocks[0])
         self._p[:] = saved
-        return self.backend.g.copy(), self.backend.lower.copy(), self.backend.upper.copy()
+        b = self.blocks[0].backend
+        return b.g.copy(), b.lower.copy(), b.upper.copy()
 
     def step(self, k: int, q: np.ndarray, qd: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
         n, p = self.n_joints, self._p
@@ -89,19 +133,23 @@ class IMPC(Controller):
         p[:n] = q
         p[n:2 * n] = qd
         p[4 * n:] = u_prev
-        self._fill_problem(k)
-        z, ok, iterations = self.backend.solve()
-        self.iterations = iterations
-        if ok:
-            self.status = STATUS_OK
-            self.z = z
-            np.add(u_prev, z[:n], out=self.torque)
-            self.slack_used = bool(self.qp.n_slack and z[self._n_du:].max() > SLACK_USED_TOL)
-        else:
-            # safe fallback: hold the previous torque (du = 0), which satisfies (17c)
-            self.status = STATUS_FALLBACK
-            self.slack_used = False
-            self.torque[:] = u_prev
+        self.status, self.iterations, self.slack_used = STATUS_OK, 0, False
+        for block in self.blocks:  # one block (the paper's QP) or one per joint (split_joints)
+            self._fill_problem(k, block)
+            z, ok, iterations = block.backend.solve()
+            self.iterations += iterations
+            m = block.joints.stop - block.joints.start
+            if ok:
+                self._du[block.joints] = z[:m]
+                qp = block.qp
+                self.slack_used |= bool(qp.n_slack and z[qp.horizon * m:].max() > SLACK_USED_TOL)
+                if block is self.blocks[0]:
+                    self.z = z
+            else:
+                # safe fallback: hold the previous torque (du = 0), which satisfies (17c)
+                self.status = STATUS_FALLBACK
+                self._du[block.joints] = 0.0
+        np.add(u_prev, self._du, out=self.torque)
         # removes solver-tolerance overshoot only; the QP already enforces (17c)
         np.minimum(self.torque, self.torque_limit, out=self.torque)
         np.maximum(self.torque, -self.torque_limit, out=self.torque)
