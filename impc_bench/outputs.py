@@ -23,7 +23,6 @@ from impc_bench.runner import VECTOR_SIGNALS, EpisodeResult
 
 TRACKED_PACKAGES = ("impc-bench", "mujoco", "numpy", "scipy", "daqp", "proxsuite", "qpsolvers", "quadprog",
                     "pandas", "matplotlib", "hydra-core", "omegaconf")
-TIMING_KEYS = ("step_time_us", "deadline_misses", "wall_time_s", "real_time_factor")
 
 
 def atomic_write(path: Path, write: Callable[[str], None]) -> None:

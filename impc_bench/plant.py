@@ -40,7 +40,7 @@ def apply_variations(model: mujoco.MjModel, payload_mass: float, mass_scale: flo
 
 def quantise(q: np.ndarray, resolution: float, out: np.ndarray) -> np.ndarray:
     """Encoder reading: the joint angle rounded to whole counts of ``resolution`` rad."""
-    np.divide(q, resolution, out=out)
+    np.multiply(q, 1.0 / resolution, out=out)  # in counts
     np.rint(out, out=out)
     out *= resolution
     return out
@@ -65,7 +65,6 @@ class ArmPlant:
         self.n_joints = self.model.nu
         # 2000 counts per motor revolution behind a 1:gear_ratio gear
         self.resolution = 2.0 * math.pi / (cfg.sensor.encoder_counts_per_rev * cfg.sensor.gear_ratio)
-        self._inv_resolution = 1.0 / self.resolution
         self._inv_ts = 1.0 / ts
         self.torque_limit = self.model.actuator_ctrlrange[:, 1].copy()
         self.divergence_position = cfg.plant.divergence_position
@@ -93,12 +92,9 @@ class ArmPlant:
 
     def measure(self) -> None:
         """Refresh ``q_meas`` (quantised) and ``qd_meas`` (backward difference over ts)."""
-        q_meas = self.q_meas
-        self._q_meas_prev[:] = q_meas
-        np.multiply(self.data.qpos, self._inv_resolution, out=q_meas)  # quantise(): in counts, rounded
-        np.rint(q_meas, out=q_meas)
-        q_meas *= self.resolution
-        np.subtract(q_meas, self._q_meas_prev, out=self.qd_meas)
+        self._q_meas_prev[:] = self.q_meas
+        quantise(self.data.qpos, self.resolution, self.q_meas)
+        np.subtract(self.q_meas, self._q_meas_prev, out=self.qd_meas)
         self.qd_meas *= self._inv_ts
 
     def advance(self, torque: np.ndarray) -> None:

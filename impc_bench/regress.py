@@ -21,7 +21,6 @@ import yaml
 from impc_bench.config import PACKAGE_ROOT
 
 DEFAULT_THRESHOLDS = PACKAGE_ROOT / "tests" / "regression" / "thresholds.yaml"
-KEYS = ("scenario", "variant", "controller")
 
 
 def load_runs(path: Path) -> pd.DataFrame:
