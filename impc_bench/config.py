@@ -83,8 +83,9 @@ class SensorConfig:
 
 @dataclass
 class PlantConfig:
-    # s, MuJoCo step; the control period is an integer multiple. Euler at 0.2 ms stays within the
-    # spread of converged answers and is the cheapest setting that does (scripts/check_integrator.py).
+    # s, MuJoCo step; the control period is an integer multiple. Euler at 0.2 ms deviates from a
+    # 0.02 ms solution no more than converged settings do, and is the cheapest such setting
+    # (scripts/check_integrator.py, results/integrator_check.csv).
     physics_timestep: float = 0.0002
     integrator: str = "Euler"  # MuJoCo integrator name: Euler, RK4, implicit, implicitfast
     # Divergence: the episode stops when a joint goes this far (rad) or this fast (rad/s).

@@ -5,7 +5,7 @@ integrators and physics steps, against a 0.02 ms Euler run as the reference solu
     python scripts/check_integrator.py     # writes results/integrator_check.csv
 
 Accuracy first, then speed: the default (Euler, 0.2 ms) was chosen from this table: the cheapest
-setting whose deviation stays within the spread of the converged settings (RK4 0.01 ms, Euler 0.1 ms).
+setting that deviates from the reference no more than the converged settings (RK4 0.01 ms, Euler 0.1 ms) do.
 """
 
 from __future__ import annotations
