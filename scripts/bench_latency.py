@@ -156,6 +156,34 @@ def bench_throughput(duration: float, repeats: int = 1) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def bare_loop_rtf(duration: float, repeats: int) -> float:
+    """Real-time factor of the bare TDC loop (measure, control, physics; no recording, no checks,
+    no timing): the floor under the harness's own throughput on this machine."""
+    from conftest import make_cfg
+
+    from impc_bench.config import resolve_runs
+    from impc_bench.controllers import build_controller
+    from impc_bench.plant import ArmPlant
+    from impc_bench.reference import CosineReference, ReferenceTable
+
+    cfg = make_cfg("controller=tdc", f"duration={duration}")
+    spec = resolve_runs(cfg)[0]
+    steps = int(round(duration / spec.ts))
+    walls = []
+    for _ in range(repeats):
+        plant, ctrl = ArmPlant(cfg, spec.ts), build_controller(cfg, spec)
+        ctrl.reset(ReferenceTable.build(CosineReference.from_config(cfg.reference), spec.ts, steps, 3), np.zeros(3))
+        plant.reset(np.zeros(3))
+        applied = np.zeros(3)
+        start = time.perf_counter()
+        for k in range(steps):
+            plant.measure()
+            applied[:] = ctrl.step(k, plant.q_meas, plant.qd_meas, applied)
+            plant.advance(applied)
+        walls.append(time.perf_counter() - start)
+    return duration / float(np.median(walls))
+
+
 def plot(frame: pd.DataFrame, path: Path) -> None:
     import matplotlib
 
@@ -202,6 +230,10 @@ def main() -> int:
     latency = bench_latency(scenarios, horizons, duration, stride, repeats)
     print("episode throughput (Scenario 1, physics included):")
     throughput = bench_throughput(episode, min(repeats, 3))
+    bare = bare_loop_rtf(episode, min(repeats, 3))
+    print(f"  bare TDC loop (measure + control + physics only): real-time factor {bare:.1f}", flush=True)
+    throughput = pd.concat([throughput, pd.DataFrame([{"controller": "tdc (bare loop, no recording)", "scenario": "1",
+                                                      "duration_s": episode, "real_time_factor": bare}])])
     args.out.mkdir(parents=True, exist_ok=True)
     write_csv(args.out / "bench_latency.csv", latency, float_format="%.2f")
     write_csv(args.out / "bench_throughput.csv", throughput, float_format="%.3f")

@@ -25,7 +25,7 @@ def test_latency_benchmark_quick_writes_well_formed_csv(tmp_path):
         latency["backend"])
     assert (latency["p50_us"] <= latency["p99_us"]).all() and (latency["p99_us"] <= latency["max_us"]).all()
     throughput = pd.read_csv(tmp_path / "bench_throughput.csv")
-    assert set(throughput["controller"]) == {"impc", "tdc", "tsmc"} and (throughput["real_time_factor"] > 0).all()
+    assert {"impc", "tdc", "tsmc"} <= set(throughput["controller"]) and (throughput["real_time_factor"] > 0).all()
     assert (tmp_path / "bench_latency.png").stat().st_size > 10_000
     assert json.loads((tmp_path / "bench_machine.json").read_text())["cores"] >= 1
 
