@@ -133,9 +133,9 @@ def build_figures(root: Path, out: Path) -> dict[str, Run]:
     save_figure(out / "fig03_s1_tracking_errors.png", "Fig. 3 — Scenario 1: tracking errors", _errors(s1))
     save_figure(out / "fig04_s1_torques.png", "Fig. 4 — Scenario 1: torques", _torques(s1, 4.0))
     clock = r.get("timing", r["s1_impc"])
-    timing = [Panel("IMPC step time [us], max per window",
+    timing = [Panel("step time [us], max of each window",
                     [("IMPC", clock.t, clock.col("controller_time_us"))], [1000.0, 200.0], "max"),
-              Panel("IMPC step time [us], every 10th step",
+              Panel("step time [us], evenly sampled steps",
                     [("IMPC", clock.t, clock.col("controller_time_us"))], [200.0])]
     save_figure(out / "fig05_s1_computing_time.png", "Fig. 5 — Scenario 1: IMPC computing time per step "
                 "(lines: 1 ms period, 0.2 ms)", timing)
