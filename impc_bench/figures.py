@@ -19,7 +19,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from impc_bench.outputs import write_csv  # noqa: E402
-from impc_bench.plots import save  # noqa: E402
+from impc_bench.plots import save, tracking_error_deg  # noqa: E402
 
 MAX_POINTS = 2000
 PAPER_TABLE2 = {  # Table II (1e-2 deg) and the costs J of eq. (39), Section V-B
@@ -40,7 +40,7 @@ class Run:
         return self.frame["t"].to_numpy()
 
     def error_deg(self, joint: int) -> np.ndarray:
-        return np.degrees(self.frame[f"q_ref_{joint}"].to_numpy() - self.frame[f"q_meas_{joint}"].to_numpy())
+        return tracking_error_deg(self.frame, joint)
 
     def col(self, name: str) -> np.ndarray:
         return self.frame[name].to_numpy()

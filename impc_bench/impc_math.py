@@ -116,8 +116,6 @@ class CondensedQP:
             du_part[:, i * n:(i + 1) * n] -= 2.0 * du_ref[i:i + k_steps] @ self.r_weight.T
         return out
 
-    def objective(self, z: np.ndarray, p: np.ndarray, g_ref: np.ndarray) -> float:
-        return float(0.5 * z @ self.hessian @ z + (self.linear_map @ p + g_ref) @ z)
 
 
 def build_condensed_qp(gbar, ts: float, horizon: int, q_weights, r_weights, position_limit: float,

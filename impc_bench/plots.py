@@ -60,11 +60,9 @@ def save_comparison(frames: Mapping[str, pd.DataFrame], column: str, ylabel: str
     """One subplot per joint, one line per labelled run."""
     fig, axes = plt.subplots(N_JOINTS, 1, figsize=(10, 7), sharex=True)
     for label, frame in frames.items():
-        controller = label.split("/")[-1]
         for j in range(1, N_JOINTS + 1):
             y = transform(frame, j) if transform else frame[f"{column}_{j}"].to_numpy()
-            axes[j - 1].plot(frame["t"], y, lw=0.7, label=label, color=COLORS.get(label, None)
-                             if label == controller else None)
+            axes[j - 1].plot(frame["t"], y, lw=0.7, label=label, color=COLORS.get(label))
     for j, ax in enumerate(axes, start=1):
         ax.set_ylabel(f"joint {j} {ylabel}")
         draw_limit(ax, limit)

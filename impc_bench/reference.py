@@ -56,8 +56,3 @@ class ReferenceTable:
         k = np.arange(-cls.OFFSET, n_steps + lookahead + 1)
         q, qd, qdd = reference.sample(k * ts)
         return cls(ts, n_steps, q, qd, qdd)
-
-    def window(self, k: int, length: int) -> slice:
-        """Slice selecting k, k+1, ..., k+length-1 in the table's arrays."""
-        start = k + self.OFFSET
-        return slice(start, start + length)

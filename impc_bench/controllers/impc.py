@@ -60,7 +60,6 @@ class IMPC(Controller):
         self._du = np.zeros(n_joints)
         # the single-QP case exposes its parts directly (tests, benchmarks)
         self.qp = self.blocks[0].qp
-        self.z = np.zeros(self.qp.n_variables)  # last solution of the first block
 
     def _block(self, joints: slice, params) -> _Block:
         limits, n = self.limits, self.n_joints
@@ -143,8 +142,6 @@ class IMPC(Controller):
                 self._du[block.joints] = z[:m]
                 qp = block.qp
                 self.slack_used |= bool(qp.n_slack and z[qp.horizon * m:].max() > SLACK_USED_TOL)
-                if block is self.blocks[0]:
-                    self.z = z
             else:
                 # safe fallback: hold the previous torque (du = 0), which satisfies (17c)
                 self.status = STATUS_FALLBACK
