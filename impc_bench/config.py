@@ -83,11 +83,11 @@ class SensorConfig:
 
 @dataclass
 class PlantConfig:
-    # s, MuJoCo step; the control period is an integer multiple. Euler at 0.2 ms deviates from a
-    # 0.02 ms solution no more than converged settings do, and is the cheapest such setting
-    # (scripts/check_integrator.py, results/integrator_check.csv).
-    physics_timestep: float = 0.0002
-    integrator: str = "Euler"  # MuJoCo integrator name: Euler, RK4, implicit, implicitfast
+    # s, MuJoCo step; the control period is an integer multiple. RK4 at 1 ms stays within 0.7
+    # encoder counts of a 0.01 ms RK4 solution over 1 s open loop (Euler at 0.2 ms: 37 counts)
+    # and is cheaper (scripts/check_integrator.py, results/integrator_check.csv).
+    physics_timestep: float = 0.001
+    integrator: str = "RK4"  # MuJoCo integrator name: Euler, RK4, implicit, implicitfast
     # Divergence: the episode stops when a joint goes this far (rad) or this fast (rad/s).
     divergence_position: float = 3.5
     divergence_velocity: float = 30.0
@@ -127,9 +127,13 @@ class IMPCConfig:
     slack_linear: float = 1.0e5
     slack_quadratic: float = 10.0
     state_constraints: bool = True
-    # Solve the separable OCP as one QP per joint (same optimum; faster for long horizons)
-    split_joints: bool = False
-    tolerance: float = 1.0e-10  # solver feasibility/optimality tolerance where the backend has one
+    # Solve the separable OCP as one QP per joint (same optimum): true, false, or null = auto
+    # (split from SPLIT_FROM_HORIZON on, where it is faster; measured in scripts/bench_latency.py)
+    split_joints: Optional[bool] = None
+    # Primal feasibility tolerance of the QP, in the units of its rows (rad, rad/s, N m: rows are
+    # scaled so; 1e-7 rad is 1/300 of an encoder count). Tighter values (1e-10) make DAQP refine
+    # the near-singular working sets of long horizons at every step (N = 60: p99 3 ms vs 0.1 ms).
+    tolerance: float = 1.0e-7
     max_iterations: int = 1000
 
 

@@ -38,11 +38,12 @@ def apply_variations(model: mujoco.MjModel, payload_mass: float, mass_scale: flo
     model.dof_frictionloss[:] *= friction_scale
 
 
-def quantise(q: np.ndarray, resolution: float, out: np.ndarray) -> np.ndarray:
-    """Encoder reading: the joint angle rounded to whole counts of ``resolution`` rad."""
-    np.multiply(q, 1.0 / resolution, out=out)  # in counts
+def quantise(q: np.ndarray, resolution: float | np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Encoder reading: the joint angle rounded to whole counts of ``resolution`` rad (a float,
+    or one per joint: the 1 kHz loop passes an array, a cheaper ufunc operand than a float)."""
+    np.divide(q, resolution, out=out)  # in counts
     np.rint(out, out=out)
-    out *= resolution
+    np.multiply(out, resolution, out=out)
     return out
 
 
@@ -73,6 +74,12 @@ class ArmPlant:
         self.q_meas = np.zeros(n)
         self.qd_meas = np.zeros(n)
         self._q_meas_prev = np.zeros(n)
+        # Views into MjData, taken once: each attribute access builds a new array wrapper, and the
+        # 1 kHz loop reads them every step. (mj_resetData keeps the buffers.)
+        self._qpos, self._qvel, self._ctrl = self.data.qpos, self.data.qvel, self.data.ctrl
+        self._warnings = self.data.warning.number
+        self._resolution = np.full(n, self.resolution)  # array operands: cheaper than floats
+        self._inv_ts_vector = np.full(n, 1.0 / ts)
 
     def reset(self, q0: np.ndarray) -> None:
         mujoco.mj_resetData(self.model, self.data)
@@ -84,28 +91,28 @@ class ArmPlant:
 
     @property
     def q_true(self) -> np.ndarray:
-        return self.data.qpos
+        return self._qpos
 
     @property
     def qd_true(self) -> np.ndarray:
-        return self.data.qvel
+        return self._qvel
 
     def measure(self) -> None:
         """Refresh ``q_meas`` (quantised) and ``qd_meas`` (backward difference over ts)."""
         self._q_meas_prev[:] = self.q_meas
-        quantise(self.data.qpos, self.resolution, self.q_meas)
+        quantise(self._qpos, self._resolution, self.q_meas)
         np.subtract(self.q_meas, self._q_meas_prev, out=self.qd_meas)
-        self.qd_meas *= self._inv_ts
+        np.multiply(self.qd_meas, self._inv_ts_vector, out=self.qd_meas)
 
     def advance(self, torque: np.ndarray) -> None:
         """Hold ``torque`` (already within the hardware limit) for one control period."""
-        self.data.ctrl[:] = torque
+        self._ctrl[:] = torque
         mujoco.mj_step(self.model, self.data, nstep=self.substeps)
 
     def failure(self) -> str | None:
         """Why the simulation can no longer be trusted, or None. Cheap enough for every step:
         plain-float tests on the 3 + 3 state entries (a NaN fails ``isfinite`` of their sum)."""
-        q, qd = self.data.qpos.tolist(), self.data.qvel.tolist()
+        q, qd = self._qpos.tolist(), self._qvel.tolist()
         p_lim, v_lim = self.divergence_position, self.divergence_velocity
         if not math.isfinite(sum(q) + sum(qd)):
             return "non-finite state"
@@ -113,9 +120,9 @@ class ArmPlant:
             return f"joint position beyond {p_lim} rad"
         if max(qd) > v_lim or min(qd) < -v_lim:
             return f"joint velocity beyond {v_lim} rad/s"
-        warnings = self.data.warning.number
-        if warnings.any():  # e.g. mjWARN_BADQACC: MuJoCo found an unstable state and reset it
-            return f"MuJoCo warning {mujoco.mjtWarning(int(np.argmax(warnings > 0))).name}"
+        warnings = self._warnings.tolist()
+        if any(warnings):  # e.g. mjWARN_BADQACC: MuJoCo found an unstable state and reset it
+            return f"MuJoCo warning {mujoco.mjtWarning(int(np.argmax(np.asarray(warnings) > 0))).name}"
         return None
 
     def mass_matrix(self, out: np.ndarray) -> np.ndarray:

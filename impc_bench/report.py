@@ -165,12 +165,13 @@ N = 15 on the nominal model). IMPC therefore relies on the TDE to reject disturb
 TDE lets through (Coulomb friction flipping sign at each velocity reversal) stays as an offset for
 seconds. In Fig. 3, IMPC's joint-1 error is a square wave that switches at every velocity reversal;
 TDC's PD feedback (omega_n = 8 rad/s) removes such offsets within ~0.3 s. This is why IMPC's RMS errors
-on joints 1 and 2 are not below TDC's here: switching friction off removes most of IMPC's error (table
-above). The paper's arm presumably had a smaller TDE error at reversals; we did not tune our friction to
-find out. The same slow mode explains Fig. 11's slow recovery of joint 3 after the reference re-enters
-the admissible set (the paper: "gradually converges"). At larger Ts the same N spans more time (75 ms at
-Ts = 5 ms), so in Fig. 12 the offsets after each reversal decay within about a second, while the peak
-errors at the reversals grow with Ts; up to 20 ms we see no oscillation or instability.
+on joints 1 and 2 stay at TDC's level instead of well below it (Table II above): switching friction off
+removes most of IMPC's error (table above). The paper's arm presumably had a smaller TDE error at
+reversals; we did not tune our friction to find out. The same slow mode explains Fig. 11's slow recovery
+of joint 3 after the reference re-enters the admissible set (the paper: "gradually converges"). At
+larger Ts the same N spans more time (75 ms at Ts = 5 ms), so in Fig. 12 the offsets after each reversal
+decay within about a second, while the peak errors at the reversals grow with Ts; up to 20 ms we see no
+oscillation or instability.
 
 **TSMC's boundary layer is below the velocity quantum.** The paper's eps = (0.002, 0.001, 0.001) rad/s is
 15-30x smaller than the velocity quantum (0.031 rad/s), so |s| > eps almost always, the adaptive gain

@@ -63,26 +63,30 @@ def run_episode(cfg: Any, spec: RunSpec, progress: Callable[[int], None] | None 
     failure: str | None = None
     completed = True
     clock = time.perf_counter_ns
+    # the loop's names bound once (attribute lookups are a measurable part of a 30 us step)
+    measure, advance, check, step = plant.measure, plant.advance, plant.failure, controller.step
+    q_now, qd_now, q_sim, qd_sim = plant.q_meas, plant.qd_meas, plant.q_true, plant.qd_true
+    minimum, maximum = np.minimum, np.maximum
     wall_start = time.perf_counter()
     k = 0
     try:
         for k in range(n_steps):
-            plant.measure()
-            q_true[k] = plant.q_true
-            qd_true[k] = plant.qd_true
-            q_meas[k] = plant.q_meas
-            qd_meas[k] = plant.qd_meas
+            measure()  # refreshes q_now, qd_now in place (q_sim, qd_sim are MjData views)
+            q_true[k] = q_sim
+            qd_true[k] = qd_sim
+            q_meas[k] = q_now
+            qd_meas[k] = qd_now
             t0 = clock()
-            command = controller.step(k, plant.q_meas, plant.qd_meas, applied)
+            command = step(k, q_now, qd_now, applied)
             step_time[k] = clock() - t0
             status[k] = controller.status
             iterations[k] = controller.iterations
             slack[k] = controller.slack_used
-            np.minimum(command, hardware, out=applied)  # the actuator's hardware limit
-            np.maximum(applied, hardware_low, out=applied)
+            minimum(command, hardware, out=applied)  # the actuator's hardware limit
+            maximum(applied, hardware_low, out=applied)
             torque_rec[k] = applied
-            plant.advance(applied)
-            failure = plant.failure()
+            advance(applied)
+            failure = check()
             if failure is not None:
                 break
             if progress is not None and k % 1000 == 999:

@@ -21,7 +21,7 @@
 -->
 <mujoco model="arm3dof">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.0002" integrator="Euler" gravity="0 0 -9.81"/>
+  <option timestep="0.001" integrator="RK4" gravity="0 0 -9.81"/>
   <default>
     <geom contype="0" conaffinity="0" rgba="0.7 0.7 0.75 1"/>
   </default>

@@ -48,7 +48,7 @@ def test_tsmc_gain_rises_outside_and_decays_inside_band(cfg):
     assert np.all(tsmc.gain > first)
     # back on the manifold: decays at alpha per second, never below zero
     high = tsmc.gain.copy()
-    tsmc._integral[:] = 0.0
+    tsmc._integral = [0.0] * 3
     tsmc.step(2, np.zeros(3), np.zeros(3), np.zeros(3))
     np.testing.assert_allclose(tsmc.gain, np.maximum(high - 50 * 0.001, 0))
     for k in range(3, 40):

@@ -226,7 +226,8 @@ def test_slow_position_mode_shrinks_with_horizon():
 @pytest.mark.parametrize("scenario", ["1", "3"])
 def test_split_joints_gives_the_same_torques(scenario):
     """OCP (18) is separable per joint: three small QPs reproduce the single QP's torques."""
-    cfg = make_cfg(f"scenario='{scenario}'", "controller=impc", "duration=4", "horizon=10")
+    # a tight tolerance: degenerate steps move du_0 by ~1e4 N m per rad of tolerance
+    cfg = make_cfg(f"scenario='{scenario}'", "controller=impc", "duration=4", "horizon=10", "impc.tolerance=1e-10")
     spec = resolve_runs(cfg)[0]
     s = run_episode(cfg, spec).signals
     table = ReferenceTable.build(CosineReference.from_config(cfg.reference), spec.ts, 4000, 12)

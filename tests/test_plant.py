@@ -44,7 +44,9 @@ def test_velocity_is_backward_difference_of_quantised_positions(cfg):
 
 
 def test_zero_order_hold_timing(cfg):
-    plant = ArmPlant(cfg, 0.001)
+    assert ArmPlant(cfg, 0.001).substeps == 1  # default: one 1 ms RK4 step per control period
+    # with several physics steps per period the torque is held over all of them
+    plant = ArmPlant(make_cfg("plant.physics_timestep=0.0002", "plant.integrator=Euler"), 0.001)
     assert plant.substeps == 5
     plant.reset(np.zeros(3))
     torque = np.array([4.0, 0.0, 0.0])
@@ -57,6 +59,27 @@ def test_zero_order_hold_timing(cfg):
     for _ in range(5):
         mujoco.mj_step(model, data)
     np.testing.assert_allclose(data.qpos, plant.data.qpos, atol=1e-14)
+
+
+def test_default_integrator_converges_to_a_fine_solution():
+    """RK4 at 1 ms integrates the same torques within one encoder count of a 0.01 ms RK4 run over
+    0.5 s open loop; Euler at 1 ms, for contrast, does not (the check behind the default)."""
+    rng = np.random.default_rng(0)
+    torques = np.repeat(rng.uniform(-1.5, 1.5, (50, 3)), 10, axis=0)  # 0.5 s, a new torque every 10 ms
+    count = 2 * np.pi / 200000
+
+    def final_state(*overrides: str) -> np.ndarray:
+        plant = ArmPlant(make_cfg(*overrides), 0.001)
+        plant.reset(np.array([0.0, 0.1, 0.3]))
+        path = np.zeros((len(torques), 3))
+        for k, tau in enumerate(torques):
+            plant.advance(tau)
+            path[k] = plant.q_true
+        return path
+
+    fine = final_state("plant.physics_timestep=0.00001")
+    assert np.abs(final_state() - fine).max() < count
+    assert np.abs(final_state("plant.integrator=Euler") - fine).max() > 5 * count
 
 
 def test_ts_must_be_multiple_of_physics_step(cfg):

@@ -47,36 +47,39 @@ class Controller(ABC):
 
 
 class TimeDelayBase(Controller):
-    """Shared TDE part of TDC and TSMC: the acceleration estimate from the measured signals."""
+    """Shared TDE part of TDC and TSMC, the TDC law in the paper's ref. [36] discrete form:
+
+        tau(k) = u(k-1) - gbar^-1 qddot_hat(k-1) + gbar^-1 (qddot_ref(k) + kD edot(k) + kP e(k))
+
+    with e = q_ref - q, edot = qdot_ref - qdot from the measured signals and qddot_hat(k-1) =
+    (qdot(k) - qdot(k-1)) / ts. It is linear in (q, qdot, qdot(k-1)) plus a reference term, so
+    ``reset`` tabulates gbar^-1 (qddot_ref + kD qdot_ref + kP q_ref) for the episode and a step is
+    one 3 x 9 mat-vec: tau = u(k-1) + reference_term[k] + W (q, qdot, qdot(k-1)),
+    W = -gbar^-1 [kP I, (kD + 1/ts) I, -I/ts]. (Same law, fewer per-step numpy calls.)
+    """
 
     def __init__(self, params: Any, ts: float, horizon: int, limits: LimitsConfig, n_joints: int = 3) -> None:
         super().__init__(params, ts, horizon, limits, n_joints)
         self.inertia_estimate = 1.0 / np.asarray(params.gbar, float)  # gbar^-1, the "M bar" of TDC
         self.kp = float(params.kp)
         self.kd = float(params.kd)
-        self._qd_prev = np.zeros(n_joints)
-        self._e = np.zeros(n_joints)
-        self._ed = np.zeros(n_joints)
-        self._acc = np.zeros(n_joints)
+        eye = np.diag(self.inertia_estimate)
+        self._feedback = -np.hstack([self.kp * eye, (self.kd + 1.0 / ts) * eye, -eye / ts])  # W
+        self._measured = np.zeros(3 * n_joints)  # (q(k), qdot(k), qdot(k-1))
+        self._reference_term = np.zeros((0, n_joints))
 
     def reset(self, reference: ReferenceTable, q0: np.ndarray) -> None:
         self.reference = reference
-        self._qd_prev[:] = 0.0  # at rest before t = 0
+        self._reference_term = (reference.qdd + self.kd * reference.qd + self.kp * reference.q) * self.inertia_estimate
+        self._measured[:] = 0.0  # at rest before t = 0: qdot(-1) = 0
 
-    def _errors_and_tde(self, k: int, q: np.ndarray, qd: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
-        """Sets e, edot and returns the TDE part u(k-1) - gbar^-1 qddot_hat(k-1) in ``torque``."""
-        i = k + ReferenceTable.OFFSET
-        ref = self.reference
-        np.subtract(ref.q[i], q, out=self._e)
-        np.subtract(ref.qd[i], qd, out=self._ed)
-        # qddot_hat(k-1): double backward difference of the measured positions
-        np.subtract(qd, self._qd_prev, out=self._acc)
-        self._acc /= self.ts
-        self._qd_prev[:] = qd
-        np.multiply(self.inertia_estimate, self._acc, out=self.torque)
-        np.subtract(u_prev, self.torque, out=self.torque)
-        # desired acceleration qddot_ref + kD edot + kP e, accumulated in _acc
-        np.multiply(self._ed, self.kd, out=self._acc)
-        self._acc += self.kp * self._e
-        self._acc += ref.qdd[i]
-        return self._acc
+    def _tdc_torque(self, k: int, q: np.ndarray, qd: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
+        """The TDC torque of step k into ``self.torque`` (and remembers qdot(k) for the next step)."""
+        n, measured = self.n_joints, self._measured
+        measured[:n] = q
+        measured[n:2 * n] = qd
+        np.dot(self._feedback, measured, out=self.torque)
+        measured[2 * n:] = qd  # qdot(k-1) of the next step
+        self.torque += self._reference_term[k + ReferenceTable.OFFSET]
+        self.torque += u_prev
+        return self.torque

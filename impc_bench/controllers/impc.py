@@ -14,7 +14,8 @@ whenever the hard problem is feasible and the penalty is large enough. ``slack_u
 separable: it is exactly the sum of one QP per joint. ``split_joints=true`` solves those three
 small QPs instead of the one large QP: the same optimum (a test checks the torques agree), fewer
 active-set operations per solve, so faster for long horizons and slower for short ones (three
-solver calls). Default false: the paper's single QP.
+solver calls). Default null = auto: the paper's single QP below SPLIT_FROM_HORIZON, split from
+there on (the crossover measured by scripts/bench_latency.py lies between N = 15 and N = 30).
 """
 
 from __future__ import annotations
@@ -29,6 +30,12 @@ from impc_bench.qp import QPBackend, backend_factory
 from impc_bench.reference import ReferenceTable
 
 SLACK_USED_TOL = 1e-6
+SPLIT_FROM_HORIZON = 20  # split_joints = null (auto): one QP per joint from this horizon on
+
+
+def splits_joints(split_joints: bool | None, horizon: int) -> bool:
+    """Whether the OCP is solved as one QP per joint: ``split_joints``, or auto (None) by horizon."""
+    return horizon >= SPLIT_FROM_HORIZON if split_joints is None else bool(split_joints)
 
 
 @dataclass
@@ -54,7 +61,8 @@ class IMPC(Controller):
         self.gbar = np.asarray(params.gbar, float)
         self.backend_cls = backend_factory(params.solver)
         self.torque_limit = float(limits.torque)
-        groups = [slice(j, j + 1) for j in range(n_joints)] if params.split_joints else [slice(0, n_joints)]
+        self.split = splits_joints(params.split_joints, horizon)
+        groups = [slice(j, j + 1) for j in range(n_joints)] if self.split else [slice(0, n_joints)]
         self.blocks = [self._block(joints, params) for joints in groups]
         self._p = np.zeros(5 * n_joints)  # (q, qdot, q_prev, qdot_prev, u_prev) of all joints
         self._du = np.zeros(n_joints)

@@ -12,13 +12,11 @@ class TDC(TimeDelayBase):
 
     e = q_ref - q from the measured positions; qddot_hat(k-1) is the double backward difference
     of the measured positions, (qdot(k) - qdot(k-1)) / ts. Unconstrained, as in the paper; only
-    the actuator's hardware limit (applied by the runner) bounds its torque.
+    the actuator's hardware limit (applied by the runner) bounds its torque. The arithmetic is in
+    ``TimeDelayBase._tdc_torque``.
     """
 
     name = "tdc"
 
     def step(self, k: int, q: np.ndarray, qd: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
-        desired = self._errors_and_tde(k, q, qd, u_prev)
-        desired *= self.inertia_estimate
-        self.torque += desired
-        return self.torque
+        return self._tdc_torque(k, q, qd, u_prev)

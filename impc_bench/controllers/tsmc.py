@@ -29,35 +29,37 @@ class TSMC(TimeDelayBase):
         self.epsilon = np.asarray(params.epsilon, float)
         self.alpha = float(params.alpha)
         self.phi = float(params.phi)
-        self.gain = np.zeros(n_joints)
-        self._integral = np.zeros(n_joints)
-        self._s = np.zeros(n_joints)
-        self._abs_s = np.zeros(n_joints)
-        self._rate = np.zeros(n_joints)
-        self._inside = np.zeros(n_joints, dtype=bool)
+        # The sliding part works on three scalars per step: plain Python floats cost far less
+        # than numpy calls there, so its state lives in lists.
+        self._gain = [0.0] * n_joints  # K, one per joint
+        self._integral = [0.0] * n_joints  # integral(e)
+        self._switching = np.zeros(n_joints)
+        self._constants = list(zip(self.epsilon.tolist(), self.inertia_estimate.tolist()))
+        self._reference_rows: list[list[float]] = []
+
+    @property
+    def gain(self) -> np.ndarray:
+        """The adaptive gains K (a copy)."""
+        return np.array(self._gain)
 
     def reset(self, reference: ReferenceTable, q0: np.ndarray) -> None:
         super().reset(reference, q0)
-        self.gain[:] = 0.0
-        self._integral[:] = 0.0
+        self._gain = [0.0] * self.n_joints
+        self._integral = [0.0] * self.n_joints
+        self._reference_rows = np.hstack([reference.q, reference.qd]).tolist()
 
     def step(self, k: int, q: np.ndarray, qd: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
-        desired = self._errors_and_tde(k, q, qd, u_prev)
-        self._integral += self._e * self.ts
-        np.multiply(self._e, self.kd, out=self._s)
-        self._s += self._ed
-        self._s += self.kp * self._integral
-        np.abs(self._s, out=self._abs_s)
-        np.less_equal(self._abs_s, self.epsilon, out=self._inside)
-        np.multiply(self._abs_s, self.phi, out=self._rate)  # rises as phi |s| outside the band...
-        np.copyto(self._rate, -self.alpha, where=self._inside)  # ...and decays at alpha inside it
-        self.gain += self.ts * self._rate
-        np.maximum(self.gain, 0.0, out=self.gain)
-        # K o sat(s / eps), reusing _s as the buffer
-        self._s /= self.epsilon
-        np.clip(self._s, -1.0, 1.0, out=self._s)
-        self._s *= self.gain
-        desired += self._s
-        desired *= self.inertia_estimate
-        self.torque += desired
-        return self.torque
+        torque = self._tdc_torque(k, q, qd, u_prev)
+        n, ts, kp, kd = self.n_joints, self.ts, self.kp, self.kd
+        ref = self._reference_rows[k + ReferenceTable.OFFSET]  # (q_ref, qd_ref)
+        q_list, qd_list = q.tolist(), qd.tolist()
+        gain, integral, switching = self._gain, self._integral, self._switching
+        for j, (eps, inverse_gbar) in enumerate(self._constants):
+            e = ref[j] - q_list[j]
+            integral[j] += e * ts
+            s = (ref[n + j] - qd_list[j]) + kd * e + kp * integral[j]
+            # K' = phi |s| outside the band |s| > eps, -alpha inside it; K >= 0 (forward Euler)
+            gain[j] = max(gain[j] + ts * (self.phi * abs(s) if abs(s) > eps else -self.alpha), 0.0)
+            switching[j] = inverse_gbar * gain[j] * min(max(s / eps, -1.0), 1.0)  # gbar^-1 K sat(s / eps)
+        torque += switching
+        return torque

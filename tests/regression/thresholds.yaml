@@ -2,39 +2,39 @@ margin: 0.2
 runs:
 - scenario: '1'
   controller: impc
-  cost_J: 0.9446
+  cost_J: 0.8953
   rms_error_deg:
-  - 0.0598
-  - 0.07223
+  - 0.05733
+  - 0.07229
   - 0.01377
 - scenario: '1'
   controller: tdc
-  cost_J: 40.73
+  cost_J: 38.46
   rms_error_deg:
-  - 0.0595
-  - 0.06873
-  - 0.06887
+  - 0.06904
+  - 0.06863
+  - 0.06878
 - scenario: '1'
   controller: tsmc
-  cost_J: 988.4
+  cost_J: 888.1
   rms_error_deg:
-  - 0.01902
-  - 0.04254
-  - 0.1276
+  - 0.01752
+  - 0.05323
+  - 0.1559
 - scenario: '2'
   controller: impc
-  cost_J: 66.82
+  cost_J: 66.85
   rms_error_deg:
-  - 1.243
-  - 21.7
+  - 1.265
+  - 21.71
   - 0.01346
 - scenario: '5'
   controller: impc
-  cost_J: 115.3
+  cost_J: 115.2
   rms_error_deg:
-  - 1.248
-  - 20.96
-  - 19.29
+  - 1.264
+  - 20.95
+  - 19.3
 relations:
 - type: cost_ratio
   scenario: '1'
