@@ -89,6 +89,7 @@ def bench_latency(scenarios, horizons, duration, generic_stride, repeats=1) -> p
     from conftest import make_cfg
 
     from impc_bench.config import resolve_runs
+    from impc_bench.controllers.impc import splits_joints
     from impc_bench.qp import available_solvers
     from impc_bench.reference import CosineReference, ReferenceTable
     from impc_bench.runner import run_episode
@@ -103,6 +104,8 @@ def bench_latency(scenarios, horizons, duration, generic_stride, repeats=1) -> p
         for horizon in horizons:
             cfg = make_cfg(f"scenario='{scenario}'", "controller=impc", f"horizon={horizon}", f"duration={duration}")
             spec = resolve_runs(cfg)[0]
+            # what the default configuration runs at this horizon (split_joints = null: auto)
+            default = "daqp_split" if splits_joints(cfg.impc.split_joints, horizon) else "daqp"
             recorded = run_episode(cfg, spec).signals
             q, qd, u = recorded["q_meas"], recorded["qd_meas"], recorded["torque"]
             steps = len(q)
@@ -124,10 +127,12 @@ def bench_latency(scenarios, horizons, duration, generic_stride, repeats=1) -> p
                 summary["repeats"] = len(stats)
                 label = {"daqp": "daqp (native)", "proxsuite": "proxsuite (native)",
                          "daqp_split": "daqp (native, split_joints)"}.get(solver, solver)
-                rows.append({"scenario": scenario, "horizon": horizon, "backend": label, "qp_failures": failures,
-                             **summary})
-                print(f"  scenario {scenario} N={horizon:<3d} {label:<24s} p50 {rows[-1]['p50_us']:8.1f} us  "
-                      f"p99 {rows[-1]['p99_us']:8.1f} us  fails {failures}", flush=True)
+                rows.append({"scenario": scenario, "horizon": horizon, "backend": label,
+                             "is_default": solver == default, "tolerance": float(cfg.impc.tolerance),
+                             "qp_failures": failures, **summary})
+                mark = "  (default)" if solver == default else ""
+                print(f"  scenario {scenario} N={horizon:<3d} {label:<28s} p50 {rows[-1]['p50_us']:8.1f} us  "
+                      f"p99 {rows[-1]['p99_us']:8.1f} us  fails {failures}{mark}", flush=True)
                 if rows[-1]["p50_us"] > SLOW_US:
                     too_slow.add(solver)
                     print(f"    {label}: p50 over {SLOW_US / 1000:.0f} ms, larger horizons skipped", flush=True)

@@ -24,6 +24,8 @@ def test_latency_benchmark_quick_writes_well_formed_csv(tmp_path):
     assert {"daqp (native)", "daqp (native, split_joints)", "proxsuite (native)", "unconstrained"} <= set(
         latency["backend"])
     assert (latency["p50_us"] <= latency["p99_us"]).all() and (latency["p99_us"] <= latency["max_us"]).all()
+    # exactly one row per scenario and horizon is what the default configuration runs
+    assert (latency.groupby(["scenario", "horizon"])["is_default"].sum() == 1).all()
     throughput = pd.read_csv(tmp_path / "bench_throughput.csv")
     assert {"impc", "tdc", "tsmc"} <= set(throughput["controller"]) and (throughput["real_time_factor"] > 0).all()
     assert (tmp_path / "bench_latency.png").stat().st_size > 10_000
