@@ -249,3 +249,30 @@ def test_split_joints_gives_the_same_torques(scenario):
     assert worst < 1e-6
     if scenario == "3":
         assert slack_steps > 0  # the comparison covered steps with active soft constraints
+
+
+def test_auto_split_follows_the_horizon():
+    from impc_bench.controllers.impc import SPLIT_FROM_HORIZON, splits_joints
+
+    assert not splits_joints(None, SPLIT_FROM_HORIZON - 1) and splits_joints(None, SPLIT_FROM_HORIZON)
+    assert splits_joints(True, 5) and not splits_joints(False, 60)
+    for horizon, blocks in ((15, 1), (30, 3)):
+        cfg = make_cfg("controller=impc", f"horizon={horizon}")
+        assert len(build_controller(cfg, resolve_runs(cfg)[0]).blocks) == blocks
+
+
+def test_default_tolerance_leaves_the_closed_loop_unchanged():
+    """The default QP tolerance (1e-7, for speed) against a tight one (1e-10) over a Scenario-3
+    episode with the position bound active: J within 1 %, errors within 5 %, and the position
+    limit violated by no more than two encoder counts more."""
+    count = 2 * np.pi / 200000
+    runs = {}
+    for tolerance in ("1e-10", "1e-7"):
+        cfg = make_cfg("scenario='3'", "duration=8", f"impc.tolerance={tolerance}")
+        runs[tolerance] = run_episode(cfg, resolve_runs(cfg)[0]).summary
+    tight, default = runs["1e-10"], runs["1e-7"]
+    assert tight["slack_steps"] > 0 or tight["constraint_violation"]["position"][2] > 0  # the bound was reached
+    assert default["cost_J"] == pytest.approx(tight["cost_J"], rel=0.01)
+    np.testing.assert_allclose(default["rms_error_deg"], tight["rms_error_deg"], rtol=0.05)
+    assert default["constraint_violation"]["position"][2] <= tight["constraint_violation"]["position"][2] + 2 * count
+    assert default["qp_failures"] == 0
