@@ -233,6 +233,11 @@ def _check_common(cfg: Any) -> None:
              "a list of 4 numbers >= 0 (q, qdot, q_prev, qdot_prev)", list(cfg.impc.q_weights))
     _require(len(cfg.impc.r_weights) == N_JOINTS and all(w > 0 for w in cfg.impc.r_weights),
              "impc.r_weights", f"a list of {N_JOINTS} positive numbers", list(cfg.impc.r_weights))
+    _require(0 < cfg.impc.tolerance < 1e-2, "impc.tolerance", "a number in (0, 0.01), e.g. 1e-7",
+             cfg.impc.tolerance)
+    _require(cfg.impc.max_iterations >= 1, "impc.max_iterations", "an integer >= 1", cfg.impc.max_iterations)
+    for key in ("slack_linear", "slack_quadratic"):
+        _require(getattr(cfg.impc, key) > 0, f"impc.{key}", "a number > 0", getattr(cfg.impc, key))
 
 
 def resolve_runs(cfg: Any) -> list[RunSpec]:
