@@ -19,6 +19,8 @@ import sys
 import time
 from pathlib import Path
 
+import pandas as pd
+
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
@@ -29,7 +31,8 @@ DIAGNOSTICS = ["robot.friction_scale=0,1", "sensor.encoder_counts_per_rev=2000,2
 
 
 def sweep(runs_dir: Path, subdir: str, overrides: list[str], jobs: int, redo: bool, duration: float | None,
-          expected: int) -> int:
+          expected: int) -> tuple[int, int]:
+    """Run one multirun; (exit code, number of runs it wrote, i.e. not reused)."""
     cmd = [sys.executable, "-m", "impc_bench", "-m", "hydra/launcher=joblib", f"hydra.launcher.n_jobs={jobs}",
            f"hydra.sweep.dir={runs_dir}", f"hydra.sweep.subdir={subdir}", "output.plots=false",
            f"output.skip_existing={'false' if redo else 'true'}", *overrides]
@@ -56,7 +59,7 @@ def sweep(runs_dir: Path, subdir: str, overrides: list[str], jobs: int, redo: bo
             time.sleep(1.0)
     if proc.returncode != 0:
         print(f"sweep failed (exit {proc.returncode}); see {log_path}", file=sys.stderr)
-    return proc.returncode
+    return proc.returncode, len(seen)
 
 
 def main() -> int:
@@ -72,11 +75,15 @@ def main() -> int:
     n_main = sum(EPISODES.values())
     print(f"reproduce: {n_main} paper episodes + 12 diagnostic episodes, {args.jobs} jobs, runs in {args.runs_dir}")
     print("1/4 scenarios 1-6 and the Ts sweep")
-    rc = sweep(args.runs_dir, "scenario_${scenario.name}", ["scenario=" + ",".join(f"'{s}'" for s in SCENARIOS)],
-               args.jobs, args.redo, args.duration, n_main)
+    rc, executed = sweep(args.runs_dir, "scenario_${scenario.name}",
+                         ["scenario=" + ",".join(f"'{s}'" for s in SCENARIOS)], args.jobs, args.redo, args.duration,
+                         n_main)
     print("2/4 diagnostics (Scenario 1: friction off, fine encoder)")
-    rc |= sweep(args.runs_dir / "diagnostics", "fs${robot.friction_scale}_enc${sensor.encoder_counts_per_rev}",
-                ["scenario='1'", *DIAGNOSTICS], args.jobs, args.redo, args.duration, 12)
+    rc_diagnostics, executed_diagnostics = sweep(
+        args.runs_dir / "diagnostics", "fs${robot.friction_scale}_enc${sensor.encoder_counts_per_rev}",
+        ["scenario='1'", *DIAGNOSTICS], args.jobs, args.redo, args.duration, 12)
+    rc |= rc_diagnostics
+    executed += executed_diagnostics
     print("3/4 Fig. 5 timing: Scenario 1 IMPC alone, serially (parallel jobs distort latency)")
     timing_cmd = [sys.executable, "-m", "impc_bench", "scenario='1'", "controller=impc", "output.plots=false",
                   f"hydra.run.dir={args.runs_dir / 'timing'}",
@@ -84,11 +91,13 @@ def main() -> int:
     if args.duration is not None:
         timing_cmd.append(f"duration={args.duration}")
     rc |= subprocess.run(timing_cmd, cwd=ROOT, capture_output=True, text=True).returncode
+    timing_summary = args.runs_dir / "timing" / "summary.json"
+    executed += int(timing_summary.exists() and timing_summary.stat().st_mtime >= t0)
     print("4/4 figures, Table II, report")
     from impc_bench import report
     from impc_bench.aggregate import collect
     from impc_bench.figures import build_figures, table2
-    from impc_bench.outputs import write_csv
+    from impc_bench.outputs import provenance, write_csv
 
     runs = build_figures(args.runs_dir, args.results)
     write_csv(args.results / "table2.csv", table2(runs))
@@ -96,6 +105,12 @@ def main() -> int:
     write_csv(args.results / "runs.csv", all_runs)
     wall = time.time() - t0
     report.write_report(args.results, runs, all_runs, wall_time_s=wall, jobs=args.jobs, duration=args.duration)
+    # this invocation's wall time beside the benchmark's throughput table (meaningful end to end
+    # only when every run was executed, i.e. with --redo)
+    write_csv(args.results / "reproduce_timing.csv", pd.DataFrame([{
+        "date": time.strftime("%Y-%m-%d %H:%M"), "git_commit": provenance()["git_commit"],
+        "wall_time_s": round(wall, 1), "jobs": args.jobs, "runs": len(all_runs), "runs_executed": executed,
+        "runs_reused": len(all_runs) - executed, "redo": args.redo, "duration_override": args.duration}]))
     failed = all_runs[all_runs["error"].notna()] if "error" in all_runs else all_runs.iloc[:0]
     print(f"done in {wall:.0f} s: {len(all_runs)} runs, {len(failed)} failed; results in {args.results}")
     return 1 if (rc or len(failed)) else 0

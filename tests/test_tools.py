@@ -50,6 +50,8 @@ def test_reproduce_pipeline_on_short_episodes(tmp_path):
     assert "[17/17]" in proc.stdout and "done in" in proc.stdout  # progress and total wall time
     runs = pd.read_csv(results / "runs.csv")
     assert len(runs) == 17 + 12 + 1 and runs["error"].isna().all()
+    timing = pd.read_csv(results / "reproduce_timing.csv")  # a fresh runs folder: everything executed
+    assert timing.loc[0, "runs"] == 30 and timing.loc[0, "runs_executed"] == 30 and timing.loc[0, "wall_time_s"] > 0
 
 
 def test_aggregate_cli(tmp_path):
