@@ -145,6 +145,56 @@ def quote_numeric_groups(argv: list[str]) -> list[str]:
     return fixed
 
 
+def check_override_values(argv: list[str]) -> str | None:
+    """One line naming the key, if a ``key=value`` override (or one value of a ``key=a,b`` sweep)
+    does not fit the schema's type or names no key; None otherwise. Hydra would otherwise report
+    it as a multi-line error with exit code 1, once per sweep job."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.core.override_parser.types import OverrideType
+    from hydra.errors import HydraException
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    from impc_bench.config import Config
+
+    groups = {path.name for path in (PACKAGE_ROOT / "conf").iterdir() if path.is_dir()}
+    candidates = [a for a in argv if "=" in a and not a.startswith("-")]
+    try:
+        overrides = OverridesParser.create().parse_overrides(candidates)
+    except HydraException:
+        return None  # a syntax error: Hydra reports it
+    schema = OmegaConf.structured(Config)
+    for override in overrides:
+        key = override.key_or_group
+        group_choice = "/" in key or ("." not in key and key in groups | {"hydra"})
+        if override.type != OverrideType.CHANGE or override.package is not None or group_choice \
+                or key.startswith("hydra."):
+            continue  # group choices, Hydra's own keys and +/~ overrides: Hydra checks them
+        parent, _, leaf = key.rpartition(".")
+        node = OmegaConf.select(schema, parent) if parent else schema
+        if node is None or not OmegaConf.is_dict(node) or leaf not in node:
+            known = ", ".join(sorted(node)) if node is not None and OmegaConf.is_dict(node) else "see --cfg job"
+            return f"{key} is not a known key: expected one of {known}"
+        if override.is_sweep_override():
+            if not override.is_choice_sweep():
+                continue  # range()/interval() sweeps: Hydra checks them per job
+            values = override.value().list
+        else:
+            values = [override.value()]
+        for value in values:
+            trial = OmegaConf.structured(Config)
+            try:
+                OmegaConf.update(trial, key, value, merge=True)
+            except OmegaConfBaseException as exc:
+                reason = str(exc).splitlines()[0]
+                return f"{key}={value!r} is not allowed: {reason}"
+    return None
+
+
 def cli() -> None:
     sys.argv[1:] = quote_numeric_groups(sys.argv[1:])
+    problem = check_override_values(sys.argv[1:])
+    if problem is not None:
+        print(f"impc_bench: error: {problem}", file=sys.stderr)
+        sys.exit(2)
     main()
