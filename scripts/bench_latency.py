@@ -205,13 +205,16 @@ def plot(frame: pd.DataFrame, path: Path) -> None:
             color = f"C{i}"
             ax.plot(rows["horizon"], rows["p99_us"], "o-", color=color, label=f"{backend} p99")
             ax.plot(rows["horizon"], rows["p50_us"], "x--", color=color, lw=0.8)
+        default = part[part["is_default"]].sort_values("horizon")  # what the default configuration runs
+        ax.plot(default["horizon"], default["p99_us"], "-", color="k", lw=6, alpha=0.15, zorder=0,
+                label="default configuration (auto split) p99")
         ax.axhline(1000, color="k", lw=1)
         ax.axhline(200, color="k", ls=":", lw=1)
         ax.text(part["horizon"].min(), 1050, "1 ms period", fontsize=8)
         ax.text(part["horizon"].min(), 210, "0.2 ms", fontsize=8)
         ax.set_yscale("log")
         ax.set_xlabel("horizon N")
-        ax.set_title(f"Scenario {scenario}" + (" (constraints active)" if scenario == "3" else " (reachable)"))
+        ax.set_title(f"Scenario {scenario}" + (" (constraints active)" if str(scenario) == "3" else " (reachable)"))
         ax.grid(alpha=0.3, which="both")
     axes[0][0].set_ylabel("IMPC step time [us] (solid p99, dashed p50)")
     axes[0][-1].legend(fontsize=7, loc="upper left")
