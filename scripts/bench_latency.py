@@ -234,6 +234,7 @@ def main() -> int:
     else:
         scenarios, horizons, duration, stride, episode, repeats = ["1", "3"], [8, 12, 15, 30, 60], 6.0, 20, 30.0, 5
     start = time.time()
+    info = machine()  # before anything is written: the provenance's dirty flag is about the code
     print("latency (replayed closed-loop steps):")
     latency = bench_latency(scenarios, horizons, duration, stride, repeats)
     print("episode throughput (Scenario 1, physics included):")
@@ -246,7 +247,7 @@ def main() -> int:
     write_csv(args.out / "bench_latency.csv", latency, float_format="%.2f")
     write_csv(args.out / "bench_throughput.csv", throughput, float_format="%.3f")
     plot(latency, args.out / "bench_latency.png")
-    write_json(args.out / "bench_machine.json", {**machine(), "benchmark_wall_s": round(time.time() - start, 1),
+    write_json(args.out / "bench_machine.json", {**info, "benchmark_wall_s": round(time.time() - start, 1),
                                                   "quick": args.quick})
     print(f"done in {time.time() - start:.0f} s -> {args.out}")
     return 0
