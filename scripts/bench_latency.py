@@ -8,8 +8,9 @@ For each scenario (1: reachable, 3: constraints active) and horizon, one closed-
 records the measured states; then every backend's controller replays exactly those steps
 (``controller.step`` with the recorded q, qdot and previous torque: everything the controller
 does per step), timed with perf_counter_ns. The floor is the unconstrained closed-form first move
-of the same cost (one mat-vec for g, one for -H^-1 g). DAQP and the floor are replayed 5 times and
-the median of each statistic is kept (this 2-core VM's timings vary between runs). Writes
+of the same cost (one mat-vec for g, one for -H^-1 g). DAQP (one QP and split) and the floor are
+replayed 5 times, in 5 passes over all points, and the median of each statistic is kept (this 2-core
+VM's timings vary between runs, and in phases). Writes
 results/bench_latency.csv and .png, results/bench_throughput.csv (real-time factor of full
 episodes) and results/bench_machine.json.
 """
@@ -96,9 +97,22 @@ def bench_latency(scenarios, horizons, duration, generic_stride, repeats=1) -> p
 
     natives = [s for s in ("daqp", "proxsuite") if s in available_solvers()]
     generic = [s for s in available_solvers() if s.startswith("qpsolvers_")]
-    rows = []
+    repeated = ("daqp", "daqp_split", "unconstrained")  # replayed `repeats` times, median kept
+    rows, stats, points = [], {}, {}
     too_slow: set[str] = set()  # backends whose p50 passed SLOW_US: larger N are skipped, not waited for
     clock = time.perf_counter_ns
+
+    def run(point, solver: str) -> int:
+        cfg, spec, table, q, qd, u = points[point]
+        cfg.impc.solver = "daqp" if solver in ("unconstrained", "daqp_split") else solver
+        cfg.impc.split_joints = solver == "daqp_split"  # three per-joint QPs, same optimum
+        # every step for DAQP and the floor; a sample of the steps for the slow backends
+        stride = 1 if solver in repeated else generic_stride
+        times, failures = replay(cfg, spec, table, q, qd, u, solver, stride, clock)
+        stats.setdefault((point, solver), []).append(percentiles(times, spec.ts))
+        return failures
+
+    # first pass: every backend once, in order
     for scenario in scenarios:
         too_slow.clear()
         for horizon in horizons:
@@ -108,35 +122,42 @@ def bench_latency(scenarios, horizons, duration, generic_stride, repeats=1) -> p
             default = "daqp_split" if splits_joints(cfg.impc.split_joints, horizon) else "daqp"
             recorded = run_episode(cfg, spec).signals
             q, qd, u = recorded["q_meas"], recorded["qd_meas"], recorded["torque"]
-            steps = len(q)
-            table = ReferenceTable.build(CosineReference.from_config(cfg.reference), spec.ts, steps, horizon + 2)
+            table = ReferenceTable.build(CosineReference.from_config(cfg.reference), spec.ts, len(q), horizon + 2)
+            point = (scenario, horizon)
+            points[point] = (cfg, spec, table, q, qd, u)
             for solver in natives + ["daqp_split"] + generic + ["unconstrained"]:
                 if solver in too_slow:
                     continue
-                name = "daqp" if solver in ("unconstrained", "daqp_split") else solver
-                cfg.impc.solver = name
-                cfg.impc.split_joints = solver == "daqp_split"  # three per-joint QPs, same optimum
-                # every step for DAQP and the floor; a sample of the steps for the slow backends
-                stride = 1 if solver in ("daqp", "daqp_split", "unconstrained") else generic_stride
-                # the default backend and the floor are repeated and the median of each statistic kept
-                stats = []
-                for _ in range(repeats if solver in ("daqp", "daqp_split", "unconstrained") else 1):
-                    times, failures = replay(cfg, spec, table, q, qd, u, solver, stride, clock)
-                    stats.append(percentiles(times, spec.ts))
-                summary = {key: float(np.median([st[key] for st in stats])) for key in stats[0]}
-                summary["repeats"] = len(stats)
+                failures = run(point, solver)
+                first = stats[(point, solver)][0]
                 label = {"daqp": "daqp (native)", "proxsuite": "proxsuite (native)",
                          "daqp_split": "daqp (native, split_joints)"}.get(solver, solver)
-                rows.append({"scenario": scenario, "horizon": horizon, "backend": label,
+                rows.append({"scenario": scenario, "horizon": horizon, "backend": label, "solver": solver,
                              "is_default": solver == default, "tolerance": float(cfg.impc.tolerance),
-                             "qp_failures": failures, **summary})
+                             "qp_failures": failures})
                 mark = "  (default)" if solver == default else ""
-                print(f"  scenario {scenario} N={horizon:<3d} {label:<28s} p50 {rows[-1]['p50_us']:8.1f} us  "
-                      f"p99 {rows[-1]['p99_us']:8.1f} us  fails {failures}{mark}", flush=True)
-                if rows[-1]["p50_us"] > SLOW_US:
+                print(f"  scenario {scenario} N={horizon:<3d} {label:<28s} p50 {first['p50_us']:8.1f} us  "
+                      f"p99 {first['p99_us']:8.1f} us  fails {failures}{mark}", flush=True)
+                if first["p50_us"] > SLOW_US:
                     too_slow.add(solver)
                     print(f"    {label}: p50 over {SLOW_US / 1000:.0f} ms, larger horizons skipped", flush=True)
-    return pd.DataFrame(rows)
+    # further passes of the repeated backends over all points: a slow phase of the machine then
+    # hits one repeat of many points instead of every repeat of one point
+    for r in range(1, repeats):
+        print(f"  repeat {r + 1}/{repeats} of {', '.join(repeated)} over all points", flush=True)
+        for point in points:
+            for solver in repeated:
+                run(point, solver)
+    for row in rows:
+        measured = stats[((row["scenario"], row["horizon"]), row.pop("solver"))]
+        row.update({key: float(np.median([m[key] for m in measured])) for key in measured[0]})
+        row["repeats"] = len(measured)
+    frame = pd.DataFrame(rows)
+    print("  default configuration, medians over the repeats:")
+    for _, row in frame[frame["is_default"]].iterrows():
+        print(f"    scenario {row['scenario']} N={row['horizon']:<3d} {row['backend']:<28s} "
+              f"p50 {row['p50_us']:8.1f} us  p99 {row['p99_us']:8.1f} us", flush=True)
+    return frame
 
 
 def bench_throughput(duration: float, repeats: int = 1) -> pd.DataFrame:
