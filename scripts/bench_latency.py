@@ -9,8 +9,8 @@ records the measured states; then every backend's controller replays exactly tho
 (``controller.step`` with the recorded q, qdot and previous torque: everything the controller
 does per step), timed with perf_counter_ns. The floor is the unconstrained closed-form first move
 of the same cost (one mat-vec for g, one for -H^-1 g). DAQP (one QP and split) and the floor are
-replayed 5 times, in 5 passes over all points, and the median of each statistic is kept (this 2-core
-VM's timings vary between runs, and in phases). Writes
+replayed 9 times, in 9 passes over all points, and the median of each statistic is kept (this 2-core
+VM's timings vary between runs, and in phases of up to ~1.7x for seconds). Writes
 results/bench_latency.csv and .png, results/bench_throughput.csv (real-time factor of full
 episodes) and results/bench_machine.json.
 """
@@ -253,14 +253,14 @@ def main() -> int:
     if args.quick:
         scenarios, horizons, duration, stride, episode, repeats = ["3"], [5, 8], 0.3, 10, 0.3, 1
     else:
-        scenarios, horizons, duration, stride, episode, repeats = ["1", "3"], [8, 12, 15, 30, 60], 6.0, 20, 30.0, 5
+        scenarios, horizons, duration, stride, episode, repeats = ["1", "3"], [8, 12, 15, 30, 60], 6.0, 20, 30.0, 9
     start = time.time()
     info = machine()  # before anything is written: the provenance's dirty flag is about the code
     print("latency (replayed closed-loop steps):")
     latency = bench_latency(scenarios, horizons, duration, stride, repeats)
     print("episode throughput (Scenario 1, physics included):")
-    throughput = bench_throughput(episode, min(repeats, 3))
-    bare = bare_loop_rtf(episode, min(repeats, 3))
+    throughput = bench_throughput(episode, min(repeats, 5))
+    bare = bare_loop_rtf(episode, min(repeats, 5))
     print(f"  bare TDC loop (measure + control + physics only): real-time factor {bare:.1f}", flush=True)
     throughput = pd.concat([throughput, pd.DataFrame([{"controller": "tdc (bare loop, no recording)", "scenario": "1",
                                                       "duration_s": episode, "real_time_factor": bare}])])

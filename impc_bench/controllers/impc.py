@@ -61,6 +61,9 @@ class IMPC(Controller):
         self.gbar = np.asarray(params.gbar, float)
         self.backend_cls = backend_factory(params.solver)
         self.torque_limit = float(limits.torque)
+        # array operands for the per-step clip: cheaper than Python floats in numpy ufuncs
+        self._upper_torque = np.full(n_joints, self.torque_limit)
+        self._lower_torque = -self._upper_torque
         self.split = splits_joints(params.split_joints, horizon)
         groups = [slice(j, j + 1) for j in range(n_joints)] if self.split else [slice(0, n_joints)]
         self.blocks = [self._block(joints, params) for joints in groups]
@@ -149,13 +152,14 @@ class IMPC(Controller):
             if ok:
                 self._du[block.joints] = z[:m]
                 qp = block.qp
-                self.slack_used |= bool(qp.n_slack and z[qp.horizon * m:].max() > SLACK_USED_TOL)
+                # (max of a list: the slacks are a handful of numbers, numpy's reduction costs more)
+                self.slack_used |= bool(qp.n_slack and max(z[qp.horizon * m:].tolist()) > SLACK_USED_TOL)
             else:
                 # safe fallback: hold the previous torque (du = 0), which satisfies (17c)
                 self.status = STATUS_FALLBACK
                 self._du[block.joints] = 0.0
         np.add(u_prev, self._du, out=self.torque)
         # removes solver-tolerance overshoot only; the QP already enforces (17c)
-        np.minimum(self.torque, self.torque_limit, out=self.torque)
-        np.maximum(self.torque, -self.torque_limit, out=self.torque)
+        np.minimum(self.torque, self._upper_torque, out=self.torque)
+        np.maximum(self.torque, self._lower_torque, out=self.torque)
         return self.torque
