@@ -66,7 +66,6 @@ class ArmPlant:
         self.n_joints = self.model.nu
         # 2000 counts per motor revolution behind a 1:gear_ratio gear
         self.resolution = 2.0 * math.pi / (cfg.sensor.encoder_counts_per_rev * cfg.sensor.gear_ratio)
-        self._inv_ts = 1.0 / ts
         self.torque_limit = self.model.actuator_ctrlrange[:, 1].copy()
         self.divergence_position = cfg.plant.divergence_position
         self.divergence_velocity = cfg.plant.divergence_velocity

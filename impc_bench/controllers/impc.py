@@ -48,8 +48,10 @@ class _Block:
     lower_map: np.ndarray  # rows of the input constraints (the only finite lower bounds)
     lower0: np.ndarray
     p: np.ndarray  # its parameter vector buffer
+    n_moves: int  # how many of its variables are du (the rest are slacks)
     g_ref: np.ndarray | None = None
     backend: QPBackend | None = None
+    lower_rows: np.ndarray | None = None  # view of the backend's lower bounds that change per step
 
 
 class IMPC(Controller):
@@ -64,8 +66,8 @@ class IMPC(Controller):
         # array operands for the per-step clip: cheaper than Python floats in numpy ufuncs
         self._upper_torque = np.full(n_joints, self.torque_limit)
         self._lower_torque = -self._upper_torque
-        self.split = splits_joints(params.split_joints, horizon)
-        groups = [slice(j, j + 1) for j in range(n_joints)] if self.split else [slice(0, n_joints)]
+        split = splits_joints(params.split_joints, horizon)
+        groups = [slice(j, j + 1) for j in range(n_joints)] if split else [slice(0, n_joints)]
         self.blocks = [self._block(joints, params) for joints in groups]
         self._p = np.zeros(5 * n_joints)  # (q, qdot, q_prev, qdot_prev, u_prev) of all joints
         self._du = np.zeros(n_joints)
@@ -88,7 +90,7 @@ class IMPC(Controller):
         indices = np.arange(n)[joints]
         p_index = None if count == n else np.concatenate([k * n + indices for k in range(5)])
         return _Block(joints, p_index, qp, np.ascontiguousarray(qp.lower_map[:m_lower]),
-                      qp.lower0[:m_lower].copy(), np.zeros(5 * count))
+                      qp.lower0[:m_lower].copy(), np.zeros(5 * count), qp.horizon * count)
 
     @property
     def backend(self) -> QPBackend:
@@ -112,6 +114,7 @@ class IMPC(Controller):
                                              tolerance=float(self.params.tolerance),
                                              max_iterations=int(self.params.max_iterations))
             block.backend.lower[:] = qp.lower0  # -inf rows stay so; the prefix is refilled each step
+            block.lower_rows = block.backend.lower[:len(block.lower0)]
         # at rest before t = 0: x(-1) = (q0, 0)
         self._p[:n] = q0
         self._p[n:2 * n] = 0.0
@@ -124,9 +127,8 @@ class IMPC(Controller):
         b.g += block.g_ref[k]
         np.dot(qp.upper_map, p, out=b.upper)
         b.upper += qp.upper0
-        lower = b.lower[:len(block.lower0)]
-        np.dot(block.lower_map, p, out=lower)
-        lower += block.lower0
+        np.dot(block.lower_map, p, out=block.lower_rows)
+        block.lower_rows += block.lower0
 
     def problem_at(self, k: int, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(g, lower, upper) of step k's (first) QP for p = (q, qdot, q_prev, qdot_prev, u_prev); copies."""
@@ -148,12 +150,10 @@ class IMPC(Controller):
             self._fill_problem(k, block)
             z, ok, iterations = block.backend.solve()
             self.iterations += iterations
-            m = block.joints.stop - block.joints.start
             if ok:
-                self._du[block.joints] = z[:m]
-                qp = block.qp
+                self._du[block.joints] = z[:block.joints.stop - block.joints.start]
                 # (max of a list: the slacks are a handful of numbers, numpy's reduction costs more)
-                self.slack_used |= bool(qp.n_slack and max(z[qp.horizon * m:].tolist()) > SLACK_USED_TOL)
+                self.slack_used |= bool(block.qp.n_slack and max(z[block.n_moves:].tolist()) > SLACK_USED_TOL)
             else:
                 # safe fallback: hold the previous torque (du = 0), which satisfies (17c)
                 self.status = STATUS_FALLBACK
