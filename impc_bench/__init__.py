@@ -14,7 +14,7 @@ __all__ = ["simulate", "SimulationResult", "Controller", "ReferenceTable", "chec
 _EXPORTS = {
     "simulate": "impc_bench.api", "SimulationResult": "impc_bench.api",
     "Controller": "impc_bench.controllers.base", "STATUS_OK": "impc_bench.controllers.base",
-    "STATUS_FALLBACK": "impc_bench.controllers.base", "ReferenceTable": "impc_bench.reference",
+    "STATUS_FALLBACK": "impc_bench.controllers.base", "ReferenceTable": "impc_bench.sim.reference",
     "check_controller": "impc_bench.testing", "ConfigError": "impc_bench.config",
 }
 

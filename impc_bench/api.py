@@ -18,7 +18,8 @@ from typing import Any
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from impc_bench.config import PACKAGE_ROOT, ConfigError, RunSpec, register_configs, resolve_runs
+from impc_bench.config import ConfigError, RunSpec
+from impc_bench.study.plan import resolve_runs
 
 
 @dataclass
@@ -33,7 +34,7 @@ class SimulationResult:
 
     def plot(self):
         """The run's figure: tracking error and torque per joint (a matplotlib Figure)."""
-        from impc_bench.plots import run_figure
+        from impc_bench.results.plots import run_figure
 
         return run_figure(self.timeseries, self.summary)
 
@@ -43,8 +44,8 @@ def run_spec(cfg: Any, spec: RunSpec, run_dir: Path | None = None, progress: Cal
     """One episode of ``spec``: simulated, and (with ``run_dir``) written as timeseries.csv, PNG and
     summary.json, streamed chunk by chunk. Returns the summary (as written) and the timeseries frame
     (for a long episode written to disk, its evenly strided preview)."""
-    from impc_bench import outputs
-    from impc_bench.runner import run_episode
+    from impc_bench.results import run_files as outputs
+    from impc_bench.study.episode import run_episode
 
     if run_dir is None:
         result = run_episode(cfg, spec, progress=progress)
@@ -68,30 +69,6 @@ def _override_list(overrides: Mapping[str, Any] | list[str] | None) -> list[str]
         return [f"{k}={json.dumps(v) if isinstance(v, (list, tuple, bool)) or v is None else v}"
                 for k, v in overrides.items()]
     return list(overrides)
-
-
-def compose_config(overrides: list[str]) -> DictConfig:
-    """The configuration the CLI would build from these overrides; ``ConfigError`` (the CLI's one-line
-    message) for an unknown key, a value of the wrong type or an unknown config-group choice."""
-    from hydra import compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-    from hydra.errors import HydraException
-    from omegaconf.errors import OmegaConfBaseException
-
-    from impc_bench.app import check_override_values, open_free_mappings, quote_numeric_groups
-
-    overrides = open_free_mappings(quote_numeric_groups(overrides))
-    problem = check_override_values(overrides)
-    if problem is not None:
-        raise ConfigError(problem)
-    register_configs()
-    if GlobalHydra.instance().is_initialized():  # e.g. called from inside a Hydra app
-        GlobalHydra.instance().clear()
-    try:
-        with initialize_config_dir(config_dir=str(PACKAGE_ROOT / "conf"), version_base="1.3"):
-            return compose("config", overrides=overrides)
-    except (HydraException, OmegaConfBaseException) as exc:
-        raise ConfigError(" ".join(str(exc).split())) from exc
 
 
 def simulate(controller: str | type, scenario: str | int = "1", horizon: int | None = None,
@@ -123,6 +100,8 @@ def simulate(controller: str | type, scenario: str | int = "1", horizon: int | N
     for key, value in (("horizon", horizon), ("duration", duration), ("ts", ts), ("tuning", tuning)):
         if value is not None:
             args.append(f"{key}={value}")
+    from impc_bench.study.compose import compose_config
+
     cfg = compose_config(args + _override_list(overrides))
     runs = resolve_runs(cfg)
     if len(runs) != 1:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import logging
-import re
 import sys
 import traceback
 from pathlib import Path
@@ -14,7 +13,10 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
-from impc_bench.config import PACKAGE_ROOT, ConfigError, RunSpec, register_configs, resolve_runs
+from impc_bench.config import ConfigError, RunSpec
+from impc_bench.study.compose import register_configs
+from impc_bench.study.plan import resolve_runs
+from impc_bench.util.paths import PACKAGE_ROOT
 
 log = logging.getLogger("impc_bench")
 register_configs()
@@ -50,8 +52,9 @@ def log_to_file(message: str) -> None:
 def run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> list[dict[str, Any]]:
     import pandas as pd
 
-    from impc_bench import outputs, plots
     from impc_bench.api import run_spec
+    from impc_bench.results import plots
+    from impc_bench.results import run_files as outputs
 
     single = len(runs) == 1
     summaries, frames = [], {}
@@ -111,8 +114,8 @@ def run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> lis
 def objective_result(cfg: Any, summaries: list[dict[str, Any]], out_dir: Path, job_num: int | None) -> tuple:
     """The sweeper's objectives of a one-run job (conf/search/); a rejected trial raises
     ``TrialRejected`` after its summary.json records why, so the sweeper marks it failed."""
-    from impc_bench.objectives import TrialRejected, objective_values, rejection
-    from impc_bench.outputs import write_json
+    from impc_bench.study.objectives import TrialRejected, objective_values, rejection
+    from impc_bench.util.files import write_json
 
     summary = {k: v for k, v in summaries[0].items() if k != "label"}
     reason = rejection(summary)
@@ -139,7 +142,7 @@ def main(cfg: DictConfig) -> tuple | None:
     except ConfigError as exc:
         print(f"impc_bench: error: {exc}", file=sys.stderr)
         if multirun:  # one bad job must not stop the sweep: record it, the sweep report lists it
-            from impc_bench.outputs import write_json
+            from impc_bench.util.files import write_json
 
             write_json(out_dir / "summary.json", {"error": f"ConfigError: {exc}", "completed": False,
                                                   "overrides": list(hydra_cfg.overrides.task)})
@@ -170,105 +173,9 @@ def main(cfg: DictConfig) -> tuple | None:
     return None
 
 
-_NUMERIC_GROUP = re.compile(r"^(scenario)=(\d+(?:,\d+)*)$")
-
-
-def quote_numeric_groups(argv: list[str]) -> list[str]:
-    """``scenario=3`` -> ``scenario='3'``: Hydra's override parser turns a bare 3 into an int, which
-    it then refuses as a config-group choice (a known Hydra limitation)."""
-    fixed = []
-    for arg in argv:
-        match = _NUMERIC_GROUP.match(arg)
-        if match:
-            arg = f"{match.group(1)}=" + ",".join(f"'{v}'" for v in match.group(2).split(","))
-        fixed.append(arg)
-    return fixed
-
-
-def _free_mapping(schema: Any, key: str) -> bool:
-    """Whether ``key`` lies inside a Dict[str, Any] field of the schema (plugin.params, a plugin's
-    untyped section), where any key is allowed."""
-    from omegaconf import OmegaConf
-
-    parts = key.split(".")
-    for i in range(1, len(parts)):
-        node = OmegaConf.select(schema, ".".join(parts[:i]))
-        if OmegaConf.is_dict(node) and node._metadata.object_type is dict:
-            return True
-    return False
-
-
-def check_override_values(argv: list[str]) -> str | None:
-    """One line naming the key, if a ``key=value`` override (or one value of a ``key=a,b`` sweep)
-    does not fit the schema's type or names no key; None otherwise. Hydra would otherwise report
-    it as a multi-line error with exit code 1, once per sweep job."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-    from hydra.core.override_parser.types import OverrideType
-    from hydra.errors import HydraException
-    from omegaconf import OmegaConf
-    from omegaconf.errors import OmegaConfBaseException
-
-    from impc_bench.config import schema
-
-    Config = schema()
-
-    groups = {path.name for path in (PACKAGE_ROOT / "conf").iterdir() if path.is_dir()}
-    candidates = [a for a in argv if "=" in a and not a.startswith("-")]
-    try:
-        overrides = OverridesParser.create().parse_overrides(candidates)
-    except HydraException:
-        return None  # a syntax error: Hydra reports it
-    schema = OmegaConf.structured(Config)
-    for override in overrides:
-        key = override.key_or_group
-        group_choice = "/" in key or ("." not in key and key in groups | {"hydra"})
-        if override.type != OverrideType.CHANGE or override.package is not None or group_choice \
-                or key.startswith("hydra."):
-            continue  # group choices, Hydra's own keys and +/~ overrides: Hydra checks them
-        parent, _, leaf = key.rpartition(".")
-        node = OmegaConf.select(schema, parent) if parent else schema
-        if _free_mapping(schema, key):
-            continue  # plugin.params.* (a free mapping handed to a plugin): any key
-        if OmegaConf.is_list(node):  # one element of a per-joint list: tdc.gbar.0=20
-            if not (leaf.isdigit() and int(leaf) < len(node)):
-                return f"{key} is not a known key: {parent} has elements 0..{len(node) - 1}"
-        elif node is None or not OmegaConf.is_dict(node) or leaf not in node:
-            known = ", ".join(sorted(node)) if node is not None and OmegaConf.is_dict(node) else "see --cfg job"
-            return f"{key} is not a known key: expected one of {known}"
-        if override.is_sweep_override():
-            if not override.is_choice_sweep():
-                continue  # range()/interval() sweeps: Hydra checks them per job
-            values = override.value().list
-        else:
-            values = [override.value()]
-        for value in values:
-            trial = OmegaConf.structured(Config)
-            try:
-                OmegaConf.update(trial, key, value, merge=True)
-            except OmegaConfBaseException as exc:
-                reason = str(exc).splitlines()[0]
-                return f"{key}={value!r} is not allowed: {reason}"
-    return None
-
-
-def open_free_mappings(argv: list[str]) -> list[str]:
-    """``plugin.params.kp=100`` -> ``++plugin.params.kp=100``: keys inside a free mapping (a plugin's
-    parameters) are added or overridden without the user typing Hydra's ``++``."""
-    from omegaconf import OmegaConf
-
-    from impc_bench.config import schema
-
-    structure = OmegaConf.structured(schema())
-    fixed = []
-    for arg in argv:
-        key = arg.split("=", 1)[0]
-        if "=" in arg and not arg.startswith(("+", "~", "-")) and "." in key and _free_mapping(structure, key):
-            arg = "++" + arg
-        fixed.append(arg)
-    return fixed
-
-
 def cli() -> None:
+    from impc_bench.study.compose import check_override_values, open_free_mappings, quote_numeric_groups
+
     sys.argv[1:] = open_free_mappings(quote_numeric_groups(sys.argv[1:]))
     problem = check_override_values(sys.argv[1:])
     if problem is not None:

@@ -14,7 +14,7 @@ log = logging.getLogger("impc_bench")
 
 class SweepReport(Callback):
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
-        from impc_bench.aggregate import collect
+        from impc_bench.study.aggregate import collect
 
         root = Path(config.hydra.sweep.dir)
         if not root.is_dir():

@@ -82,10 +82,10 @@ def _params(cls: type[Controller], params: Mapping[str, Any] | Any | None, cfg: 
 def check_controller(controller: type[Controller] | Controller, params: Mapping[str, Any] | None = None,
                      duration: float = 1.0, scenario: str = "1", raise_on_problem: bool = False) -> list[str]:
     """Check the controller contract (docs/controllers.md); returns one line per broken rule."""
-    from impc_bench.api import compose_config
-    from impc_bench.config import resolve_runs
-    from impc_bench.reference import CosineReference, ReferenceTable
-    from impc_bench.runner import run_episode
+    from impc_bench.sim.reference import CosineReference, ReferenceTable
+    from impc_bench.study.compose import compose_config
+    from impc_bench.study.episode import run_episode
+    from impc_bench.study.plan import resolve_runs
 
     cfg = compose_config([f"scenario={scenario}", "controller=tdc", f"duration={duration}"])
     (spec,) = resolve_runs(cfg)
@@ -98,7 +98,7 @@ def check_controller(controller: type[Controller] | Controller, params: Mapping[
         return [f"{controller!r} is neither a Controller subclass nor an instance of one"]
 
     def build() -> Controller:
-        from impc_bench.config import joint_count
+        from impc_bench.sim.robot import joint_count
 
         return cls(_params(cls, params, cfg), spec.ts, spec.horizon, spec.limits, joint_count(cfg.robot.model_path))
 

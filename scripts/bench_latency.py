@@ -43,7 +43,7 @@ def machine() -> dict:
                 break
     except OSError:
         pass
-    from impc_bench.outputs import provenance
+    from impc_bench.results.run_files import provenance
 
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), **provenance()}
 
@@ -93,11 +93,11 @@ def bench_latency(robots, scenarios, horizons, duration, generic_stride, repeats
     """``horizons``: robot name -> the horizons measured on it."""
     from conftest import make_cfg
 
-    from impc_bench.config import resolve_runs
     from impc_bench.controllers.impc import splits_joints
     from impc_bench.qp import available_solvers
-    from impc_bench.reference import CosineReference, ReferenceTable
-    from impc_bench.runner import run_episode
+    from impc_bench.sim.reference import CosineReference, ReferenceTable
+    from impc_bench.study.episode import run_episode
+    from impc_bench.study.plan import resolve_runs
 
     natives = [s for s in ("daqp", "proxsuite") if s in available_solvers()]
     generic = [s for s in available_solvers() if s.startswith("qpsolvers_")]
@@ -170,8 +170,8 @@ def bench_latency(robots, scenarios, horizons, duration, generic_stride, repeats
 def bench_throughput(robots, duration: float, repeats: int = 1) -> pd.DataFrame:
     from conftest import make_cfg
 
-    from impc_bench.config import resolve_runs
-    from impc_bench.runner import run_episode
+    from impc_bench.study.episode import run_episode
+    from impc_bench.study.plan import resolve_runs
 
     rows = []
     for robot, controller in ((r, c) for r in robots for c in ("impc", "tdc", "tsmc")):
@@ -195,17 +195,17 @@ def bare_loop_rtf(duration: float, repeats: int) -> float:
     no timing): the floor under the harness's own throughput on this machine."""
     from conftest import make_cfg
 
-    from impc_bench.config import resolve_runs
     from impc_bench.controllers import build_controller
-    from impc_bench.plant import ArmPlant
-    from impc_bench.reference import CosineReference, ReferenceTable
+    from impc_bench.sim.plant import ArmPlant
+    from impc_bench.sim.reference import CosineReference, ReferenceTable
+    from impc_bench.study.plan import resolve_runs
 
     cfg = make_cfg("controller=tdc", f"duration={duration}")
     spec = resolve_runs(cfg)[0]
     steps = int(round(duration / spec.ts))
     walls = []
     for _ in range(repeats):
-        plant, ctrl = ArmPlant(cfg, spec.ts), build_controller(cfg, spec)
+        plant, ctrl = ArmPlant.from_config(cfg, spec.ts), build_controller(cfg, spec)
         q0 = np.asarray(cfg.reference.offset, float)
         ctrl.reset(ReferenceTable.build(CosineReference.from_config(cfg.reference), spec.ts, steps, 3), q0)
         plant.reset(q0)
@@ -225,7 +225,7 @@ def plot(frame: pd.DataFrame, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from impc_bench.plots import save
+    from impc_bench.results.plots import save
 
     robots = list(dict.fromkeys(frame["robot"]))
     scenarios = list(dict.fromkeys(frame["scenario"]))
@@ -264,7 +264,7 @@ def main() -> int:
     parser.add_argument("--out", type=Path, default=ROOT / "results")
     parser.add_argument("--robots", default="default,panda7", help="conf/robot/ names, comma-separated")
     args = parser.parse_args()
-    from impc_bench.outputs import write_csv, write_json
+    from impc_bench.util.files import write_csv, write_json
 
     robots = args.robots.split(",")
     if args.quick:

@@ -60,10 +60,10 @@ def main() -> int:
     import mujoco
     from conftest import make_cfg
 
-    from impc_bench.config import resolve_runs
-    from impc_bench.outputs import write_csv
-    from impc_bench.plant import load_model
-    from impc_bench.runner import run_episode
+    from impc_bench.sim.robot import load_model
+    from impc_bench.study.episode import run_episode
+    from impc_bench.study.plan import resolve_runs
+    from impc_bench.util.files import write_csv
 
     cfg = make_cfg("controller=impc", "duration=8")
     recorded = run_episode(cfg, resolve_runs(cfg)[0]).signals

@@ -25,8 +25,8 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from impc_bench.multirun import SINGLE_THREADED, run_multirun  # noqa: E402
-from impc_bench.report import FILTER_DIAGNOSTICS_HZ  # noqa: E402
+from impc_bench.results.report import FILTER_DIAGNOSTICS_HZ  # noqa: E402
+from impc_bench.study.multirun import SINGLE_THREADED, run_multirun  # noqa: E402
 
 SCENARIOS = ["6", "ts_sweep", "1", "3", "5", "2", "4"]  # longest first, for the two workers
 EPISODES = {"1": 3, "2": 1, "3": 1, "4": 1, "5": 1, "6": 6, "ts_sweep": 4}
@@ -134,10 +134,11 @@ def main() -> int:
     timing_summary = args.runs_dir / "timing" / "summary.json"
     executed += int(timing_summary.exists() and timing_summary.stat().st_mtime >= t0)
     print("5/5 figures, Table II, tuning tables, report")
-    from impc_bench import report
-    from impc_bench.aggregate import collect
-    from impc_bench.figures import build_figures, pareto_figure, table2
-    from impc_bench.outputs import provenance, write_csv
+    from impc_bench.results import report
+    from impc_bench.results.figures import build_figures, pareto_figure, table2
+    from impc_bench.results.run_files import provenance
+    from impc_bench.study.aggregate import collect
+    from impc_bench.util.files import write_csv
 
     runs = build_figures(args.runs_dir, args.results)
     write_csv(args.results / "table2.csv", table2(runs))
@@ -147,7 +148,7 @@ def main() -> int:
         pareto_figure(pd.read_csv(pareto_path), args.results / "fig13_pareto.png")
     all_runs = collect(args.runs_dir)
     write_csv(args.results / "runs.csv", all_runs)
-    from impc_bench.robots_figures import robots_figure, robots_table
+    from impc_bench.results.robots_figures import robots_figure, robots_table
 
     robots = robots_table(all_runs)
     if not robots.empty:

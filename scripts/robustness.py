@@ -27,9 +27,9 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from impc_bench.aggregate import collect, group_stats  # noqa: E402
-from impc_bench.multirun import run_multirun  # noqa: E402
-from impc_bench.outputs import write_csv  # noqa: E402
+from impc_bench.study.aggregate import collect, group_stats  # noqa: E402
+from impc_bench.study.multirun import run_multirun  # noqa: E402
+from impc_bench.util.files import write_csv  # noqa: E402
 
 
 @dataclass
@@ -105,7 +105,7 @@ def main() -> int:
     table = pd.concat(tables, ignore_index=True)
     args.results.mkdir(parents=True, exist_ok=True)
     write_csv(args.results / "robustness.csv", table)
-    from impc_bench.robustness_figures import draw_all
+    from impc_bench.results.robustness_figures import draw_all
 
     draw_all(table, {f.name: runs_dir / f.name for f in study}, args.results, duration)
     print(f"done in {time.time() - t0:.0f} s: {len(table)} rows -> {args.results / 'robustness.csv'}")

@@ -26,8 +26,8 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from impc_bench.multirun import SINGLE_THREADED  # noqa: E402
-from impc_bench.outputs import write_csv  # noqa: E402
+from impc_bench.study.multirun import SINGLE_THREADED  # noqa: E402
+from impc_bench.util.files import write_csv  # noqa: E402
 
 FULL = [("tdc", 3600.0, 1), ("tdc", 7200.0, 10), ("impc", 600.0, 1)]
 QUICK = [("tdc", 130.0, 1)]

@@ -27,10 +27,11 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from impc_bench import tuning  # noqa: E402
-from impc_bench.multirun import run_multirun  # noqa: E402
-from impc_bench.objectives import objective_values, rejection  # noqa: E402
-from impc_bench.outputs import provenance, read_summary, write_csv  # noqa: E402
+from impc_bench.results.run_files import provenance, read_summary  # noqa: E402
+from impc_bench.study import tuning  # noqa: E402
+from impc_bench.study.multirun import run_multirun  # noqa: E402
+from impc_bench.study.objectives import objective_values, rejection  # noqa: E402
+from impc_bench.util.files import write_csv  # noqa: E402
 
 
 def run_paper_presets(runs_dir: Path, duration: float | None, jobs: int) -> None:
@@ -124,7 +125,7 @@ def main() -> int:
         *[f"{c}: no valid trial; the paper's parameters are kept" for c in missing],
     ])
     tuning.write_preset(args.preset, picks, header)
-    from impc_bench.figures import pareto_figure
+    from impc_bench.results.figures import pareto_figure
 
     pareto_figure(table, args.results / "fig13_pareto.png")
     failed = table[(table["source"] == "search") & table["rejected"].notna()].groupby("controller").size().to_dict()

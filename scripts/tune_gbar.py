@@ -48,12 +48,15 @@ sys.path.insert(0, str(ROOT))
 
 from hydra import compose, initialize_config_dir  # noqa: E402
 
-from impc_bench.config import PACKAGE_ROOT, model_file, register_configs, resolve_runs  # noqa: E402
-from impc_bench.objectives import MAX_SATURATED_FRACTION  # noqa: E402
-from impc_bench.outputs import write_csv  # noqa: E402
-from impc_bench.reference import CosineReference  # noqa: E402
-from impc_bench.remark1 import mass_matrices, remark1_gbar  # noqa: E402
-from impc_bench.runner import run_episode  # noqa: E402
+from impc_bench.sim.reference import CosineReference  # noqa: E402
+from impc_bench.sim.remark1 import mass_matrices, remark1_gbar  # noqa: E402
+from impc_bench.sim.robot import model_file  # noqa: E402
+from impc_bench.study.compose import register_configs  # noqa: E402
+from impc_bench.study.episode import run_episode  # noqa: E402
+from impc_bench.study.objectives import MAX_SATURATED_FRACTION  # noqa: E402
+from impc_bench.study.plan import resolve_runs  # noqa: E402
+from impc_bench.util.files import write_csv  # noqa: E402
+from impc_bench.util.paths import PACKAGE_ROOT  # noqa: E402
 
 PAPER_GBAR = (14.0, 32.0, 80.0)  # the paper arm's configured values (conf/base_config: tdc/impc.gbar)
 NOISY_AMPLIFICATION = 2.0

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
-from impc_bench.config import PACKAGE_ROOT, register_configs
+from impc_bench.study.compose import register_configs
+from impc_bench.util.paths import PACKAGE_ROOT
 
 register_configs()
 

@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 from conftest import make_cfg
 
-from impc_bench.config import LimitsConfig, RunSpec, resolve_runs
+from impc_bench.config import LimitsConfig, RunSpec
 from impc_bench.controllers import CONTROLLERS, build_controller
-from impc_bench.reference import CosineReference, ReferenceTable
-from impc_bench.runner import run_episode
+from impc_bench.sim.reference import CosineReference, ReferenceTable
+from impc_bench.study.episode import run_episode
+from impc_bench.study.plan import resolve_runs
 
 
 def _table(cfg, ts=0.001, steps=100, lookahead=20):

@@ -13,9 +13,11 @@ import pytest
 from conftest import make_cfg
 from test_cli import run_cli
 
-from impc_bench import metrics, outputs
-from impc_bench.config import ConfigError, resolve_runs
-from impc_bench.runner import run_episode
+from impc_bench.config import ConfigError
+from impc_bench.results import run_files as outputs
+from impc_bench.sim import metrics
+from impc_bench.study.episode import run_episode
+from impc_bench.study.plan import resolve_runs
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -117,7 +119,7 @@ def test_chunked_metrics_equal_the_full_rate_ones(controller):
 
 
 def _qd_ref_after(cfg, steps: int) -> np.ndarray:
-    from impc_bench.reference import CosineReference
+    from impc_bench.sim.reference import CosineReference
 
     return CosineReference.from_config(cfg.reference).sample(np.array([steps * 0.001]))[1][0]
 
@@ -170,7 +172,7 @@ def test_soak_quick_writes_its_table(tmp_path):
 
 
 def test_periodic_reference_table_matches_the_full_one():
-    from impc_bench.reference import CosineReference, ReferenceTable
+    from impc_bench.sim.reference import CosineReference, ReferenceTable
 
     reference = CosineReference.from_config(make_cfg().reference)
     full = ReferenceTable.build(reference, 0.001, 12_000, 17)

@@ -17,12 +17,13 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 from omegaconf.nodes import AnyNode, FloatNode
 from test_cli import run_cli
 
-from impc_bench import tuning
-from impc_bench.config import Config, ConfigError, resolve_runs
+from impc_bench.config import Config, ConfigError
 from impc_bench.controllers.tsmc import TSMC
-from impc_bench.plant import ArmPlant
-from impc_bench.reference import CosineReference, ReferenceTable
-from impc_bench.runner import run_episode
+from impc_bench.sim.plant import ArmPlant
+from impc_bench.sim.reference import CosineReference, ReferenceTable
+from impc_bench.study import tuning
+from impc_bench.study.episode import run_episode
+from impc_bench.study.plan import resolve_runs
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -97,7 +98,7 @@ def test_every_tsmc_law_runs_a_scenario(law):
 def test_velocity_filter_is_the_exact_first_order_discretisation():
     ts, cutoff = 0.001, 20.0
     cfg = make_cfg(f"sensor.velocity_filter_hz={cutoff}")
-    plant = ArmPlant(cfg, ts)
+    plant = ArmPlant.from_config(cfg, ts)
     plant.reset(np.zeros(3))
     plant.measure()
     # a position step of 10 counts on joint 1 at k = 0, then at rest: raw velocity 10 counts / ts at

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from conftest import make_cfg
 
-from impc_bench.config import LimitsConfig, RunSpec, resolve_runs
+from impc_bench.config import LimitsConfig, RunSpec
 from impc_bench.controllers import STATUS_FALLBACK, build_controller
-from impc_bench.impc_math import (
+from impc_bench.controllers.impc_math import (
     build_condensed_qp,
     condense,
     prediction_model,
@@ -17,8 +17,9 @@ from impc_bench.impc_math import (
     weight_matrices,
 )
 from impc_bench.qp import QPBackend, backend_factory
-from impc_bench.reference import CosineReference, ReferenceTable
-from impc_bench.runner import run_episode
+from impc_bench.sim.reference import CosineReference, ReferenceTable
+from impc_bench.study.episode import run_episode
+from impc_bench.study.plan import resolve_runs
 
 GBAR = np.array([14.0, 32.0, 80.0])
 QW, RW = [500.0, 10.0, 50.0, 1.0], [5.0, 5.0, 5.0]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from impc_bench import metrics
+from impc_bench.sim import metrics
 
 
 def test_cost_J_matches_hand_computation():

@@ -10,15 +10,15 @@ import pytest
 from conftest import make_cfg
 
 from impc_bench.config import ConfigError
-from impc_bench.plant import ArmPlant, quantise
-from impc_bench.reference import CosineReference
+from impc_bench.sim.plant import ArmPlant, quantise
+from impc_bench.sim.reference import CosineReference
 
 GBAR = np.array([14.0, 32.0, 80.0])
 RESOLUTION = 2 * math.pi / 200000
 
 
 def test_encoder_quantisation_step(cfg):
-    plant = ArmPlant(cfg, 0.001)
+    plant = ArmPlant.from_config(cfg, 0.001)
     assert plant.resolution == pytest.approx(RESOLUTION)
     q = np.array([0.123456789, -0.5, 1.0 + 0.4 * RESOLUTION])
     out = quantise(q, plant.resolution, np.zeros(3))
@@ -29,7 +29,7 @@ def test_encoder_quantisation_step(cfg):
 
 
 def test_velocity_is_backward_difference_of_quantised_positions(cfg):
-    plant = ArmPlant(cfg, 0.002)
+    plant = ArmPlant.from_config(cfg, 0.002)
     plant.reset(np.zeros(3))
     torque = np.array([3.0, 2.5, 1.0])
     previous = plant.q_meas.copy()
@@ -44,9 +44,9 @@ def test_velocity_is_backward_difference_of_quantised_positions(cfg):
 
 
 def test_zero_order_hold_timing(cfg):
-    assert ArmPlant(cfg, 0.001).substeps == 1  # default: one 1 ms RK4 step per control period
+    assert ArmPlant.from_config(cfg, 0.001).substeps == 1  # default: one 1 ms RK4 step per control period
     # with several physics steps per period the torque is held over all of them
-    plant = ArmPlant(make_cfg("plant.physics_timestep=0.0002", "plant.integrator=Euler"), 0.001)
+    plant = ArmPlant.from_config(make_cfg("plant.physics_timestep=0.0002", "plant.integrator=Euler"), 0.001)
     assert plant.substeps == 5
     plant.reset(np.zeros(3))
     torque = np.array([4.0, 0.0, 0.0])
@@ -69,7 +69,7 @@ def test_default_integrator_converges_to_a_fine_solution():
     count = 2 * np.pi / 200000
 
     def final_state(*overrides: str) -> np.ndarray:
-        plant = ArmPlant(make_cfg(*overrides), 0.001)
+        plant = ArmPlant.from_config(make_cfg(*overrides), 0.001)
         plant.reset(np.array([0.0, 0.1, 0.3]))
         path = np.zeros((len(torques), 3))
         for k, tau in enumerate(torques):
@@ -84,7 +84,7 @@ def test_default_integrator_converges_to_a_fine_solution():
 
 def test_ts_must_be_multiple_of_physics_step(cfg):
     with pytest.raises(ConfigError, match="integer multiple"):
-        ArmPlant(cfg, 0.0011)
+        ArmPlant.from_config(cfg, 0.0011)
 
 
 def _workspace_configurations():
@@ -96,7 +96,7 @@ def _workspace_configurations():
 
 def test_tde_condition_holds_over_workspace(cfg):
     """Remark 1: ||I - M^-1(q) gbar^-1||_2 < 1 with gbar = diag(14, 32, 80)."""
-    plant = ArmPlant(cfg, 0.001)
+    plant = ArmPlant.from_config(cfg, 0.001)
     mass = np.zeros((3, 3))
     worst = 0.0
     diag_min, diag_max = np.full(3, np.inf), np.zeros(3)
@@ -114,7 +114,7 @@ def test_tde_condition_holds_over_workspace(cfg):
 
 def test_torque_budget_of_scenario_one(cfg):
     """Inverse dynamics along the reference: at most ~3.5 N m anywhere, and > 2 N m somewhere every period."""
-    plant = ArmPlant(cfg, 0.001)
+    plant = ArmPlant.from_config(cfg, 0.001)
     reference = CosineReference.from_config(cfg.reference)
     t = np.arange(0.0, 10.0, 0.002)
     q, qd, qdd = reference.sample(t)
@@ -131,8 +131,9 @@ def test_torque_budget_of_scenario_one(cfg):
 
 
 def test_robot_variations_change_the_plant():
-    base = ArmPlant(make_cfg(), 0.001)
-    heavy = ArmPlant(make_cfg("robot.payload_mass=0.5", "robot.mass_scale=1.5", "robot.friction_scale=2"), 0.001)
+    base = ArmPlant.from_config(make_cfg(), 0.001)
+    heavy = ArmPlant.from_config(make_cfg("robot.payload_mass=0.5", "robot.mass_scale=1.5", "robot.friction_scale=2"),
+                                 0.001)
     np.testing.assert_allclose(heavy.model.dof_frictionloss, 2 * base.model.dof_frictionloss)
     np.testing.assert_allclose(heavy.model.dof_damping, 2 * base.model.dof_damping)
     m0, m1 = np.zeros((3, 3)), np.zeros((3, 3))

@@ -9,10 +9,10 @@ import pytest
 import yaml
 from conftest import make_cfg
 
-from impc_bench import regress
-from impc_bench.aggregate import flatten
-from impc_bench.config import resolve_runs
-from impc_bench.runner import run_episode
+from impc_bench.study import regress
+from impc_bench.study.aggregate import flatten
+from impc_bench.study.episode import run_episode
+from impc_bench.study.plan import resolve_runs
 
 
 def _rows(*overrides: str) -> list[dict]:

@@ -11,11 +11,14 @@ import pytest
 from conftest import make_cfg
 from test_cli import run_cli
 
-from impc_bench.config import PACKAGE_ROOT, JointLimits, joint_count, joint_limits, model_file, resolve_runs
+from impc_bench.config import JointLimits, joint_limits
 from impc_bench.controllers import build_controller
-from impc_bench.reference import CosineReference, ReferenceTable
-from impc_bench.runner import run_episode
-from impc_bench.scenarios import reference_demand, reference_peaks
+from impc_bench.sim.reference import CosineReference, ReferenceTable
+from impc_bench.sim.robot import joint_count, model_file
+from impc_bench.sim.scenarios import reference_demand, reference_peaks
+from impc_bench.study.episode import run_episode
+from impc_bench.study.plan import resolve_runs
+from impc_bench.util.paths import PACKAGE_ROOT
 
 
 def test_planar2_runs_every_controller_with_two_joints():
@@ -129,7 +132,7 @@ def test_panda_model_numbers_and_gbar_satisfy_remark_1():
     assert model.actuator_ctrlrange[:, 1].tolist() == [87, 87, 87, 87, 12, 12, 12]
     # IMPC's and the metric's gbar are the Remark-1 start (impc_bench/remark1.py): every eigenvalue of
     # I - M^-1(q) gbar^-1 inside the unit circle along the reference
-    from impc_bench.remark1 import mass_matrices, remark1_gbar, tde_spectral_radius
+    from impc_bench.sim.remark1 import mass_matrices, remark1_gbar, tde_spectral_radius
 
     reference = CosineReference.from_config(cfg.reference)
     masses = mass_matrices(model_file(cfg.robot.model_path), reference)
@@ -244,15 +247,15 @@ def test_episode_starts_held_at_rest_under_its_gravity_load():
     result = run_episode(cfg, spec)
     assert np.abs(result.signals["torque"][0, 3]) > 15.0
     assert result.summary["max_abs_error_deg"][3] < 0.01
-    from impc_bench.plant import ArmPlant
+    from impc_bench.sim.plant import ArmPlant
 
-    plant = ArmPlant(cfg, spec.ts, np.random.default_rng(0))
+    plant = ArmPlant.from_config(cfg, spec.ts, np.random.default_rng(0))
     plant.reset(np.asarray(cfg.reference.offset, float))
     assert np.allclose(plant.holding_torque(), plant.data.qfrc_bias)
 
 
 def test_remark1_start_is_the_largest_stable_beta_on_the_grid():
-    from impc_bench.remark1 import mass_matrices, remark1_gbar, tde_spectral_radius
+    from impc_bench.sim.remark1 import mass_matrices, remark1_gbar, tde_spectral_radius
 
     cfg = make_cfg("robot=panda7")
     masses = mass_matrices(model_file(cfg.robot.model_path), CosineReference.from_config(cfg.reference))
@@ -282,13 +285,13 @@ def test_scenario_6_and_ts_sweep_follow_the_robots_own_limits():
 
 
 def test_encoder_per_joint_and_its_length_checked(tmp_path):
-    from impc_bench.plant import ArmPlant
+    from impc_bench.sim.plant import ArmPlant
 
     counts = [524288, 524288, 524288, 524288, 4096, 4096, 4096]
     cfg = make_cfg("robot=panda7", f"sensor.encoder_counts_per_rev=[{','.join(map(str, counts))}]",
                    "sensor.gear_ratio=[1,1,1,1,100,100,100]")
     resolve_runs(cfg)
-    plant = ArmPlant(cfg, 0.001, np.random.default_rng(0))
+    plant = ArmPlant.from_config(cfg, 0.001, np.random.default_rng(0))
     expected = 2 * np.pi / (np.array(counts, float) * np.array([1, 1, 1, 1, 100, 100, 100], float))
     np.testing.assert_allclose(plant.resolution, expected, rtol=1e-15)
     plant.reset(np.full(7, 0.3))

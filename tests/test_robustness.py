@@ -14,8 +14,8 @@ import pandas as pd
 from conftest import make_cfg
 from test_cli import run_cli
 
-from impc_bench.config import resolve_runs
-from impc_bench.runner import run_episode
+from impc_bench.study.episode import run_episode
+from impc_bench.study.plan import resolve_runs
 
 TIMING_KEYS = {"step_time_us", "deadline_misses", "wall_time_s", "real_time_factor", "provenance"}
 

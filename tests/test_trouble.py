@@ -7,9 +7,9 @@ import pytest
 from conftest import make_cfg
 from test_cli import run_cli
 
-from impc_bench.config import resolve_runs
-from impc_bench.plant import ArmPlant
-from impc_bench.runner import run_episode
+from impc_bench.sim.plant import ArmPlant
+from impc_bench.study.episode import run_episode
+from impc_bench.study.plan import resolve_runs
 
 
 def _run(*overrides: str):
@@ -48,7 +48,7 @@ def test_actuation_delay_shifts_what_the_plant_gets():
 
 def test_encoder_noise_has_the_set_standard_deviation():
     cfg = make_cfg("sensor.noise_counts=1.0")
-    plant = ArmPlant(cfg, 0.001, np.random.default_rng(0))
+    plant = ArmPlant.from_config(cfg, 0.001, np.random.default_rng(0))
     plant.reset(np.array([0.1, 0.2, 0.3]))
     errors = []
     for _ in range(20000):
@@ -63,7 +63,7 @@ def test_randomized_plant_is_drawn_within_the_spread_and_recorded():
     drawn = summary["randomized"]
     factors = drawn["link_mass_factor"] + drawn["damping_factor"] + drawn["frictionloss_factor"]
     assert len(factors) == 3 + 3 + 3 and all(0.7 <= f <= 1.3 for f in factors)
-    plant = ArmPlant(make_cfg("robot.randomize=0.3", "seed=4"), 0.001, np.random.default_rng(4))
+    plant = ArmPlant.from_config(make_cfg("robot.randomize=0.3", "seed=4"), 0.001, np.random.default_rng(4))
     np.testing.assert_allclose(plant.model.dof_damping, drawn["damping"])
     np.testing.assert_allclose(plant.model.dof_damping, np.array([0.33, 0.16, 0.09]) * drawn["damping_factor"])
 
@@ -92,7 +92,7 @@ def test_bad_trouble_settings_one_line(tmp_path, arg, key):
 def test_group_stats_t_interval_by_hand():
     import pandas as pd
 
-    from impc_bench.aggregate import group_stats
+    from impc_bench.study.aggregate import group_stats
 
     values = [1.0, 2.0, 4.0]
     runs = pd.DataFrame({"controller": ["a"] * 3 + ["b"], "cost_J": values + [9.0], "diverged": [False] * 3 + [True],

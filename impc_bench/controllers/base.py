@@ -13,11 +13,10 @@ from typing import Any, ClassVar
 import numpy as np
 
 from impc_bench.config import LimitsConfig
-from impc_bench.reference import ReferenceTable
+from impc_bench.sim.reference import ReferenceTable
+from impc_bench.sim.status import STATUS_FALLBACK, STATUS_OK
 
-# Per-step status codes recorded in timeseries.csv
-STATUS_OK = 0
-STATUS_FALLBACK = 1  # the solver failed or did not converge: previous torque held (delta u = 0)
+__all__ = ["Controller", "TimeDelayBase", "error_gains", "STATUS_OK", "STATUS_FALLBACK"]
 
 
 class Controller(ABC):

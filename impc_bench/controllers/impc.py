@@ -27,9 +27,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from impc_bench.controllers.base import STATUS_FALLBACK, STATUS_OK, Controller
-from impc_bench.impc_math import CondensedQP, build_condensed_qp, reference_increment, stacked_state
+from impc_bench.controllers.impc_math import CondensedQP, build_condensed_qp, reference_increment, stacked_state
 from impc_bench.qp import QPBackend, backend_factory
-from impc_bench.reference import ReferenceTable
+from impc_bench.sim.reference import ReferenceTable
 
 SLACK_USED_TOL = 1e-6
 SPLIT_FROM_HORIZON = 20  # split_joints = null (auto): one QP per joint from this horizon on

@@ -35,7 +35,7 @@ import math
 import numpy as np
 
 from impc_bench.controllers.base import TimeDelayBase
-from impc_bench.reference import ReferenceTable
+from impc_bench.sim.reference import ReferenceTable
 
 #: floor of |s| in inverse_decay's -alpha/|s| (avoids the division by zero exactly on the manifold)
 S_MIN = 1e-9

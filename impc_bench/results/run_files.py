@@ -1,16 +1,14 @@
 """Writing a run's files: timeseries.csv, summary.json, PNGs. Every file is written atomically
-(temp file in the same folder, then rename), and summary.json last, so a folder with a
+(temp file in the same folder, then rename: ``util.files``), and summary.json last, so a folder with a
 summary.json holds complete outputs."""
 
 from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 import subprocess
 import tempfile
-from collections.abc import Callable
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -19,64 +17,12 @@ import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
-from impc_bench.config import PACKAGE_ROOT
-from impc_bench.runner import VECTOR_SIGNALS, Chunk, EpisodeResult
+from impc_bench.sim.episode import VECTOR_SIGNALS, Chunk, EpisodeResult
+from impc_bench.util.files import json_ready, read_json, write_csv, write_json
+from impc_bench.util.paths import PACKAGE_ROOT
 
 TRACKED_PACKAGES = ("impc-bench", "mujoco", "numpy", "scipy", "daqp", "proxsuite", "qpsolvers", "quadprog",
                     "pandas", "matplotlib", "hydra-core", "omegaconf")
-
-
-def atomic_write(path: Path, write: Callable[[str], None]) -> None:
-    """Call ``write(tmp_path)`` and move the result over ``path`` in one rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
-def write_text(path: Path, text: str) -> None:
-    def _write(tmp: str) -> None:
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(text)
-    atomic_write(path, _write)
-
-
-def json_safe(data: Any, path: str = "", found: list[str] | None = None) -> tuple[Any, list[str]]:
-    """``data`` with every non-finite float replaced by None (JSON has no NaN or inf), and the keys
-    where that happened (``a.b[2]``)."""
-    found = [] if found is None else found
-    if isinstance(data, dict):
-        return {k: json_safe(v, f"{path}.{k}" if path else str(k), found)[0] for k, v in data.items()}, found
-    if isinstance(data, (list, tuple)):
-        return [json_safe(v, f"{path}[{i}]", found)[0] for i, v in enumerate(data)], found
-    if isinstance(data, (float, np.floating)) and not math.isfinite(float(data)):
-        found.append(path)
-        return None, found
-    return data, found
-
-
-def json_ready(data: Any) -> Any:
-    """``data`` as JSON can hold it: every non-finite number None, and (for a mapping) the keys where
-    that happened listed under ``non_finite``, e.g. the RMS error of a run whose state went NaN."""
-    safe, found = json_safe(data)
-    if found and isinstance(safe, dict):
-        safe["non_finite"] = found
-    return safe
-
-
-def write_json(path: Path, data: Any) -> None:
-    """Valid JSON always (``json_ready``)."""
-    write_text(path, json.dumps(json_ready(data), indent=2, sort_keys=True, allow_nan=False) + "\n")
-
-
-def write_csv(path: Path, frame: pd.DataFrame, float_format: str | None = None) -> None:
-    atomic_write(path, lambda tmp: frame.to_csv(tmp, index=False, float_format=float_format))
 
 
 class TimeseriesWriter:
@@ -166,7 +112,7 @@ def write_run(result: EpisodeResult, run_dir: Path, cfg: Any, plots: bool = True
     if not csv_written:
         write_csv(run_dir / "timeseries.csv", frame)
     if plots:
-        from impc_bench import plots as plotting
+        from impc_bench.results import plots as plotting
 
         plotting.save_run_figure(frame, result.summary, run_dir / "tracking.png")
     summary = finished_summary(result, cfg)
@@ -175,10 +121,5 @@ def write_run(result: EpisodeResult, run_dir: Path, cfg: Any, plots: bool = True
 
 
 def read_summary(run_dir: Path) -> dict[str, Any] | None:
-    path = Path(run_dir) / "summary.json"
-    if not path.is_file():
-        return None
-    try:
-        return json.loads(path.read_text())
-    except json.JSONDecodeError:
-        return None
+    """A run folder's summary.json, or None when it is missing or not valid JSON."""
+    return read_json(Path(run_dir) / "summary.json")

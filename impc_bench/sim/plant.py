@@ -2,24 +2,21 @@
 
 The plant knows nothing about controllers. Each control period it (1) reports what the real
 robot's encoders would report, (2) takes a torque and holds it for ``ts`` seconds while MuJoCo
-integrates with ``physics_timestep``.
+integrates with ``physics_timestep``. It takes the robot (``sim.robot.Robot``: a copy of its nominal
+model is simulated) and the ``robot``, ``sensor`` and ``plant`` settings, not the whole configuration
+(``ArmPlant.from_config`` picks them out).
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import mujoco
 import numpy as np
 
 from impc_bench.config import ConfigError, per_joint
-
-
-def load_model(model_path: str) -> mujoco.MjModel:
-    try:
-        return mujoco.MjModel.from_xml_path(model_path)
-    except ValueError as exc:  # MuJoCo's own parse message, passed through on one line
-        raise ConfigError(f"robot.model_path={model_path!r}: {' '.join(str(exc).split())}") from exc
+from impc_bench.sim.robot import Robot
 
 
 def apply_variations(model: mujoco.MjModel, payload_mass: float, mass_scale: float,
@@ -78,33 +75,33 @@ class ArmPlant:
 
     NOISE_BLOCK = 4096  # encoder-noise samples drawn at a time (no per-step draw)
 
-    def __init__(self, cfg, ts: float, rng: np.random.Generator | None = None) -> None:
-        from impc_bench.config import model_file
-
-        self.model = load_model(model_file(cfg.robot.model_path))
-        apply_variations(self.model, cfg.robot.payload_mass, cfg.robot.mass_scale, cfg.robot.friction_scale)
-        rng = np.random.default_rng(cfg.seed) if rng is None else rng
-        self.randomized = randomize(self.model, float(cfg.robot.randomize), rng) if cfg.robot.randomize > 0 else None
-        self.model.opt.timestep = cfg.plant.physics_timestep
-        self.model.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{cfg.plant.integrator.upper()}")
+    def __init__(self, robot: Robot, variations: Any, sensor: Any, plant: Any, ts: float,
+                 rng: np.random.Generator) -> None:
+        """``variations``: the ``robot`` settings (payload_mass, mass_scale, friction_scale, randomize);
+        ``sensor``, ``plant``: those sections; ``rng``: the episode's one generator."""
+        self.model = robot.model_copy()
+        apply_variations(self.model, variations.payload_mass, variations.mass_scale, variations.friction_scale)
+        self.randomized = randomize(self.model, float(variations.randomize), rng) if variations.randomize > 0 else None
+        self.model.opt.timestep = plant.physics_timestep
+        self.model.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{plant.integrator.upper()}")
         self.data = mujoco.MjData(self.model)
         mujoco.mj_setConst(self.model, self.data)
-        ratio = ts / cfg.plant.physics_timestep
+        ratio = ts / plant.physics_timestep
         if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
             raise ConfigError(f"ts={ts!r} is not allowed: expected an integer multiple of "
-                              f"plant.physics_timestep={cfg.plant.physics_timestep}")
+                              f"plant.physics_timestep={plant.physics_timestep}")
         self.substeps = int(round(ratio))
         self.ts = ts
         self.n_joints = self.model.nu
         # encoder_counts_per_rev counts per motor revolution behind a 1:gear_ratio gear, per joint
         # (each sensor.* key is one number for every joint or one per joint)
-        counts = np.array(per_joint("sensor.encoder_counts_per_rev", cfg.sensor.encoder_counts_per_rev,
+        counts = np.array(per_joint("sensor.encoder_counts_per_rev", sensor.encoder_counts_per_rev,
                                     self.model.njnt, integer=True))
-        gears = np.array(per_joint("sensor.gear_ratio", cfg.sensor.gear_ratio, self.model.njnt))
+        gears = np.array(per_joint("sensor.gear_ratio", sensor.gear_ratio, self.model.njnt))
         self.resolution = 2.0 * math.pi / (counts * gears)
         self.torque_limit = self.model.actuator_ctrlrange[:, 1].copy()
-        self.divergence_position = cfg.plant.divergence_position
-        self.divergence_velocity = cfg.plant.divergence_velocity
+        self.divergence_position = plant.divergence_position
+        self.divergence_velocity = plant.divergence_velocity
         n = self.n_joints
         self.q_meas = np.zeros(n)
         self.qd_meas = np.zeros(n)
@@ -118,17 +115,26 @@ class ArmPlant:
         # Optional first-order low-pass of the backward difference (sensor.velocity_filter_hz):
         # y' = w_c (v - y) with v held over each period, discretised exactly (ZOH):
         # y(k) = a y(k-1) + (1 - a) v(k), a = exp(-w_c ts).
-        cutoff = float(cfg.sensor.velocity_filter_hz)
+        cutoff = float(sensor.velocity_filter_hz)
         self.velocity_filter = cutoff > 0.0
         self._filter_pole = math.exp(-2.0 * math.pi * cutoff * ts) if self.velocity_filter else 0.0
         self._filter_state = np.zeros(n)
         self._raw_velocity = np.zeros(n)
         # sensor.noise_counts: Gaussian noise in counts, added before rounding to counts
-        self.noise_counts = float(cfg.sensor.noise_counts)
+        self.noise_counts = float(sensor.noise_counts)
         self._rng = rng
         self._noise = np.zeros((self.NOISE_BLOCK, n))
         self._noise_next = self.NOISE_BLOCK
         self._qfrc_applied = self.data.qfrc_applied
+
+    @classmethod
+    def from_config(cls, cfg: Any, ts: float, rng: np.random.Generator | None = None,
+                    robot: Robot | None = None) -> ArmPlant:
+        """The plant of a configuration: its robot (built if not given) and robot/sensor/plant settings;
+        ``rng`` defaults to a generator seeded with ``seed``."""
+        robot = Robot.from_config(cfg.robot) if robot is None else robot
+        rng = np.random.default_rng(cfg.seed) if rng is None else rng
+        return cls(robot, cfg.robot, cfg.sensor, cfg.plant, ts, rng)
 
     def _read_encoders(self) -> None:
         """q_meas from the joint angles: rounded to counts, with Gaussian noise in counts if switched on."""

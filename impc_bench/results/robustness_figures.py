@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from impc_bench.plots import COLORS, save  # noqa: E402
+from impc_bench.results.plots import COLORS, save  # noqa: E402
 
 METRIC = "rms_error_mean_deg"
 

@@ -1,4 +1,5 @@
-"""Pure math of the IMPC (Section III-B): prediction model, condensing, reference increment, QP data.
+"""Pure math of the IMPC (Section III-B): condensing the incremental model (``sim.incremental``, eqs.
+(11)-(14), re-exported here) over the horizon into the QP of OCP (18).
 
 No I/O, no state. Notation: n joints, x = (q, qdot) in R^2n, X = (x(k), x(k-1)) in R^4n,
 N the horizon, decision variables z = (du_0, ..., du_{N-1}, slacks).
@@ -10,17 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from impc_bench.sim.incremental import prediction_model, reference_increment, stacked_state, weight_matrices
 
-def prediction_model(gbar: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
-    """A (4n x 4n) and B (4n x n) of the nominal incremental system, eqs. (11)-(13)."""
-    n = len(gbar)
-    eye, zero = np.eye(n), np.zeros((n, n))
-    a1 = np.block([[eye, ts * eye], [zero, 2.0 * eye]])  # eq. (11)
-    a2 = np.block([[zero, zero], [zero, -eye]])
-    a = np.block([[a1, a2], [np.eye(2 * n), np.zeros((2 * n, 2 * n))]])  # eq. (12)
-    b = np.zeros((4 * n, n))
-    b[n:2 * n] = np.diag(gbar) * ts
-    return a, b
+__all__ = ["CondensedQP", "build_condensed_qp", "condense", "prediction_model", "reference_increment", "stacked_state",
+           "weight_matrices"]
 
 
 def condense(a: np.ndarray, b: np.ndarray, horizon: int) -> tuple[np.ndarray, np.ndarray]:
@@ -40,29 +34,6 @@ def condense(a: np.ndarray, b: np.ndarray, horizon: int) -> tuple[np.ndarray, np
             gamma[i * nx:(i + 1) * nx, (i - 1) * nu:i * nu] = b
         power = a @ power
     return phi, gamma
-
-
-def stacked_state(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-    """X(k) = (q(k), qdot(k), q(k-1), qdot(k-1)) for k = 1..K-1 from (K, n) sequences: (K-1, 4n)."""
-    return np.hstack([q[1:], qd[1:], q[:-1], qd[:-1]])
-
-
-def reference_increment(gbar: np.ndarray, ts: float, qd_ref: np.ndarray) -> np.ndarray:
-    """du_ref(k) = B^+ (X_ref(k+1) - A X_ref(k)), eq. (14), for a (K, n) velocity reference.
-
-    B^+ = (B^T B)^-1 B^T picks the velocity rows of X_ref(k+1) - A X_ref(k), so
-    du_ref(k) = (qdot_ref(k+1) - 2 qdot_ref(k) + qdot_ref(k-1)) / (gbar ts). Row j of the
-    result belongs to k = j + 1 (it needs k-1 and k+1): shape (K-2, n).
-    """
-    second_difference = qd_ref[2:] - 2.0 * qd_ref[1:-1] + qd_ref[:-2]
-    return second_difference / (np.asarray(gbar) * ts)
-
-
-def weight_matrices(q_weights, r_weights, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Q = diag(w_q I, w_qd I, w_qprev I, w_qdprev I) and R = diag(r), Section V-A."""
-    q = np.diag(np.repeat(np.asarray(q_weights, float), n))
-    r = np.diag(np.asarray(r_weights, float))
-    return q, r
 
 
 @dataclass(frozen=True)

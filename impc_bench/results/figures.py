@@ -18,8 +18,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from impc_bench.outputs import write_csv  # noqa: E402
-from impc_bench.plots import save, tracking_error_deg  # noqa: E402
+from impc_bench.results.plots import save, tracking_error_deg  # noqa: E402
+from impc_bench.util.files import write_csv  # noqa: E402
 
 MAX_POINTS = 2000
 PAPER_TABLE2 = {  # Table II (1e-2 deg) and the costs J of eq. (39), Section V-B
@@ -250,7 +250,7 @@ def pareto_figure(table: pd.DataFrame, path_png: Path) -> None:
     """Fig. 13: every tuning trial, RMS error against RMS du, one colour per controller: failed trials
     as crosses, valid ones as dots, the Pareto front as a line, the paper preset (on the trials'
     episode) as a star and the tuned pick (lowest J on the front) as a diamond."""
-    from impc_bench.tuning import pick
+    from impc_bench.study.tuning import pick
 
     fig, ax = plt.subplots(figsize=(8.0, 5.6))
     x_col, y_col = "rms_error_mean_deg", "rms_delta_u_mean"

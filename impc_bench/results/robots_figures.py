@@ -17,8 +17,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from impc_bench.aggregate import joint_columns  # noqa: E402
-from impc_bench.plots import COLORS, save  # noqa: E402
+from impc_bench.results.plots import COLORS, save  # noqa: E402
+from impc_bench.study.aggregate import joint_columns  # noqa: E402
 
 ROBOTS_DIR = "robots"  # below the reproduce runs folder: robots/<conf name>/s<scenario>/<controller>
 PER_JOINT = ("rms_error_deg", "rms_delta_u", "max_abs_torque", "limit_torque", "violation_position",

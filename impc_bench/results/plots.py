@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from impc_bench.outputs import atomic_write  # noqa: E402
+from impc_bench.util.files import atomic_write  # noqa: E402
 
 COLORS = {"impc": "tab:blue", "tdc": "tab:red", "tsmc": "tab:green"}
 

@@ -18,7 +18,7 @@ one limit on one joint so that it binds (``scenario.tighten``):
   robot.* variations do not move the scenario.
 
 Every other joint keeps its Scenario-1 limit. The fractions are ``scenario.derive.*`` (0.7).
-Pure functions apart from ``reference_demand``, which loads the model once per configuration.
+Pure functions apart from ``reference_demand``, which evaluates the robot's nominal model (cached).
 """
 
 from __future__ import annotations
@@ -28,7 +28,8 @@ from functools import lru_cache
 import numpy as np
 
 from impc_bench.config import LIMIT_KINDS, ConfigError, JointLimits
-from impc_bench.reference import CosineReference
+from impc_bench.sim.reference import CosineReference
+from impc_bench.sim.robot import Robot
 
 
 def reference_peaks(reference: CosineReference) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -42,9 +43,7 @@ def reference_peaks(reference: CosineReference) -> tuple[np.ndarray, np.ndarray,
 def _demand(model_file: str, amplitude: tuple, offset: tuple, period: float, samples: int) -> tuple:
     import mujoco
 
-    from impc_bench.plant import load_model
-
-    model = load_model(model_file)
+    model = Robot.load(model_file).model_copy()  # a copy: its Coulomb friction is zeroed below
     data = mujoco.MjData(model)
     reference = CosineReference(np.array(amplitude), period, np.array(offset))
     t = np.linspace(0.0, period, samples, endpoint=False)
@@ -63,10 +62,12 @@ def _demand(model_file: str, amplitude: tuple, offset: tuple, period: float, sam
     return tuple(float(v) for v in peak), tuple(float(v) for v in hold)
 
 
-def reference_demand(model_file: str, reference: CosineReference, samples: int = 2000) -> tuple[np.ndarray, np.ndarray]:
-    """(peak joint torque the reference needs, peak gravity load along it) [N m] on the nominal model,
-    over one period at ``samples`` points."""
-    peak, hold = _demand(model_file, tuple(reference.amplitude.tolist()), tuple(reference.offset.tolist()),
+def reference_demand(robot: Robot | str, reference: CosineReference,
+                     samples: int = 2000) -> tuple[np.ndarray, np.ndarray]:
+    """(peak joint torque the reference needs, peak gravity load along it) [N m] on the nominal model of
+    ``robot`` (a Robot, or its model file), over one period at ``samples`` points."""
+    file = robot.file if isinstance(robot, Robot) else str(robot)
+    peak, hold = _demand(file, tuple(reference.amplitude.tolist()), tuple(reference.offset.tolist()),
                          float(reference.period), int(samples))
     return np.array(peak), np.array(hold)
 

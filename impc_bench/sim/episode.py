@@ -1,4 +1,4 @@
-"""The episode loop: wires plant, reference and controller, and records everything.
+"""The episode loop: runs a plant, a reference and a controller together, and records everything.
 
 The plant never sees the controller and vice versa; this module owns the time loop, times each
 controller call with ``perf_counter_ns`` (Fig. 5's computing time), stops on divergence and
@@ -20,11 +20,12 @@ from typing import Any
 
 import numpy as np
 
-from impc_bench import metrics
-from impc_bench.config import RunSpec, robot_name
-from impc_bench.controllers import STATUS_FALLBACK, Controller, build_controller, class_path
-from impc_bench.plant import ArmPlant
-from impc_bench.reference import CosineReference, ReferenceTable
+from impc_bench.config import RunSpec
+from impc_bench.sim import metrics
+from impc_bench.sim.plant import ArmPlant
+from impc_bench.sim.reference import CosineReference, ReferenceTable
+from impc_bench.sim.robot import robot_name
+from impc_bench.sim.status import STATUS_FALLBACK
 
 VECTOR_SIGNALS = ("q_ref", "qd_ref", "q_true", "qd_true", "q_meas", "qd_meas", "torque")
 #: a long episode recorded to a sink keeps at most about this many evenly spaced rows in memory (plots)
@@ -95,17 +96,17 @@ def chunk_steps(cfg: Any, ts: float, n_steps: int) -> int:
     return max(1, min(n_steps, int(round(float(cfg.output.chunk_seconds) / ts))))
 
 
-def run_episode(cfg: Any, spec: RunSpec, progress: Callable[[int], None] | None = None,
-                sink: Callable[[Chunk], None] | None = None, controller: Controller | None = None) -> EpisodeResult:
-    """Simulate one episode of ``spec``. ``progress(k)`` is called every 1000 steps; ``sink(chunk)``
-    with every recorded chunk (without a sink the result holds every step in memory). ``controller``:
-    an already built controller (``testing.check_controller``); default: the one ``spec`` names."""
+def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
+                     progress: Callable[[int], None] | None = None,
+                     sink: Callable[[Chunk], None] | None = None) -> EpisodeResult:
+    """Simulate one episode of ``spec`` on ``plant`` with ``controller`` (any object with the interface
+    of ``controllers.base.Controller``; ``study.episode.run_episode`` builds both from a config).
+    ``progress(k)`` is called every 1000 steps; ``sink(chunk)`` with every recorded chunk (without a
+    sink the result holds every step in memory). The whole config is read here (duration, reference,
+    metric, plant delay, disturbance, output chunking, seed): the loop is where they all meet."""
     ts = spec.ts
     n_steps = int(round(cfg.duration / ts))
-    rng = np.random.default_rng(int(cfg.seed))  # the episode's one generator (plant spread, encoder noise)
-    plant = ArmPlant(cfg, ts, rng)
     n = plant.n_joints
-    controller = build_controller(cfg, spec, n) if controller is None else controller
     reference = CosineReference.from_config(cfg.reference)
     size = chunk_steps(cfg, ts, n_steps)
     # one period of the reference when the episode is longer than a chunk (bounded memory)
@@ -212,7 +213,7 @@ def run_episode(cfg: Any, spec: RunSpec, progress: Callable[[int], None] | None 
     result = EpisodeResult(spec=spec, t=whole.t, signals=whole.signals, step_time_ns=whole.step_time_ns,
                            status=whole.status, iterations=whole.iterations, slack_used=whole.slack_used)
     result.summary = summarise(cfg, spec, accumulator, failure, completed, wall)
-    result.summary["controller_class"] = class_path(type(controller))
+    result.summary["controller_class"] = f"{type(controller).__module__}:{type(controller).__qualname__}"
     result.summary["seed"] = int(cfg.seed)
     if plant.randomized is not None:
         result.summary["randomized"] = plant.randomized  # the plant this seed drew

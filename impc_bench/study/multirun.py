@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from impc_bench.config import PACKAGE_ROOT
+from impc_bench.util.paths import PACKAGE_ROOT
 
 SINGLE_THREADED = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
 

@@ -96,6 +96,6 @@ def write_preset(path: Path, picks: dict[str, pd.Series], header: str) -> None:
     lines = ["# @package _global_"] + [f"# {line}".rstrip() for line in header.splitlines()]
     body["preset"] = "tuned"
     text = "\n".join(lines) + "\n" + yaml.safe_dump(body, sort_keys=True, default_flow_style=None)
-    from impc_bench.outputs import write_text
+    from impc_bench.util.files import write_text
 
     write_text(path, text)

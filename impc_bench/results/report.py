@@ -12,9 +12,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from impc_bench.aggregate import joint_columns
-from impc_bench.figures import PAPER_TABLE2, Run
-from impc_bench.outputs import provenance, write_text
+from impc_bench.results.figures import PAPER_TABLE2, Run
+from impc_bench.results.run_files import provenance
+from impc_bench.study.aggregate import joint_columns
+from impc_bench.util.files import write_text
 
 
 def _fmt(values, scale=1.0, digits=2) -> str:

@@ -11,16 +11,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from impc_bench.reference import CosineReference
+from impc_bench.sim.reference import CosineReference
+from impc_bench.sim.robot import Robot
 
 
-def mass_matrices(model_file: str, reference: CosineReference, samples: int = 40) -> np.ndarray:
-    """M(q) at ``samples`` poses of one period of the reference, shape (samples, n, n)."""
+def mass_matrices(robot: Robot | str, reference: CosineReference, samples: int = 40) -> np.ndarray:
+    """M(q) of the nominal model of ``robot`` (a Robot, or its model file) at ``samples`` poses of one
+    period of the reference, shape (samples, n, n)."""
     import mujoco
 
-    from impc_bench.plant import load_model
-
-    model = load_model(model_file)
+    model = (robot if isinstance(robot, Robot) else Robot.load(robot)).nominal  # read only
     data = mujoco.MjData(model)
     q, _, _ = reference.sample(np.linspace(0.0, reference.period, samples, endpoint=False))
     out = np.zeros((samples, model.nv, model.nv))

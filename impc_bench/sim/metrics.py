@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from impc_bench.impc_math import reference_increment, stacked_state, weight_matrices
+from impc_bench.sim.incremental import reference_increment, stacked_state, weight_matrices
 
 
 def rms_error_deg(q_ref: np.ndarray, q: np.ndarray) -> np.ndarray:

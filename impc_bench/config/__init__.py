@@ -1,0 +1,47 @@
+"""Configuration: the schema (``schema``: one dataclass per section, ``ConfigError``, ``JointLimits``,
+``RunSpec``) and the checks a type cannot express (``checks``).
+
+Layer: imports only ``impc_bench.util``; nothing of the simulation or the controllers.
+"""
+
+from impc_bench.config.checks import (
+    check_basics,
+    check_finite,
+    check_settings,
+    is_multiple,
+    joint_limits,
+    per_joint,
+    require,
+)
+from impc_bench.config.schema import (
+    DEFAULT_MODEL,
+    DISTURBANCE_KINDS,
+    LIMIT_KINDS,
+    MAX_HORIZON,
+    TSMC_LAWS,
+    Config,
+    ConfigError,
+    DerivedScenarioConfig,
+    DisturbanceConfig,
+    IMPCConfig,
+    JointLimits,
+    LimitsConfig,
+    MetricConfig,
+    OutputConfig,
+    PlantConfig,
+    PluginConfig,
+    ReferenceConfig,
+    RobotConfig,
+    RunSpec,
+    ScenarioConfig,
+    SensorConfig,
+    TDCConfig,
+    TSMCConfig,
+    VariantConfig,
+)
+
+__all__ = ["DEFAULT_MODEL", "DISTURBANCE_KINDS", "LIMIT_KINDS", "MAX_HORIZON", "TSMC_LAWS", "Config", "ConfigError",
+           "DerivedScenarioConfig", "DisturbanceConfig", "IMPCConfig", "JointLimits", "LimitsConfig", "MetricConfig",
+           "OutputConfig", "PlantConfig", "PluginConfig", "ReferenceConfig", "RobotConfig", "RunSpec", "ScenarioConfig",
+           "SensorConfig", "TDCConfig", "TSMCConfig", "VariantConfig", "check_basics", "check_finite", "check_settings",
+           "is_multiple", "joint_limits", "per_joint", "require"]

@@ -1,0 +1,142 @@
+"""The checks that run before any simulation: ranges a type cannot express, per-joint lists, finiteness.
+
+Each failure is a ``ConfigError`` with one line naming the key and the allowed values. Pure functions of
+the configuration and the robot's joint count n (the model itself is checked by ``sim.robot``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from impc_bench.config.schema import DISTURBANCE_KINDS, LIMIT_KINDS, TSMC_LAWS, ConfigError, JointLimits
+
+
+def require(ok: bool, key: str, allowed: str, value: Any) -> None:
+    if not ok:
+        raise ConfigError(f"{key}={value!r} is not allowed: expected {allowed}")
+
+
+def is_multiple(value: float, step: float) -> bool:
+    ratio = value / step
+    return abs(ratio - round(ratio)) < 1e-6 and round(ratio) >= 1
+
+
+def per_joint(key: str, value: Any, n: int, integer: bool = False) -> tuple[float, ...]:
+    """A setting that is one positive number for every joint or a list of n, as n values; else a
+    ConfigError naming ``key`` (``integer``: whole numbers >= 1, e.g. encoder counts)."""
+    from omegaconf import ListConfig
+
+    is_list = isinstance(value, (list, tuple, ListConfig))
+    items = list(value) if is_list else [value]
+    kind = "an integer >= 1" if integer else "a positive number"
+    ok = (len(items) == n or not is_list) and all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+        and (not integer or (float(v).is_integer() and v >= 1)) for v in items)
+    require(ok, key, f"{kind}, or a list of {n} (one per joint)", items if is_list else value)
+    values = tuple(float(v) for v in items)
+    return values if is_list else values * n
+
+
+def joint_limits(prefix: str, limits: Any, n: int) -> JointLimits:
+    """``limits`` (one number or a list of n per kind) as per-joint tuples, after checking them."""
+    return JointLimits(**{name: per_joint(f"{prefix}.{name}", getattr(limits, name), n) for name in LIMIT_KINDS})
+
+
+def _check_gbar(prefix: str, gbar: list[float]) -> None:
+    require(all(g > 0 for g in gbar), f"{prefix}.gbar", "positive entries", list(gbar))
+
+
+def check_finite(node: Any, key: str = "") -> None:
+    """Every number of the configuration is finite (NaN and +-inf slip through many range checks)."""
+    from omegaconf import DictConfig, ListConfig
+
+    if isinstance(node, DictConfig):
+        for name in node:
+            if not (key == "" and name == "hydra"):
+                check_finite(node[name], f"{key}.{name}" if key else str(name))
+    elif isinstance(node, ListConfig):
+        numbers = [v for v in node if isinstance(v, float)]
+        require(all(math.isfinite(v) for v in numbers), key, "a list of finite numbers", list(node))
+        for i, item in enumerate(node):
+            if isinstance(item, (DictConfig, ListConfig)):
+                check_finite(item, f"{key}[{i}]")
+    elif isinstance(node, float):
+        require(math.isfinite(node), key, "a finite number", node)
+
+
+def _check_joint_lists(cfg: Any, n: int) -> None:
+    """Every per-joint setting is a list of the model's n joints."""
+    for key, value in (("reference.amplitude", cfg.reference.amplitude), ("reference.offset", cfg.reference.offset),
+                       ("tdc.gbar", cfg.tdc.gbar), ("tsmc.gbar", cfg.tsmc.gbar), ("impc.gbar", cfg.impc.gbar),
+                       ("tsmc.epsilon", cfg.tsmc.epsilon), ("impc.r_weights", cfg.impc.r_weights),
+                       ("metric.gbar", cfg.metric.gbar), ("metric.r_weights", cfg.metric.r_weights)):
+        require(len(value) == n, key, f"a list of {n} numbers (one per joint of robot.model_path)", list(value))
+
+
+def check_basics(cfg: Any) -> None:
+    """What must hold before the robot's model is read: every number finite, duration and physics step > 0."""
+    check_finite(cfg)
+    require(cfg.duration > 0, "duration", "a number > 0 (seconds)", cfg.duration)
+    step = cfg.plant.physics_timestep
+    require(step > 0, "plant.physics_timestep", "a number > 0 (seconds)", step)
+
+
+def check_settings(cfg: Any, n: int) -> None:
+    """Every setting of ``cfg`` that does not need the model, for a robot of ``n`` joints."""
+    _check_joint_lists(cfg, n)
+    require(cfg.reference.period > 0, "reference.period", "a number > 0 (seconds)", cfg.reference.period)
+    robot = cfg.robot
+    require(robot.payload_mass >= 0, "robot.payload_mass", "a number >= 0 (kg)", robot.payload_mass)
+    require(robot.mass_scale > 0, "robot.mass_scale", "a number > 0", robot.mass_scale)
+    require(robot.friction_scale >= 0, "robot.friction_scale", "a number >= 0", robot.friction_scale)
+    per_joint("sensor.encoder_counts_per_rev", cfg.sensor.encoder_counts_per_rev, n, integer=True)
+    per_joint("sensor.gear_ratio", cfg.sensor.gear_ratio, n)
+    integrators = ("Euler", "RK4", "implicit", "implicitfast")
+    require(cfg.plant.integrator in integrators, "plant.integrator", f"one of {integrators}",
+             cfg.plant.integrator)
+    out = cfg.output
+    require(out.record_every >= 1, "output.record_every", "an integer >= 1", out.record_every)
+    require(out.chunk_seconds > 0, "output.chunk_seconds", "a number > 0 (seconds)", out.chunk_seconds)
+    require(out.max_wall_hours > 0, "output.max_wall_hours", "a number > 0 (hours)", out.max_wall_hours)
+    require(cfg.sensor.noise_counts >= 0, "sensor.noise_counts", "a number >= 0 (counts; 0 = off)",
+             cfg.sensor.noise_counts)
+    require(cfg.plant.actuation_delay >= 0, "plant.actuation_delay", "an integer >= 0 (control periods)",
+             cfg.plant.actuation_delay)
+    require(0 <= cfg.robot.randomize < 1, "robot.randomize", "a relative spread in [0, 1) (0 = off)",
+             cfg.robot.randomize)
+    dist = cfg.disturbance
+    require(dist.kind in DISTURBANCE_KINDS, "disturbance.kind", f"one of {DISTURBANCE_KINDS}", dist.kind)
+    require(1 <= dist.joint <= n, "disturbance.joint", f"a joint number in 1..{n}", dist.joint)
+    require(dist.start >= 0, "disturbance.start", "a time >= 0 (s)", dist.start)
+    require(dist.duration > 0, "disturbance.duration", "a number > 0 (s)", dist.duration)
+    require(cfg.sensor.velocity_filter_hz >= 0, "sensor.velocity_filter_hz",
+             "a number >= 0 (Hz; 0 = off, the plain backward difference)", cfg.sensor.velocity_filter_hz)
+    for name in ("tdc", "tsmc", "impc"):
+        _check_gbar(name, getattr(cfg, name).gbar)
+    for name in ("tdc", "tsmc"):
+        params = getattr(cfg, name)
+        require(params.omega_n > 0, f"{name}.omega_n", "a number > 0 (rad/s)", params.omega_n)
+        require(params.zeta > 0, f"{name}.zeta", "a number > 0", params.zeta)
+    require(cfg.tsmc.law in TSMC_LAWS, "tsmc.law", f"one of {TSMC_LAWS}", cfg.tsmc.law)
+    require(cfg.tsmc.gain_max is None or cfg.tsmc.gain_max > 0, "tsmc.gain_max", "null (no ceiling) or a number > 0",
+             cfg.tsmc.gain_max)
+    for key in ("alpha", "phi"):
+        require(getattr(cfg.tsmc, key) >= 0, f"tsmc.{key}", "a number >= 0", getattr(cfg.tsmc, key))
+    _check_gbar("metric", cfg.metric.gbar)
+    require(len(cfg.metric.q_weights) == 4 and all(w >= 0 for w in cfg.metric.q_weights), "metric.q_weights",
+             "a list of 4 numbers >= 0 (q, qdot, q_prev, qdot_prev)", list(cfg.metric.q_weights))
+    require(all(w >= 0 for w in cfg.metric.r_weights), "metric.r_weights", "numbers >= 0",
+             list(cfg.metric.r_weights))
+    require(all(e > 0 for e in cfg.tsmc.epsilon), "tsmc.epsilon", "positive numbers", list(cfg.tsmc.epsilon))
+    require(len(cfg.impc.q_weights) == 4 and all(w >= 0 for w in cfg.impc.q_weights), "impc.q_weights",
+             "a list of 4 numbers >= 0 (q, qdot, q_prev, qdot_prev)", list(cfg.impc.q_weights))
+    require(all(w > 0 for w in cfg.impc.r_weights), "impc.r_weights", "positive numbers",
+             list(cfg.impc.r_weights))
+    require(0 < cfg.impc.tolerance < 1e-2, "impc.tolerance", "a number in (0, 0.01), e.g. 1e-7",
+             cfg.impc.tolerance)
+    require(cfg.impc.max_iterations >= 1, "impc.max_iterations", "an integer >= 1", cfg.impc.max_iterations)
+    for key in ("slack_linear", "slack_quadratic"):
+        require(getattr(cfg.impc, key) > 0, f"impc.{key}", "a number > 0", getattr(cfg.impc, key))
+
+

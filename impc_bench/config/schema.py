@@ -1,0 +1,304 @@
+"""The configuration schema (Hydra structured configs): one dataclass per section, the user error
+``ConfigError``, and the resolved per-run types ``JointLimits`` and ``RunSpec``.
+
+Hydra/OmegaConf reject a value of the wrong type with their own message; ``config.checks`` adds the
+range checks a type cannot express. Imports nothing of the simulation or the controllers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from impc_bench.util.paths import PACKAGE_ROOT
+
+DEFAULT_MODEL = str(PACKAGE_ROOT / "models" / "arm3dof.xml")
+MAX_HORIZON = 200
+
+
+class ConfigError(ValueError):
+    """A user error in the configuration; the CLI prints it as one line and exits with code 2."""
+
+
+@dataclass
+class LimitsConfig:
+    """Table I: symmetric limits |q_i| <= position, |qdot_i| <= velocity, |tau_i| <= torque.
+
+    Each is one number for every joint (Table I) or a list with one number per joint."""
+
+    position: Any = 2.0  # rad
+    velocity: Any = 2.0  # rad/s
+    torque: Any = 4.0  # N m
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Resolved limits of one run: one value per joint (tuples, so a RunSpec stays hashable)."""
+
+    position: tuple[float, ...]
+    velocity: tuple[float, ...]
+    torque: tuple[float, ...]
+
+    def as_dict(self) -> dict[str, list[float]]:
+        return {"position": list(self.position), "velocity": list(self.velocity), "torque": list(self.torque)}
+
+
+LIMIT_KINDS = ("position", "velocity", "torque")
+
+
+@dataclass
+class DerivedScenarioConfig:
+    """How Scenarios 2-5 tighten a robot's own Scenario-1 limits (``robot.limits``), in the spirit of
+    Table I (impc_bench/scenarios.py): on one joint, the limit is set to this fraction of what the
+    reference needs there. Table I tightens joint 3 to 69 % (position, 1.1 of 1.6 rad) and 80 %
+    (velocity, 0.8 of 1.01 rad/s) of the reference's peak; all three fractions default to 0.7."""
+
+    position_fraction: float = 0.7  # of the reference's excursion from the start pose
+    velocity_fraction: float = 0.7  # of the reference's peak speed
+    torque_fraction: float = 0.7  # of the reference's peak torque above its gravity load (inverse dynamics)
+
+
+@dataclass
+class VariantConfig:
+    """One run of a scenario; unset fields fall back to the scenario's / top-level values."""
+
+    name: str = "main"
+    limits: LimitsConfig | None = None
+    # which limits this variant tightens when the robot brings its own limits (robot.limits); null:
+    # the scenario's `tighten`
+    tighten: list[str] | None = None
+    horizon: int | None = None
+    ts: float | None = None
+    controllers: list[str] | None = None
+
+
+@dataclass
+class ScenarioConfig:
+    name: str = "1"
+    description: str = ""
+    controllers: list[str] = field(default_factory=lambda: ["impc", "tdc", "tsmc"])
+    limits: LimitsConfig = field(default_factory=LimitsConfig)
+    # Empty: one run with the scenario's limits. Scenario 6 and the Ts sweep list several.
+    variants: list[VariantConfig] = field(default_factory=list)
+    # For a robot with its own limits (robot.limits set): the limits this scenario tightens, a subset
+    # of ("position", "velocity", "torque"); `limits` above is then not used (Table I is the paper
+    # arm's). Empty: the robot's own Scenario-1 limits.
+    tighten: list[str] = field(default_factory=list)
+    derive: DerivedScenarioConfig = field(default_factory=DerivedScenarioConfig)
+
+
+@dataclass
+class ReferenceConfig:
+    """q_ref_i(t) = A_i (1 - cos(2 pi t / T)); inferred from Section V-A (see reference.py)."""
+
+    amplitude: list[float] = field(default_factory=lambda: [0.5, 0.2, 0.8])  # rad
+    period: float = 5.0  # s
+    offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # rad, q_ref(0) and the start pose
+
+
+@dataclass
+class RobotConfig:
+    """Variations of the simulated arm; the controllers' parameters never follow them."""
+
+    model_path: str = DEFAULT_MODEL
+    # The robot's own Scenario-1 limits (one number or a list per joint each). null: the scenario
+    # files' limits (Table I, the paper's arm). Set: Scenarios 2-5 are derived from these
+    # (scenario.tighten, scenario.derive; impc_bench/scenarios.py).
+    limits: LimitsConfig | None = None
+    payload_mass: float = 0.0  # kg, point mass at the tool tip
+    mass_scale: float = 1.0  # scales every link mass and inertia
+    friction_scale: float = 1.0  # scales viscous damping and Coulomb frictionloss
+    # Relative spread s in [0, 1): each link's mass and inertia (one factor per link) and each joint's
+    # viscous and Coulomb friction (one factor each) are multiplied by a factor drawn uniformly from
+    # [1 - s, 1 + s] per episode from the seed; the drawn factors go into summary.json. 0 = off.
+    randomize: float = 0.0
+
+
+@dataclass
+class SensorConfig:
+    """Incremental encoder on the motor shaft behind the gear (Section V-A), and the velocity
+    estimate every controller receives (part of the sensor model, the same for all controllers)."""
+
+    # one number for every joint, or a list with one per joint
+    encoder_counts_per_rev: Any = 2000
+    gear_ratio: Any = 100.0
+    # 0 = off: the backward difference of the quantised positions (the paper's setting). > 0: a
+    # first-order low-pass of that difference with this cut-off [Hz], discretised exactly (ZOH).
+    velocity_filter_hz: float = 0.0
+    # Additive Gaussian encoder noise: standard deviation in counts, added before the rounding to
+    # counts (drawn from the episode's seeded generator). 0 = off.
+    noise_counts: float = 0.0
+
+
+@dataclass
+class PlantConfig:
+    # s, MuJoCo step; the control period is an integer multiple. RK4 at 1 ms stays within 0.7
+    # encoder counts of a 0.01 ms RK4 solution over 1 s open loop (Euler at 0.2 ms: 37 counts)
+    # and is cheaper (scripts/check_integrator.py, results/integrator_check.csv).
+    physics_timestep: float = 0.001
+    integrator: str = "RK4"  # MuJoCo integrator name: Euler, RK4, implicit, implicitfast
+    # Divergence: the episode stops when a joint goes this far (rad) or this fast (rad/s).
+    divergence_position: float = 3.5
+    divergence_velocity: float = 30.0
+    # The applied torque lags the command by this many control periods (bus/driver transport
+    # delay); the controller is not told (its u_prev is its own last command). 0 = none.
+    actuation_delay: int = 0
+
+
+DISTURBANCE_KINDS = ("pulse", "step")
+
+
+@dataclass
+class DisturbanceConfig:
+    """An external torque on one joint (not seen by the controller): ``magnitude`` N m from ``start``
+    for ``duration`` s (pulse), or from ``start`` on (step). magnitude 0 = off."""
+
+    kind: str = "pulse"
+    joint: int = 1  # 1-based
+    start: float = 5.0  # s
+    duration: float = 0.1  # s, pulse only
+    magnitude: float = 0.0  # N m
+
+
+@dataclass
+class TDCConfig:
+    """Time-delay control, paper ref. [36]; gains from Section V-A.
+
+    The error dynamics are set by omega_n and zeta (Section V-A: kP = omega_n^2, kD = 2 zeta
+    omega_n; the paper's 8 rad/s and 1 give kP = 64, kD = 16). ``kp`` / ``kd``, when set, win
+    over the value derived from omega_n and zeta (each on its own).
+    """
+
+    omega_n: float = 8.0  # rad/s
+    zeta: float = 1.0
+    kp: float | None = None
+    kd: float | None = None
+    gbar: list[float] = field(default_factory=lambda: [14.0, 32.0, 80.0])
+
+
+TSMC_LAWS = ("constant_decay", "inverse_decay")
+
+
+@dataclass
+class TSMCConfig:
+    """TDC with adaptive sliding mode, paper ref. [40]; see controllers/tsmc.py for the laws."""
+
+    omega_n: float = 8.0  # rad/s, as TDC's
+    zeta: float = 1.0
+    kp: float | None = None
+    kd: float | None = None
+    gbar: list[float] = field(default_factory=lambda: [14.0, 32.0, 80.0])
+    epsilon: list[float] = field(default_factory=lambda: [0.002, 0.001, 0.001])
+    alpha: float = 50.0
+    phi: float = 2.5e4
+    # adaptive law of the switching gain K (controllers/tsmc.py): one of TSMC_LAWS
+    law: str = "constant_decay"
+    # optional ceiling on K (null = none); in the units of K (rad/s^2, scaled by gbar^-1 into N m)
+    gain_max: float | None = None
+
+
+@dataclass
+class MetricConfig:
+    """Constants of the score: J of eq. (39) uses these, never a controller's own parameters.
+
+    Defaults are the paper's IMPC weights and gbar (Section V-A), with which the paper scored all
+    three controllers; changing ``impc.*`` therefore never rescales another controller's J.
+    """
+
+    q_weights: list[float] = field(default_factory=lambda: [500.0, 10.0, 50.0, 1.0])
+    r_weights: list[float] = field(default_factory=lambda: [5.0, 5.0, 5.0])
+    gbar: list[float] = field(default_factory=lambda: [14.0, 32.0, 80.0])
+
+
+@dataclass
+class IMPCConfig:
+    """Incremental MPC, Section III-B; Q and R from Section V-A."""
+
+    gbar: list[float] = field(default_factory=lambda: [14.0, 32.0, 80.0])
+    # diag of Q in blocks (q, qdot, q_prev, qdot_prev), each applied to all three joints
+    q_weights: list[float] = field(default_factory=lambda: [500.0, 10.0, 50.0, 1.0])
+    r_weights: list[float] = field(default_factory=lambda: [5.0, 5.0, 5.0])
+    solver: str = "daqp"
+    # Soft state constraints (exact penalty): cost slack_linear*s + slack_quadratic*s^2 per slack.
+    slack_linear: float = 1.0e5
+    slack_quadratic: float = 10.0
+    state_constraints: bool = True
+    # Solve the separable OCP as one QP per joint (same optimum): true, false, or null = auto
+    # (split from SPLIT_FROM_HORIZON on, where it is faster; measured in scripts/bench_latency.py)
+    split_joints: bool | None = None
+    # Primal feasibility tolerance of the QP, in the units of its rows (rad, rad/s, N m: rows are
+    # scaled so; 1e-7 rad is 1/300 of an encoder count). Tighter values (1e-10) make DAQP refine
+    # the near-singular working sets of long horizons at every step (N = 60: p99 3 ms vs 0.1 ms).
+    tolerance: float = 1.0e-7
+    max_iterations: int = 1000
+
+
+@dataclass
+class PluginConfig:
+    """``controller=plugin``: a controller class from the Python path and its parameters (a free
+    mapping handed to the class as ``params``; docs/controllers.md)."""
+
+    cls: str = ""  # "module:ClassName"
+    params: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class OutputConfig:
+    plots: bool = True
+    progress: bool = True  # tqdm bar when attached to a terminal
+    # Reuse a run folder whose summary.json is complete and has the same config hash
+    skip_existing: bool = False
+    # timeseries.csv keeps every record_every-th step (the metrics always use every step)
+    record_every: int = 1
+    # recording memory: the loop's arrays hold this many seconds; full chunks go to disk and metrics
+    chunk_seconds: float = 60.0
+    # refuse (before simulating) a run estimated to take longer than max_wall_hours or to write more
+    # than the free disk, unless allow_long
+    allow_long: bool = False
+    max_wall_hours: float = 1.0
+
+
+@dataclass
+class Config:
+    scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
+    # Set by `controller=NAME`; None runs the scenario's own list.
+    controllers: list[str] | None = None
+    ts: float = 0.001  # control (sampling) period, s
+    horizon: int = 15
+    duration: float = 30.0  # s
+    seed: int = 0
+    reference: ReferenceConfig = field(default_factory=ReferenceConfig)
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    sensor: SensorConfig = field(default_factory=SensorConfig)
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    # which parameter preset the controllers' sections started from (set by conf/tuning/)
+    preset: str = "paper"
+    metric: MetricConfig = field(default_factory=MetricConfig)
+    # Names of summary metrics the task function returns (a hyperparameter sweeper's objectives,
+    # conf/search/); null in ordinary runs. See app.OBJECTIVES.
+    objectives: list[str] | None = None
+    tdc: TDCConfig = field(default_factory=TDCConfig)
+    tsmc: TSMCConfig = field(default_factory=TSMCConfig)
+    impc: IMPCConfig = field(default_factory=IMPCConfig)
+    plugin: PluginConfig = field(default_factory=PluginConfig)
+    output: OutputConfig = field(default_factory=OutputConfig)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One fully resolved episode: which controller, with which limits, horizon and period."""
+
+    scenario: str
+    variant: str
+    controller: str
+    limits: JointLimits
+    horizon: int
+    ts: float
+    #: the run's ``sim.robot.Robot`` (built once per run by study.plan.resolve_runs); not part of the
+    #: spec's identity
+    robot: Any = field(default=None, compare=False, hash=False, repr=False)
+
+    @property
+    def label(self) -> str:
+        return self.controller if self.variant == "main" else f"{self.variant}/{self.controller}"

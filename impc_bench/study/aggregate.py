@@ -1,0 +1,167 @@
+"""Gather many runs' summary.json into one table, whatever launcher produced them, and (``--by``)
+statistics per group: mean, standard deviation and a 95 % t-interval of the mean.
+
+    python -m impc_bench.aggregate multirun/2026-12-12/10-00-00 -o sweep.csv
+    python -m impc_bench.aggregate multirun/... --by controller,robot.payload_mass   # -> <dir>/stats.csv
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+JOINT_KEYS = ("rms_error_deg", "max_abs_error_deg", "max_abs_position", "max_abs_velocity", "max_abs_torque",
+              "rms_delta_u")
+
+
+def flatten(summary: dict) -> dict:
+    row = {k: summary.get(k) for k in ("controller", "robot", "joints", "scenario", "variant", "preset", "horizon",
+                                       "ts", "duration",
+                                       "cost_J", "diverged", "diverged_at_s", "completed", "qp_failures", "slack_steps",
+                                       "deadline_misses", "wall_time_s", "real_time_factor", "config_hash",
+                                       "error", "divergence_reason")}
+    for key in JOINT_KEYS:
+        for j, value in enumerate(summary.get(key) or [], start=1):
+            row[f"{key}_{j}"] = value
+    for kind, values in (summary.get("limits") or {}).items():  # per joint (a number in older summaries)
+        for j, value in enumerate(values if isinstance(values, list) else [], start=1):
+            row[f"limit_{kind}_{j}"] = value
+    for kind, values in (summary.get("constraint_violation") or {}).items():
+        for j, value in enumerate(values, start=1):
+            row[f"violation_{kind}_{j}"] = value
+    for stat, value in (summary.get("step_time_us") or {}).items():
+        row[f"step_time_us_{stat}"] = value
+    config = summary.get("config") or {}
+    for key in ("payload_mass", "mass_scale", "friction_scale"):
+        row[f"robot_{key}"] = config.get("robot", {}).get(key)
+    row["sensor_encoder_counts_per_rev"] = config.get("sensor", {}).get("encoder_counts_per_rev")
+    row["sensor_velocity_filter_hz"] = config.get("sensor", {}).get("velocity_filter_hz")
+    row["hardware_limit_fraction"] = summary.get("hardware_limit_fraction")
+    row["seed"] = summary.get("seed")
+    trial = summary.get("trial") or {}
+    if trial:
+        row["trial_number"] = trial.get("number")
+        row["trial_rejected"] = trial.get("rejected")
+        for name, value in zip(trial.get("objectives") or [], trial.get("values") or []):
+            row[f"objective_{name}"] = value
+    return row
+
+
+def config_value(summary: dict, key: str):
+    """A dotted config key's value in a summary (``robot.payload_mass``), or a top-level summary key."""
+    if key in summary and not isinstance(summary[key], dict):
+        return summary[key]
+    node = summary.get("config") or {}
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return json.dumps(node) if isinstance(node, (list, dict)) else node
+
+
+def joint_columns(columns, key: str) -> list[str]:
+    """The per-joint columns ``<key>_1`` ... ``<key>_n`` among ``columns``, in joint order."""
+    found = [c for c in columns if c.startswith(f"{key}_") and c[len(key) + 1:].isdigit()]
+    return sorted(found, key=lambda c: int(c.rsplit("_", 1)[1]))
+
+
+# the statistics' metrics; every joint's rms_error_deg_j and max_abs_error_deg_j are added to them
+STAT_METRICS = ("cost_J", "rms_error_mean_deg", "rms_delta_u_mean", "max_abs_torque_max")
+
+
+def group_stats(runs: pd.DataFrame, by: list[str], metrics: tuple[str, ...] | None = None,
+                confidence: float = 0.95) -> pd.DataFrame:
+    """Per group of ``by``: number of runs, divergence rate, and for each metric over the runs that
+    completed without diverging its mean, standard deviation (ddof 1) and the t-interval of the mean
+    at ``confidence`` (mean +- t_{(1+c)/2, n-1} s / sqrt(n); NaN for a single run). A failed or diverged
+    run counts in ``runs`` and the rates, never in the means. Default metrics: STAT_METRICS and
+    each joint's RMS and max error."""
+    from scipy import stats
+
+    runs = runs.copy()
+    if metrics is None:
+        metrics = (*STAT_METRICS, *joint_columns(runs.columns, "rms_error_deg"),
+                   *joint_columns(runs.columns, "max_abs_error_deg"))
+    rms_cols = joint_columns(runs.columns, "rms_error_deg")
+    du_cols = joint_columns(runs.columns, "rms_delta_u")
+    tau_cols = joint_columns(runs.columns, "max_abs_torque")
+    runs["rms_error_mean_deg"] = runs[rms_cols].mean(axis=1) if rms_cols else float("nan")
+    runs["rms_delta_u_mean"] = runs[du_cols].mean(axis=1) if du_cols else float("nan")
+    runs["max_abs_torque_max"] = runs[tau_cols].max(axis=1) if tau_cols else float("nan")
+    failed = runs["error"].notna() if "error" in runs else pd.Series(False, index=runs.index)
+    diverged = runs["diverged"].fillna(False).astype(bool) & ~failed
+    runs["_ok"] = ~failed & ~diverged
+    rows = []
+    for key, group in runs.groupby(by, dropna=False, sort=True):
+        key = key if isinstance(key, tuple) else (key,)
+        row = dict(zip(by, key))
+        ok = group[group["_ok"]]
+        bad = diverged[group.index]
+        row.update({"runs": len(group), "failed": int(failed[group.index].sum()), "diverged": int(bad.sum()),
+                    "divergence_rate": float(bad.mean())})
+        for metric in metrics:
+            if metric not in ok:
+                continue
+            values = ok[metric].dropna().to_numpy(float)
+            n = len(values)
+            mean = float(values.mean()) if n else float("nan")
+            std = float(values.std(ddof=1)) if n > 1 else float("nan")
+            half = float(stats.t.ppf((1 + confidence) / 2, n - 1) * std / n ** 0.5) if n > 1 else float("nan")
+            row.update({f"{metric}_mean": mean, f"{metric}_std": std, f"{metric}_ci_low": mean - half,
+                        f"{metric}_ci_high": mean + half, f"{metric}_n": n})
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def collect(root: Path, config_keys: list[str] | tuple[str, ...] = ()) -> pd.DataFrame:
+    """One row per summary.json below ``root`` (the path of its folder in column ``run_dir``), plus a
+    column per dotted config key asked for."""
+    rows = []
+    for path in sorted(Path(root).rglob("summary.json")):
+        try:
+            summary = json.loads(path.read_text())
+        except json.JSONDecodeError:
+            rows.append({"run_dir": str(path.parent.relative_to(root)), "error": "unreadable summary.json",
+                         "completed": False})
+            continue
+        row = {"run_dir": str(path.parent.relative_to(root)), **flatten(summary)}
+        row.update({key: config_value(summary, key) for key in config_keys})
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m impc_bench.aggregate", description=__doc__.split("\n")[1])
+    parser.add_argument("root", type=Path, help="folder holding run folders (a Hydra sweep dir, results, ...)")
+    parser.add_argument("-o", "--output", type=Path, default=None, help="CSV to write (default: <root>/runs.csv)")
+    parser.add_argument("--by", default=None, help="comma-separated keys (e.g. controller,robot.payload_mass): "
+                        "also write per-group mean, std and 95 %% t-interval to <root>/stats.csv (or --stats)")
+    parser.add_argument("--stats", type=Path, default=None, help="where --by writes its table")
+    args = parser.parse_args(argv)
+    if not args.root.is_dir():
+        print(f"impc_bench.aggregate: error: {args.root} is not a folder", file=sys.stderr)
+        return 2
+    by = [key.strip() for key in args.by.split(",")] if args.by else []
+    frame = collect(args.root, config_keys=[k for k in by if k not in ("controller", "scenario", "variant")])
+    if frame.empty:
+        print(f"impc_bench.aggregate: error: no summary.json below {args.root}", file=sys.stderr)
+        return 1
+    from impc_bench.util.files import write_csv
+
+    out = args.output or args.root / "runs.csv"
+    write_csv(out, frame)
+    print(f"{len(frame)} runs -> {out}")
+    if by:
+        table = group_stats(frame, by)
+        stats_path = args.stats or args.root / "stats.csv"
+        write_csv(stats_path, table)
+        print(f"{len(table)} groups by {','.join(by)} -> {stats_path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,133 @@
+"""A configuration resolved into the runs it asks for: checked, the robot built once, each scenario
+variant and controller expanded into a ``RunSpec``, and each run's size estimated before anything runs.
+
+Here the schema meets the robot (``sim.robot``), the scenario derivation (``sim.scenarios``) and the
+controller registry: controller names are checked against what is installed.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+from typing import Any
+
+from impc_bench.config import (
+    MAX_HORIZON,
+    JointLimits,
+    RunSpec,
+    VariantConfig,
+    check_basics,
+    check_settings,
+    is_multiple,
+    joint_limits,
+    require,
+)
+from impc_bench.sim.robot import Robot
+
+# Conservative per-step wall times for the long-run estimate (scripts/bench_latency.py measured
+# 23-29 us for TDC/TSMC and 45-60 us for IMPC at N = 15 on a 2-core VM, physics and recording
+# included): TDC/TSMC 40 us, IMPC 60 us times max(1, N / 15).
+STEP_COST_S = {"tdc": 40e-6, "tsmc": 40e-6, "impc": 60e-6}
+CSV_BYTES_PER_ROW = 420  # measured: a 3.6 M-row timeseries.csv of the 3-joint arm was 1.5 GB
+
+
+def estimate_run(cfg: Any, spec: RunSpec) -> tuple[float, float]:
+    """(wall time [h], timeseries.csv size [bytes]) a run is expected to take."""
+    steps = cfg.duration / spec.ts
+    cost = STEP_COST_S.get(spec.controller, 60e-6)
+    if spec.controller == "impc":
+        cost *= max(1.0, spec.horizon / 15)
+    return steps * cost / 3600.0, steps / cfg.output.record_every * CSV_BYTES_PER_ROW
+
+
+def _check_budget(cfg: Any, runs: list[RunSpec]) -> None:
+    if cfg.output.allow_long:
+        return
+    free = shutil.disk_usage(Path.cwd()).free
+    for spec in runs:
+        hours, size = estimate_run(cfg, spec)
+        require(hours <= cfg.output.max_wall_hours and size <= free, "duration",
+                 f"a run within output.max_wall_hours={cfg.output.max_wall_hours:g} h and the free disk "
+                 f"({free / 1e9:.0f} GB): {spec.label} is estimated at {hours:.2f} h and {size / 1e9:.2f} GB of "
+                 "timeseries.csv (output.record_every thins it; output.allow_long=true forces the run)", cfg.duration)
+
+
+def _short(values: tuple[float, ...]) -> str:
+    return f"{values[0]:g}" if len(set(values)) == 1 else "[" + ", ".join(f"{v:g}" for v in values) + "]"
+
+
+def _derived_limits(cfg: Any, robot: Robot, tighten: Any, key: str) -> JointLimits:
+    """Scenarios 2-5 on a robot with its own limits (impc_bench/sim/scenarios.py)."""
+    from impc_bench.sim import scenarios
+    from impc_bench.sim.reference import CosineReference
+
+    tighten = [str(k) for k in tighten]
+    reference = CosineReference.from_config(cfg.reference)
+    demand = scenarios.reference_demand(robot, reference) if "torque" in tighten else None
+    derive = cfg.scenario.derive
+    for name in ("position_fraction", "velocity_fraction", "torque_fraction"):
+        value = getattr(derive, name)
+        require(0 < value <= 1, f"scenario.derive.{name}", "a fraction in (0, 1]", value)
+    return scenarios.derive_limits(robot.own_limits, tighten, reference, demand, derive.position_fraction,
+                                   derive.velocity_fraction, derive.torque_fraction, key)
+
+
+def resolve_runs(cfg: Any) -> list[RunSpec]:
+    """Validate ``cfg`` and expand the scenario (and its variants) into episodes to run."""
+    from impc_bench.controllers.registry import CONTROLLERS, available, controller_class
+    from impc_bench.study.objectives import OBJECTIVES
+
+    check_basics(cfg)
+    robot = Robot.load(str(cfg.robot.model_path))  # the MJCF, read and checked once
+    n = robot.n_joints
+    check_settings(cfg, n)
+    if cfg.objectives is not None:
+        for name in cfg.objectives:
+            require(name in OBJECTIVES, "objectives", f"a list of names from {sorted(OBJECTIVES)}", name)
+    scenario = cfg.scenario
+    variants = list(scenario.variants) or [VariantConfig()]
+    runs: list[RunSpec] = []
+    if cfg.robot.limits is not None:
+        robot = Robot.load(str(cfg.robot.model_path), cfg.robot.limits)
+    own = robot.own_limits
+    for variant in variants:
+        prefix = "scenario" if variant.name == "main" else f"scenario.variants[{variant.name}]"
+        if own is None:  # the scenario file's limits (Table I for the paper's arm)
+            limits = joint_limits(f"{prefix}.limits", variant.limits if variant.limits is not None
+                                  else scenario.limits, n)
+        else:
+            limits = _derived_limits(cfg, robot, variant.tighten if variant.tighten is not None else scenario.tighten,
+                                     f"{prefix}.tighten")
+        horizon = variant.horizon if variant.horizon is not None else cfg.horizon
+        require(1 <= horizon <= MAX_HORIZON, "horizon", f"an integer in [1, {MAX_HORIZON}]", horizon)
+        ts = variant.ts if variant.ts is not None else cfg.ts
+        require(ts > 0, "ts", "a number > 0 (seconds)", ts)
+        step = cfg.plant.physics_timestep
+        require(is_multiple(ts, step), "ts", f"an integer multiple of plant.physics_timestep={step}", ts)
+        require(ts <= cfg.duration, "ts", f"at most duration={cfg.duration}", ts)
+        start = list(cfg.reference.offset)  # q_ref(0): the arm starts there, at rest
+        require(all(abs(s) < p for s, p in zip(start, limits.position)), "reference.offset",
+                 f"a start pose strictly inside |q_i| < {_short(limits.position)} rad (the scenario's position "
+                 "limits)", start)
+        peak = max(abs(o) + abs(2.0 * a) for o, a in zip(start, cfg.reference.amplitude))
+        require(peak <= cfg.plant.divergence_position, "reference.amplitude",
+                 f"|offset_i| + 2|A_i| <= plant.divergence_position={cfg.plant.divergence_position}",
+                 list(cfg.reference.amplitude))
+        names = cfg.controllers if cfg.controllers is not None else (
+            variant.controllers if variant.controllers is not None else scenario.controllers)
+        for name in names:
+            require(name in available(), "controller", f"one of {available()}", name)
+            if name not in CONTROLLERS:  # a plugin: its class must load before anything is simulated
+                if name == "plugin":
+                    require(bool(cfg.plugin.cls), "plugin.cls", "'module:ClassName' (with controller=plugin)",
+                             cfg.plugin.cls)
+                controller_class(name, cfg)
+            runs.append(RunSpec(str(scenario.name), variant.name, name, limits, int(horizon), float(ts), robot))
+    _check_budget(cfg, runs)
+    if any(r.controller == "impc" for r in runs):
+        from impc_bench.qp import available_solvers
+
+        solvers = available_solvers()
+        require(cfg.impc.solver in solvers, "impc.solver", f"one of the installed solvers {solvers}",
+                 cfg.impc.solver)
+    return runs
