@@ -1,4 +1,4 @@
-# impc-bench top-level config. Schema: impc_bench/config.py (Config).
+# impc-bench top-level config. Schema: impc_bench/config/schema.py (Config).
 defaults:
   - base_config
   - scenario: "1"

@@ -100,3 +100,34 @@ def test_the_cycle_check_finds_a_cycle(tmp_path):
         assert imports(a, known) == {"impc_bench.b"} and imports(b, known) == {"impc_bench.a"}
     finally:
         PACKAGE = saved
+
+
+def test_one_run_reads_the_mjcf_once(monkeypatch):
+    """From ``simulate(overrides=...)`` to the plant (scenario derivation from the robot's own limits
+    included), the robot's model file is parsed once."""
+    from impc_bench import simulate
+    from impc_bench.sim import robot
+
+    reads = []
+    parse = robot.load_model
+    monkeypatch.setattr(robot, "load_model", lambda path: reads.append(path) or parse(path))
+    robot._read.cache_clear()
+    result = simulate("impc", scenario="2", duration=0.05, overrides={"robot": "planar2", "output.plots": False})
+    assert result.summary["robot"] == "planar2" and result.summary["completed"]
+    assert len(reads) == 1, reads
+
+
+def test_robot_is_built_once_and_handed_on():
+    """resolve_runs builds one Robot for all runs of a config; the plant simulates a copy of its model."""
+    from conftest import make_cfg
+
+    from impc_bench.sim.plant import ArmPlant
+    from impc_bench.study.plan import resolve_runs
+
+    runs = resolve_runs(make_cfg("robot=panda7"))
+    assert len({id(spec.robot) for spec in runs}) == 1
+    robot = runs[0].robot
+    assert robot.n_joints == 7 and robot.name == "panda7" and robot.own_limits is not None
+    plant = ArmPlant.from_config(make_cfg("robot=panda7", "robot.mass_scale=2"), 0.001, robot=robot)
+    assert plant.model is not robot.nominal
+    assert plant.model.body_mass[1] == 2 * robot.nominal.body_mass[1]  # the nominal model stays unperturbed

@@ -130,7 +130,7 @@ def test_panda_model_numbers_and_gbar_satisfy_remark_1():
     masses = [model.body_mass[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"link{i}")] for i in range(1, 8)]
     assert masses == pytest.approx([4.970684, 0.646926, 3.228604, 3.587895, 1.225946, 1.666555, 0.735522])
     assert model.actuator_ctrlrange[:, 1].tolist() == [87, 87, 87, 87, 12, 12, 12]
-    # IMPC's and the metric's gbar are the Remark-1 start (impc_bench/remark1.py): every eigenvalue of
+    # IMPC's and the metric's gbar are the Remark-1 start (impc_bench/sim/remark1.py): every eigenvalue of
     # I - M^-1(q) gbar^-1 inside the unit circle along the reference
     from impc_bench.sim.remark1 import mass_matrices, remark1_gbar, tde_spectral_radius
 

@@ -8,7 +8,7 @@ robot:
   # joint_limits.yaml). The benchmark's limits are symmetric (|q_i| <= p_i, as Table I's); joints 4
   # ([-3.0718, -0.0698]) and 6 ([-0.0175, 3.7525]) are one-sided, so p_i = max(|min_i|, |max_i|)
   # and the reference below stays inside the real, one-sided ranges. Scenarios 2-5 are derived
-  # from these (impc_bench/scenarios.py).
+  # from these (impc_bench/sim/scenarios.py).
   limits:
     position: [2.8973, 1.7628, 2.8973, 3.0718, 2.8973, 3.7525, 2.8973]
     velocity: [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61]
@@ -31,7 +31,7 @@ reference:
   period: 5.0
 # gbar: the paper's procedure (Section V-A) on this arm, `python scripts/tune_gbar.py --robot panda7
 # --controllers tdc,tsmc,impc --duration 30` (354 s; results/gbar_tuning_panda7*.csv). Step 1 is the
-# Remark-1 start computed from the model (impc_bench/remark1.py): gbar_i = 1 / (0.2288 M_ii(q0)) =
+# Remark-1 start computed from the model (impc_bench/sim/remark1.py): gbar_i = 1 / (0.2288 M_ii(q0)) =
 # [8.55, 2.92, 4.71, 5.21, 102.0, 91.92, 219.55], the largest such scaling that keeps every eigenvalue of
 # I - M^-1(q) gbar^-1 inside the unit circle along the reference (0.940; M^-1 diag(M) spans
 # 0.26-8.4 there: the Panda's strong coupling). Step 2 lowers one joint at a time, in order, each

@@ -4,7 +4,7 @@
 # not depend on the arm (omega_n = 8 rad/s, zeta = 1, Q, R per joint).
 robot:
   model_path: planar2.xml   # relative names are looked up in the package's models/ folder
-  # Scenario-1 limits (Scenarios 2-5 are derived from them, impc_bench/scenarios.py). Not a
+  # Scenario-1 limits (Scenarios 2-5 are derived from them, impc_bench/sim/scenarios.py). Not a
   # published rig: +-2 rad keeps the links clear of the base; 2 rad/s, the paper arm's velocity
   # limit, is a fifth of a 1:100-geared small motor's no-load speed; 2.5 N m sits below the
   # rig's 3 N m hardware limit as the paper's 4 N m below its 5 N m.

@@ -3,7 +3,7 @@
 name: "6"
 description: "IMPC horizons 8, 12, 15 in Scenarios 1 and 3"
 controllers: [impc]
-# a robot with its own limits (robot.limits): what this scenario tightens (impc_bench/scenarios.py)
+# a robot with its own limits (robot.limits): what this scenario tightens (impc_bench/sim/scenarios.py)
 tighten: []
 limits: {position: 2.0, velocity: 2.0, torque: 4.0}
 variants:

@@ -3,7 +3,7 @@
 name: ts_sweep
 description: "IMPC in Scenario 1 at Ts = 1, 5, 10, 20 ms"
 controllers: [impc]
-# a robot with its own limits (robot.limits): what this scenario tightens (impc_bench/scenarios.py)
+# a robot with its own limits (robot.limits): what this scenario tightens (impc_bench/sim/scenarios.py)
 tighten: []
 limits: {position: 2.0, velocity: 2.0, torque: 4.0}
 variants:

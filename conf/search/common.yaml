@@ -13,7 +13,7 @@ defaults:
 # reference periods; the picked presets are validated on the full 30 s (scripts/tune.py).
 duration: 10.0
 seed: 0
-# the two objectives, both minimised (impc_bench/objectives.py): mean RMS tracking error [deg]
+# the two objectives, both minimised (impc_bench/study/objectives.py): mean RMS tracking error [deg]
 # and mean RMS torque increment [N m]. Divergence, a run error, or the torque at the hardware
 # limit on more than 1 % of steps make a trial fail (objectives.MAX_SATURATED_FRACTION).
 objectives: [rms_error_mean_deg, rms_delta_u_mean]

@@ -49,7 +49,7 @@ LIMIT_KINDS = ("position", "velocity", "torque")
 @dataclass
 class DerivedScenarioConfig:
     """How Scenarios 2-5 tighten a robot's own Scenario-1 limits (``robot.limits``), in the spirit of
-    Table I (impc_bench/scenarios.py): on one joint, the limit is set to this fraction of what the
+    Table I (impc_bench/sim/scenarios.py): on one joint, the limit is set to this fraction of what the
     reference needs there. Table I tightens joint 3 to 69 % (position, 1.1 of 1.6 rad) and 80 %
     (velocity, 0.8 of 1.01 rad/s) of the reference's peak; all three fractions default to 0.7."""
 
@@ -103,7 +103,7 @@ class RobotConfig:
     model_path: str = DEFAULT_MODEL
     # The robot's own Scenario-1 limits (one number or a list per joint each). null: the scenario
     # files' limits (Table I, the paper's arm). Set: Scenarios 2-5 are derived from these
-    # (scenario.tighten, scenario.derive; impc_bench/scenarios.py).
+    # (scenario.tighten, scenario.derive; impc_bench/sim/scenarios.py).
     limits: LimitsConfig | None = None
     payload_mass: float = 0.0  # kg, point mass at the tool tip
     mass_scale: float = 1.0  # scales every link mass and inertia

@@ -273,7 +273,7 @@ def robots_section(add, results: Path) -> None:
         "everywhere), the fixed metric of each robot's config. Scenarios 2-5 on the paper's arm are Table I; on "
         "the others they tighten one limit on one joint so that it binds: position and velocity to 70 % of the "
         "reference's travel and peak speed there, torque to its gravity load plus 70 % of the reference's dynamic "
-        "margin above it (`impc_bench/scenarios.py`). No tuning=tuned preset exists for the other arms: these are "
+        "margin above it (`impc_bench/sim/scenarios.py`). No tuning=tuned preset exists for the other arms: these are "
         "the paper's procedures, not an equal-budget search.\n")
     add("| robot | joints | controller | J | RMS error per joint [1e-2 deg] | RMS du per joint [N m] | max abs torque "
         "[N m] | diverged |")
@@ -309,7 +309,7 @@ def write_report(results: Path, runs: dict[str, Run], all_runs: pd.DataFrame, wa
         add(f"\n> **Smoke-test run: episodes shortened to {duration} s.** The numbers below are not the "
             "30 s experiment.\n")
     add("\nEvery number here is computed from the recorded runs (`outputs/reproduce/`, summarised in "
-        "`results/runs.csv`); verdicts are evaluated by `impc_bench/report.py`, never typed in. Our plant is a "
+        "`results/runs.csv`); verdicts are evaluated by `impc_bench/results/report.py`, never typed in. Our plant is a "
         "MuJoCo model (`models/arm3dof.xml`) chosen to be physically plausible, not the paper's hardware: "
         "agreement is expected in kind, not in digits.\n")
 

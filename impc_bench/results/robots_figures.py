@@ -3,7 +3,7 @@ results/fig14_robots.png, from the collected runs' summaries only.
 
 Every robot of conf/robot/ runs Scenario 1 with IMPC, TDC and TSMC at its configured (paper-
 procedure) parameters, and Scenarios 2-5 with IMPC (Table I on the paper's arm, derived from the
-robot's own limits on the others, impc_bench/scenarios.py).
+robot's own limits on the others, impc_bench/sim/scenarios.py).
 """
 
 from __future__ import annotations
