@@ -142,15 +142,19 @@ def test_backends_match_exact_solver_on_active_steps(scenario3_problems, solver,
     assert len(problems) > 50  # the scenario really activates the state constraints
     backend = backend_factory(solver)(qp.hessian, qp.constraint, qp.z_lower, qp.z_upper, tolerance=1e-10,
                                       max_iterations=5000)
-    worst, failures = 0.0, 0
+    worst, worst_slack, failures, with_slack = 0.0, 0.0, 0, 0
+    n_du = 3 * qp.horizon
     for g, lower, upper, z_exact in problems:
         z, ok, _ = backend.solve(g, lower, upper)
         if not ok:
             failures += 1
             continue
         worst = max(worst, np.abs(z[:3] - z_exact[:3]).max())
+        worst_slack = max(worst_slack, np.abs(z[n_du:] - z_exact[n_du:]).max())  # the soft constraints' slacks
+        with_slack += bool((z_exact[n_du:] > 1e-6).any())
     assert failures <= max_failures * len(problems)
     assert worst < 1e-5
+    assert with_slack > 0 and worst_slack < 1e-6
 
 
 class _FailingBackend(QPBackend):
@@ -187,10 +191,17 @@ def test_scenario1_impc_tracks_and_beats_baselines_in_cost(scenario1_runs):
 
 
 def test_scenario2_respects_torque_bound():
+    """(17c) with 2 N m: never exceeded, and where it binds the torque equals the bound to the solver's
+    tolerance (held over consecutive steps), not merely stays below it."""
     cfg = make_cfg("scenario='2'", "duration=6")
     result = run_episode(cfg, resolve_runs(cfg)[0])
     assert not result.summary["diverged"]
-    assert np.abs(result.signals["torque"]).max() <= 2.0 + 1e-9
+    torque = np.abs(result.signals["torque"])
+    assert torque.max() <= 2.0 + 1e-9
+    at_bound = torque >= 2.0 - 1e-6
+    assert at_bound.any(axis=1).sum() >= 20  # the bound binds on many steps
+    held = at_bound[1:] & at_bound[:-1]  # ... on consecutive steps (a held step)
+    assert held.any()
 
 
 @pytest.mark.parametrize("scenario,signal,limit", [("3", "q_meas", 1.1), ("4", "qd_meas", 0.8), ("5", "q_meas", 1.1)])

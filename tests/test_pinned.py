@@ -1,0 +1,309 @@
+"""Formulas pinned by hand computations: TDC's and TSMC's torques step by step, IMPC's hard input
+bound where it binds, and the soft state constraints' exact penalty against an independent solve of
+the same OCP (eqs. (13)-(18)) in its uncondensed form.
+
+Every expected value here is written out from the paper's equations (or the documented inferred
+TSMC law), not taken from the production code."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import quadprog
+from conftest import make_cfg
+
+from impc_bench.config import LimitsConfig, RunSpec
+from impc_bench.controllers import build_controller
+from impc_bench.reference import CosineReference, ReferenceTable
+
+TS = 0.001
+GBAR = np.array([14.0, 32.0, 80.0])  # Section V-A
+KP, KD = 64.0, 16.0  # omega_n = 8 rad/s, zeta = 1: kP = omega_n^2, kD = 2 zeta omega_n
+EPS = np.array([0.002, 0.001, 0.001])
+ALPHA, PHI = 50.0, 2.5e4
+
+
+def _table(cfg, steps=60, lookahead=20):
+    return ReferenceTable.build(CosineReference.from_config(cfg.reference), TS, steps, lookahead)
+
+
+def _spec(name, limits=None, horizon=15):
+    return RunSpec("1", "main", name, limits or LimitsConfig(), horizon, TS)
+
+
+def _tdc_by_hand(table, k, q, qd, qd_prev, u_prev, kp=KP, kd=KD, gbar=GBAR):
+    """Ref. [36] discrete TDC: u(k-1) - gbar^-1 qddot_hat(k-1) + gbar^-1 (qddot_ref + kD edot + kP e)."""
+    i = k + ReferenceTable.OFFSET
+    e, edot = table.q[i] - q, table.qd[i] - qd
+    qdd_hat = (qd - qd_prev) / TS
+    return u_prev - qdd_hat / gbar + (table.qdd[i] + kd * edot + kp * e) / gbar
+
+
+def test_tdc_torque_over_several_steps_by_hand():
+    """Several steps with a nonzero qdot(k-1) (the TDE term) and set gains kP, kD (error_gains)."""
+    cfg = make_cfg("tdc.kp=30", "tdc.kd=7")
+    tdc = build_controller(cfg, _spec("tdc"))
+    table = _table(cfg)
+    tdc.reset(table, np.zeros(3))
+    rng = np.random.default_rng(3)
+    qd_prev = np.zeros(3)  # at rest before t = 0
+    for k in range(6):
+        q, qd, u_prev = rng.normal(0, 1e-2, 3), rng.normal(0, 0.3, 3), rng.normal(0, 1.0, 3)
+        u = tdc.step(k, q, qd, u_prev).copy()
+        np.testing.assert_allclose(u, _tdc_by_hand(table, k, q, qd, qd_prev, u_prev, kp=30.0, kd=7.0),
+                                   rtol=1e-12, atol=1e-12)
+        qd_prev = qd
+    # omega_n, zeta alone set the gains: kP = omega_n^2 = 25, kD = 2 zeta omega_n = 6
+    tdc = build_controller(make_cfg("tdc.omega_n=5", "tdc.zeta=0.6"), _spec("tdc"))
+    tdc.reset(table, np.zeros(3))
+    q, qd = np.array([1e-3, -2e-3, 5e-3]), np.array([0.1, 0.2, -0.3])
+    np.testing.assert_allclose(tdc.step(0, q, qd, np.zeros(3)),
+                               _tdc_by_hand(table, 0, q, qd, np.zeros(3), np.zeros(3), kp=25.0, kd=6.0), rtol=1e-12)
+
+
+def _sat(x):
+    return np.clip(x, -1.0, 1.0)
+
+
+# Target sliding variables s_j(k) per step, as multiples of eps_j: outside the band the gain rises,
+# inside it decays and sat(s / eps) is not saturated (so the boundary layer eps is pinned).
+_S_TARGETS = {
+    "constant_decay": [3.0, 2.0, 0.5, -0.3, 0.8, -4.0, 0.2],
+    # inverse_decay decays by alpha ts / |s| per step inside: a large first excursion keeps K > 0
+    "inverse_decay": [3000.0, 0.9, -0.95, 0.7, -2.0, 0.99],
+}
+
+
+@pytest.mark.parametrize("law,gain_max", [("constant_decay", None), ("inverse_decay", None),
+                                          ("constant_decay", 0.1)])
+def test_tsmc_torque_by_hand(law, gain_max):
+    """s = edot + kD e + kP int(e) (forward Euler), K' by the law (forward Euler, 0 <= K <= gain_max),
+    tau = TDC part + gbar^-1 K sat(s / eps): every step against a hand computation."""
+    overrides = [f"tsmc.law={law}"] + ([f"tsmc.gain_max={gain_max}"] if gain_max is not None else [])
+    cfg = make_cfg(*overrides)
+    tsmc = build_controller(cfg, _spec("tsmc"))
+    table = _table(cfg)
+    tsmc.reset(table, np.zeros(3))
+    ceiling = np.inf if gain_max is None else gain_max
+    rng = np.random.default_rng(5)
+    integral, gain, qd_prev = np.zeros(3), np.zeros(3), np.zeros(3)
+    inside_with_gain, at_ceiling = 0, 0
+    for k, multiple in enumerate(_S_TARGETS[law]):
+        i = k + ReferenceTable.OFFSET
+        e = rng.uniform(-0.02, 0.02, 3)  # position error q_ref - q
+        q = table.q[i] - e
+        integral = integral + e * TS
+        s_target = multiple * EPS
+        # qdot such that edot + kD e + kP int(e) = s_target
+        qd = table.qd[i] - (s_target - KD * e - KP * integral)
+        u_prev = rng.normal(0, 0.5, 3)
+        u = tsmc.step(k, q, qd, u_prev).copy()
+        s = (table.qd[i] - qd) + KD * e + KP * integral
+        np.testing.assert_allclose(s, s_target, rtol=1e-6, atol=1e-12)  # the test's own arithmetic
+        outside = np.abs(s) > EPS
+        if law == "constant_decay":
+            rate = np.where(outside, PHI * np.abs(s), -ALPHA)
+        else:
+            rate = np.where(outside, PHI * np.abs(s), -ALPHA / np.maximum(np.abs(s), 1e-9))
+        gain = np.clip(gain + TS * rate, 0.0, ceiling)
+        inside_with_gain += int(np.sum(~outside & (gain > 0)))
+        at_ceiling += int(np.sum(gain == ceiling))
+        expected = _tdc_by_hand(table, k, q, qd, qd_prev, u_prev) + gain * _sat(s / EPS) / GBAR
+        np.testing.assert_allclose(tsmc.gain, gain, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(u, expected, rtol=1e-9, atol=1e-12)
+        qd_prev = qd
+    assert inside_with_gain >= 6  # the boundary layer really was exercised with K > 0
+    if gain_max is not None:
+        assert at_ceiling > 0  # the ceiling was reached
+
+
+def test_tsmc_reset_clears_gain_and_integral():
+    cfg = make_cfg()
+    tsmc = build_controller(cfg, _spec("tsmc"))
+    table = _table(cfg)
+    q, qd = np.array([0.01, -0.02, 0.03]), np.array([0.5, -0.5, 0.2])
+    tsmc.reset(table, np.zeros(3))
+    first = tsmc.step(0, q, qd, np.zeros(3)).copy()
+    for k in range(1, 5):
+        tsmc.step(k, q, qd, np.zeros(3))
+    assert np.all(tsmc.gain > 0)
+    tsmc.reset(table, np.zeros(3))
+    np.testing.assert_array_equal(tsmc.gain, 0.0)
+    np.testing.assert_array_equal(tsmc.step(0, q, qd, np.zeros(3)), first)
+
+
+# ----------------------------------------------------------------------------------------------
+# IMPC's hard input bound (17c): where it binds, the torque equals the bound
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_impc_torque_equals_the_bound_where_it_binds(sign):
+    """A held large tracking error asks for more than the bound on every joint: the torque ramps up
+    (du is penalised) and then sits at +-tau_max to the solver's tolerance, not merely inside it."""
+    cfg = make_cfg()
+    limit = np.array([2.0, 1.5, 1.0])
+    ctrl = build_controller(cfg, _spec("impc", LimitsConfig(position=100, velocity=100, torque=limit.tolist())))
+    table = _table(cfg, steps=200, lookahead=ctrl.lookahead + 1)
+    ctrl.reset(table, np.zeros(3))
+    q = -sign * np.array([0.3, 0.3, 0.3])  # far from the reference (which starts near 0), held there
+    u = np.zeros(3)
+    torques = []
+    for k in range(150):
+        u = ctrl.step(k, q, np.zeros(3), u).copy()
+        assert ctrl.status == 0
+        torques.append(u)
+    torques = np.array(torques)
+    assert np.all(np.abs(torques) <= limit + 1e-12)
+    assert np.all(np.abs(torques[0]) < 0.5 * limit)  # it did ramp: the bound is reached, not the start
+    # every joint reaches its bound and is held there for several steps (the QP's rows bind)
+    at_bound = np.abs(torques - sign * limit) < 1e-6
+    assert np.all(at_bound.sum(axis=0) >= 10), at_bound.sum(axis=0)
+
+
+# ----------------------------------------------------------------------------------------------
+# Soft state constraints (17d) with the exact penalty: an independent uncondensed solve
+
+
+def _sparse_ocp(table, k, x0, u_prev, gbar, horizon, q_weights, r_weights, p_lim, v_lim, tau_max,
+                slack_linear, slack_quadratic):
+    """OCP (18) in its uncondensed form, solved by quadprog with the dynamics as equalities.
+
+    Variables w = (du_0..du_{N-1}, X_1..X_{N-1}, s_q (n), s_qd (n)); X_0 = x0 is measured.
+        min  sum_{i<N} ||X_i - Xref(k+i)||_Q^2 + ||du_i - du_ref(k+i)||_R^2 + sum (l s + c s^2)
+        s.t. X_{i+1} = A X_i + B du_i                 (eq. 13, written out from eq. 10)
+             |u(k-1) + sum_{m<=i} du_m| <= tau_max     (17c, hard)
+             |q_i| <= p_lim + s_q, |qdot_i| <= v_lim + s_qd for i = 1..N-1, s >= 0   (17d, soft)
+    Returns (du, slacks).
+    """
+    n = len(gbar)
+    nx = 4 * n
+    n_du, n_x, n_s = horizon * n, (horizon - 1) * nx, 2 * n
+    nw = n_du + n_x + n_s
+
+    def du_idx(i):
+        return slice(i * n, (i + 1) * n)
+
+    def x_idx(i):  # X_i, i >= 1
+        return slice(n_du + (i - 1) * nx, n_du + i * nx)
+
+    # eq. (10): q+ = q + ts qdot, qdot+ = 2 qdot - qdot_prev + gbar ts du, (q, qdot)_prev+ = (q, qdot)
+    eye = np.eye(n)
+    a = np.zeros((nx, nx))
+    a[:n, :n], a[:n, n:2 * n] = eye, TS * eye
+    a[n:2 * n, n:2 * n], a[n:2 * n, 3 * n:] = 2 * eye, -eye
+    a[2 * n:, :2 * n] = np.eye(2 * n)
+    b = np.zeros((nx, n))
+    b[n:2 * n] = np.diag(gbar * TS)
+
+    def x_ref(j):  # X_ref(j) = (q_ref(j), qdot_ref(j), q_ref(j-1), qdot_ref(j-1))
+        o = ReferenceTable.OFFSET
+        return np.concatenate([table.q[j + o], table.qd[j + o], table.q[j + o - 1], table.qd[j + o - 1]])
+
+    def du_ref(j):  # eq. (14) written out: second difference of qdot_ref over gbar ts
+        o = ReferenceTable.OFFSET
+        return (table.qd[j + o + 1] - 2 * table.qd[j + o] + table.qd[j + o - 1]) / (gbar * TS)
+
+    qw = np.diag(np.repeat(q_weights, n))
+    rw = np.diag(r_weights)
+    hess = np.zeros((nw, nw))
+    lin = np.zeros(nw)  # quadprog: min 1/2 w'Gw - a'w
+    for i in range(horizon):
+        hess[du_idx(i), du_idx(i)] += 2 * rw
+        lin[du_idx(i)] += 2 * rw @ du_ref(k + i)
+        if i >= 1:
+            hess[x_idx(i), x_idx(i)] += 2 * qw
+            lin[x_idx(i)] += 2 * qw @ x_ref(k + i)
+    hess[n_du + n_x:, n_du + n_x:] = 2 * slack_quadratic * np.eye(n_s)
+    lin[n_du + n_x:] = -slack_linear
+
+    eq_rows, eq_rhs = [], []
+    for i in range(1, horizon):
+        row = np.zeros((nx, nw))
+        row[:, x_idx(i)] = np.eye(nx)
+        row[:, du_idx(i - 1)] = -b
+        if i == 1:
+            rhs = a @ x0
+        else:
+            row[:, x_idx(i - 1)] = -a
+            rhs = np.zeros(nx)
+        eq_rows.append(row)
+        eq_rhs.append(rhs)
+    ineq_rows, ineq_rhs = [], []
+    for i in range(horizon):  # tau_max -+ (u_prev + sum du) >= 0
+        cum = np.zeros((n, nw))
+        for m in range(i + 1):
+            cum[:, du_idx(m)] = eye
+        ineq_rows += [-cum, cum]
+        ineq_rhs += [-(tau_max - u_prev), -(tau_max + u_prev)]
+    s_q, s_qd = np.zeros((n, nw)), np.zeros((n, nw))
+    s_q[:, n_du + n_x:n_du + n_x + n] = eye
+    s_qd[:, n_du + n_x + n:] = eye
+    for i in range(1, horizon):  # p_lim + s_q -+ q_i >= 0 and v_lim + s_qd -+ qdot_i >= 0
+        sel_q, sel_qd = np.zeros((n, nw)), np.zeros((n, nw))
+        sel_q[:, x_idx(i).start:x_idx(i).start + n] = eye
+        sel_qd[:, x_idx(i).start + n:x_idx(i).start + 2 * n] = eye
+        for sign in (1.0, -1.0):
+            ineq_rows += [s_q - sign * sel_q, s_qd - sign * sel_qd]
+            ineq_rhs += [-np.full(n, p_lim), -np.full(n, v_lim)]
+    ineq_rows.append(np.hstack([np.zeros((n_s, nw - n_s)), np.eye(n_s)]))  # s >= 0
+    ineq_rhs.append(np.zeros(n_s))
+    c = np.vstack(eq_rows + ineq_rows)
+    rhs = np.concatenate(eq_rhs + ineq_rhs)
+    w = quadprog.solve_qp(hess, lin, c.T, rhs, meq=sum(len(r) for r in eq_rhs))[0]
+    return w[:n_du], w[n_du + n_x:]
+
+
+# joint 3 at q = 1.0999 rad moving out at 1.2 rad/s: the position bound 1.1 is crossed at the first
+# predicted step whatever the input (q_1 = q + ts qdot), and the velocity bound 0.8 cannot be met at
+# once within the torque bound (du_0 >= -4.4): both slacks of joint 3 are used
+_X0 = np.array([0.05, 0.1, 1.0999, 0.2, -0.1, 1.2, 0.0498, 0.1001, 1.0987, 0.2, -0.1, 1.2])
+_U_PREV = np.array([0.3, -0.2, 0.4])
+
+
+@pytest.mark.parametrize("overrides,slack_linear,slack_quadratic", [
+    ([], 1.0e5, 10.0),  # the defaults (config.IMPCConfig): exact penalty
+    (["impc.slack_linear=2.0"], 2.0, 10.0),  # a weak L1 weight: the default quadratic weight shapes s
+    (["impc.slack_linear=0.5", "impc.slack_quadratic=3.0"], 0.5, 3.0),
+])
+def test_soft_state_constraints_equal_an_independent_solve(overrides, slack_linear, slack_quadratic):
+    """IMPC's QP (condensed, scaled rows, slacks) on a step where the position bound binds has the
+    same du and slacks as the uncondensed OCP with the penalty l s + c s^2 per slack, and the
+    controller's torque is u(k-1) + du_0."""
+    cfg = make_cfg(*overrides)
+    horizon, p_lim, v_lim, tau_max = 6, 1.1, 0.8, 4.0
+    ctrl = build_controller(cfg, _spec("impc", LimitsConfig(position=p_lim, velocity=v_lim, torque=tau_max),
+                                       horizon=horizon))
+    table = _table(cfg, lookahead=ctrl.lookahead + 1)
+    ctrl.reset(table, np.zeros(3))
+    k = 20
+    du_ind, slack_ind = _sparse_ocp(table, k, _X0, _U_PREV, GBAR, horizon, np.array(cfg.impc.q_weights),
+                                    np.array(cfg.impc.r_weights), p_lim, v_lim, tau_max, slack_linear,
+                                    slack_quadratic)
+    assert slack_ind[2] > 5e-4  # the position slack of joint 3 is really used
+    g, lower, upper = ctrl.problem_at(k, np.concatenate([_X0, _U_PREV]))
+    z, ok, _ = ctrl.backend.solve(g, lower, upper)
+    assert ok
+    n_du = 3 * horizon
+    np.testing.assert_allclose(z[:n_du], du_ind, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(z[n_du:], slack_ind, rtol=0, atol=1e-7)
+    # the controller's own step from the same X(k) = (x(k), x(k-1))
+    ctrl.reset(table, np.zeros(3))
+    ctrl.step(k - 1, _X0[6:9], _X0[9:12], np.zeros(3))
+    u = ctrl.step(k, _X0[:3], _X0[3:6], _U_PREV)
+    np.testing.assert_allclose(u, _U_PREV + du_ind[:3], rtol=0, atol=1e-6)
+    assert ctrl.slack_used
+
+
+def test_slack_weights_shape_the_slack():
+    """The independent solve itself discriminates the penalty: a weaker L1 weight or a weaker L2
+    weight gives a visibly larger slack (so the comparison above pins both weights; at the default
+    exact penalty the torque bound binds and the slack is the smallest feasible one)."""
+    cfg = make_cfg()
+    table = _table(cfg, lookahead=20)
+    args = (table, 20, _X0, _U_PREV, GBAR, 6, np.array(cfg.impc.q_weights), np.array(cfg.impc.r_weights),
+            1.1, 0.8, 4.0)
+    strong = _sparse_ocp(*args, 1e5, 10.0)[1]
+    weak_l1 = _sparse_ocp(*args, 2.0, 10.0)[1]
+    strong_l2 = _sparse_ocp(*args, 2.0, 100.0)[1]
+    assert strong[5] > 0.01 and weak_l1[5] > strong[5] + 0.1  # joint 3's velocity slack
+    assert weak_l1[5] > strong_l2[5] + 0.01
