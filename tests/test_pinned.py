@@ -14,6 +14,7 @@ from conftest import make_cfg
 
 from impc_bench.config import LimitsConfig, RunSpec
 from impc_bench.controllers import build_controller
+from impc_bench.impc_math import build_condensed_qp, condense, prediction_model, weight_matrices
 from impc_bench.reference import CosineReference, ReferenceTable
 
 TS = 0.001
@@ -21,6 +22,7 @@ GBAR = np.array([14.0, 32.0, 80.0])  # Section V-A
 KP, KD = 64.0, 16.0  # omega_n = 8 rad/s, zeta = 1: kP = omega_n^2, kD = 2 zeta omega_n
 EPS = np.array([0.002, 0.001, 0.001])
 ALPHA, PHI = 50.0, 2.5e4
+QW, RW = [500.0, 10.0, 50.0, 1.0], [5.0, 5.0, 5.0]  # Q, R of Section V-A
 
 
 def _table(cfg, steps=60, lookahead=20):
@@ -150,7 +152,7 @@ def test_impc_torque_equals_the_bound_where_it_binds(sign):
     torques = []
     for k in range(150):
         u = ctrl.step(k, q, np.zeros(3), u).copy()
-        assert ctrl.status == 0
+        assert ctrl.status == 0 and not ctrl.slack_used  # state bounds at 100: never near
         torques.append(u)
     torques = np.array(torques)
     assert np.all(np.abs(torques) <= limit + 1e-12)
@@ -260,12 +262,14 @@ _X0 = np.array([0.05, 0.1, 1.0999, 0.2, -0.1, 1.2, 0.0498, 0.1001, 1.0987, 0.2, 
 _U_PREV = np.array([0.3, -0.2, 0.4])
 
 
-@pytest.mark.parametrize("overrides,slack_linear,slack_quadratic", [
-    ([], 1.0e5, 10.0),  # the defaults (config.IMPCConfig): exact penalty
-    (["impc.slack_linear=2.0"], 2.0, 10.0),  # a weak L1 weight: the default quadratic weight shapes s
-    (["impc.slack_linear=0.5", "impc.slack_quadratic=3.0"], 0.5, 3.0),
+@pytest.mark.parametrize("overrides,slack_linear,slack_quadratic,mirror", [
+    ([], 1.0e5, 10.0, 1.0),  # the defaults (config.IMPCConfig): exact penalty
+    ([], 1.0e5, 10.0, -1.0),  # the lower bounds -p_lim, -v_lim
+    (["impc.slack_linear=2.0"], 2.0, 10.0, 1.0),  # a weak L1 weight: the default quadratic weight shapes s
+    (["impc.slack_linear=2.0"], 2.0, 10.0, -1.0),
+    (["impc.slack_linear=0.5", "impc.slack_quadratic=3.0"], 0.5, 3.0, 1.0),
 ])
-def test_soft_state_constraints_equal_an_independent_solve(overrides, slack_linear, slack_quadratic):
+def test_soft_state_constraints_equal_an_independent_solve(overrides, slack_linear, slack_quadratic, mirror):
     """IMPC's QP (condensed, scaled rows, slacks) on a step where the position bound binds has the
     same du and slacks as the uncondensed OCP with the penalty l s + c s^2 per slack, and the
     controller's torque is u(k-1) + du_0."""
@@ -276,11 +280,12 @@ def test_soft_state_constraints_equal_an_independent_solve(overrides, slack_line
     table = _table(cfg, lookahead=ctrl.lookahead + 1)
     ctrl.reset(table, np.zeros(3))
     k = 20
-    du_ind, slack_ind = _sparse_ocp(table, k, _X0, _U_PREV, GBAR, horizon, np.array(cfg.impc.q_weights),
+    x0, u_prev = mirror * _X0, mirror * _U_PREV
+    du_ind, slack_ind = _sparse_ocp(table, k, x0, u_prev, GBAR, horizon, np.array(cfg.impc.q_weights),
                                     np.array(cfg.impc.r_weights), p_lim, v_lim, tau_max, slack_linear,
                                     slack_quadratic)
     assert slack_ind[2] > 5e-4  # the position slack of joint 3 is really used
-    g, lower, upper = ctrl.problem_at(k, np.concatenate([_X0, _U_PREV]))
+    g, lower, upper = ctrl.problem_at(k, np.concatenate([x0, u_prev]))
     z, ok, _ = ctrl.backend.solve(g, lower, upper)
     assert ok
     n_du = 3 * horizon
@@ -288,10 +293,24 @@ def test_soft_state_constraints_equal_an_independent_solve(overrides, slack_line
     np.testing.assert_allclose(z[n_du:], slack_ind, rtol=0, atol=1e-7)
     # the controller's own step from the same X(k) = (x(k), x(k-1))
     ctrl.reset(table, np.zeros(3))
-    ctrl.step(k - 1, _X0[6:9], _X0[9:12], np.zeros(3))
-    u = ctrl.step(k, _X0[:3], _X0[3:6], _U_PREV)
-    np.testing.assert_allclose(u, _U_PREV + du_ind[:3], rtol=0, atol=1e-6)
+    ctrl.step(k - 1, x0[6:9], x0[9:12], np.zeros(3))
+    u = ctrl.step(k, x0[:3], x0[3:6], u_prev).copy()
+    np.testing.assert_allclose(u, u_prev + du_ind[:3], rtol=0, atol=1e-6)
     assert ctrl.slack_used
+    # problem_at between steps leaves the controller's state alone
+    ctrl.reset(table, np.zeros(3))
+    ctrl.step(k - 1, x0[6:9], x0[9:12], np.zeros(3))
+    ctrl.problem_at(k, np.zeros(15))
+    np.testing.assert_array_equal(ctrl.step(k, x0[:3], x0[3:6], u_prev), u)
+    # split_joints (one QP per joint, batched data, unconstrained shortcut): the same torque
+    cfg.impc.split_joints = True
+    split = build_controller(cfg, _spec("impc", LimitsConfig(position=p_lim, velocity=v_lim, torque=tau_max),
+                                        horizon=horizon))
+    assert len(split.blocks) == 3
+    split.reset(table, np.zeros(3))
+    split.step(k - 1, x0[6:9], x0[9:12], np.zeros(3))
+    np.testing.assert_allclose(split.step(k, x0[:3], x0[3:6], u_prev), u, rtol=0, atol=1e-6)
+    assert split.slack_used
 
 
 def test_slack_weights_shape_the_slack():
@@ -307,3 +326,120 @@ def test_slack_weights_shape_the_slack():
     strong_l2 = _sparse_ocp(*args, 2.0, 100.0)[1]
     assert strong[5] > 0.01 and weak_l1[5] > strong[5] + 0.1  # joint 3's velocity slack
     assert weak_l1[5] > strong_l2[5] + 0.01
+
+
+# ----------------------------------------------------------------------------------------------
+# The condensed QP's structure (OCP (18) as documented in impc_math.CondensedQP)
+
+
+def test_condensed_qp_defaults_are_the_configs():
+    """build_condensed_qp's defaults are IMPCConfig's: soft state constraints, penalty 1e5 s + 10 s^2;
+    box bounds: du free, slacks >= 0."""
+    from impc_bench.config import IMPCConfig
+
+    defaults = IMPCConfig()
+    horizon = 5
+    qp = build_condensed_qp(GBAR, TS, horizon, QW, RW, 1.1, 2.0, 2.0)
+    n_du = 3 * horizon
+    assert qp.n_slack == 6 and qp.n_variables == n_du + 6
+    assert qp.slack_linear == defaults.slack_linear == 1e5
+    np.testing.assert_array_equal(qp.hessian[n_du:, n_du:], 2 * defaults.slack_quadratic * np.eye(6))
+    assert not qp.hessian[:n_du, n_du:].any()  # no du-slack coupling
+    np.testing.assert_array_equal(qp.z_lower, np.r_[np.full(n_du, -np.inf), np.zeros(6)])
+    np.testing.assert_array_equal(qp.z_upper, np.full(n_du + 6, np.inf))
+
+
+@pytest.mark.parametrize("horizon,state_constraints,n_slack,rows", [
+    (1, True, 0, 3),  # N = 1: no predicted state to bound (x_k is measured), input rows only
+    (2, True, 6, 3 * 2 + 2 * 6),  # N = 2: x_{k+1} bounded, two one-sided rows per bound
+    (5, True, 6, 3 * 5 + 2 * 6 * 4),
+    (5, False, 0, 3 * 5),  # state_constraints=false: only the hard input rows (17c)
+])
+def test_condensed_qp_rows_and_slacks(horizon, state_constraints, n_slack, rows):
+    qp = build_condensed_qp(GBAR, TS, horizon, QW, RW, 1.1, 2.0, 2.0, state_constraints=state_constraints)
+    assert qp.n_slack == n_slack and qp.n_variables == 3 * horizon + n_slack
+    assert qp.constraint.shape == (rows, qp.n_variables) and qp.n_input_rows == 3 * horizon
+    assert len(qp.lower0) == len(qp.upper0) == rows
+
+
+def test_reference_linear_terms_by_definition(rng):
+    """g_ref[k] = -2 (Gamma' Qbar Xref_stack(k) + Rbar du_ref_stack(k)) on the moves, the exact-penalty
+    weight on the slacks; one row per step k = 0..K-N (eqs. (15)-(18) condensed)."""
+    horizon, n = 4, 3
+    qp = build_condensed_qp(GBAR, TS, horizon, QW, RW, 1.1, 2.0, 2.0, slack_linear=7.0)
+    rows = 9
+    x_ref = rng.normal(size=(rows, 4 * n))
+    du_ref = rng.normal(size=(rows, n))
+    got = qp.reference_linear_terms(x_ref, du_ref)
+    assert got.shape == (rows - horizon + 1, qp.n_variables)
+    _, gamma = condense(*prediction_model(GBAR, TS), horizon)
+    q_w, r_w = weight_matrices(QW, RW, n)
+    q_bar, r_bar = np.kron(np.eye(horizon), q_w), np.kron(np.eye(horizon), r_w)
+    for k in range(len(got)):
+        expected = -2 * (gamma.T @ q_bar @ x_ref[k:k + horizon].ravel() + r_bar @ du_ref[k:k + horizon].ravel())
+        np.testing.assert_allclose(got[k, :3 * horizon], expected, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(got[:, 3 * horizon:], 7.0)
+
+
+def test_two_joint_time_delay_controllers_by_hand():
+    """n_joints reaches the TDE part (planar2-sized): TSMC's torque for 2 joints against the hand law."""
+    from omegaconf import OmegaConf
+
+    from impc_bench.controllers.tsmc import TSMC
+
+    params = OmegaConf.create({"omega_n": 8.0, "zeta": 1.0, "kp": None, "kd": None, "gbar": [14.0, 32.0],
+                               "epsilon": [0.002, 0.001], "alpha": 50.0, "phi": 2.5e4, "law": "constant_decay",
+                               "gain_max": None})
+    tsmc = TSMC(params, TS, 15, LimitsConfig(), n_joints=2)
+    z = np.zeros((30, 2))
+    table = ReferenceTable(TS, 20, z, z, z)
+    tsmc.reset(table, np.zeros(2))
+    q, qd = np.array([1e-3, -2e-3]), np.array([0.01, 0.02])
+    u = tsmc.step(0, q, qd, np.zeros(2))
+    s = -qd + KD * (-q) + KP * (-q) * TS
+    gain = TS * PHI * np.abs(s)  # |s| > eps: rise
+    expected = -(qd / TS) / GBAR[:2] + (KD * -qd + KP * -q) / GBAR[:2] + gain * np.clip(s / EPS[:2], -1, 1) / GBAR[:2]
+    assert u.shape == (2,)
+    np.testing.assert_allclose(u, expected, rtol=1e-12)
+
+
+def test_at_limit_margin_and_deadline():
+    """metrics.at_limit: |tau| >= limit (1 - 1e-9), the documented relative margin; a deadline miss is a
+    step longer than ts (strictly)."""
+    from types import SimpleNamespace
+
+    from impc_bench import metrics
+
+    limit = np.array([2.0, 5.0])
+    torque = np.array([[2.0, -5.0], [2.0 * (1 - 1e-9), -5.0 * (1 - 1e-9)], [2.0 * (1 - 3e-9), 4.0], [0.0, 0.0],
+                       [-2.0 * (1 - 5e-10), 5.1]])
+    expected = np.array([[True, True], [True, True], [False, False], [False, False], [True, True]])
+    np.testing.assert_array_equal(metrics.at_limit(torque, limit), expected)
+    acc = metrics.EpisodeMetrics(2, SimpleNamespace(gbar=[14.0, 32.0], q_weights=QW, r_weights=[5.0, 5.0]), 0.001,
+                                 limit, fallback_status=1)
+    z = np.zeros((5, 2))
+    acc.add({"q_ref": z, "q_meas": z, "q_true": z, "qd_meas": z, "qd_ref": z, "torque": torque},
+            np.array([999_999, 1_000_000, 1_000_001, 1_000_002, 5]), np.zeros(5, int), np.zeros(5, bool),
+            np.zeros(2))
+    assert acc.deadline_misses == 2
+    assert acc.at_limit_any == 3 and acc.at_limit_joint.tolist() == [3, 3]
+
+
+def test_periodic_table_index_scalar_and_array():
+    """ReferenceTable.index: step 0 reads row 0 (at rest), step k > 0 row (k - 1) mod P + 1; ints and
+    arrays agree, and the rows read equal the full table's in q, qdot and qddot."""
+    reference = CosineReference.from_config(make_cfg().reference)
+    full = ReferenceTable.build(reference, 0.01, 1200, 3)
+    short = ReferenceTable.build(reference, 0.01, 1200, 3, periodic_after=600)
+    period = short.period_steps
+    assert period == 500
+    ks = [0, 1, 2, period - 1, period, period + 1, 2 * period, 2 * period + 7]
+    expected = [0, 1, 2, period - 1, period, 1, period, 7]
+    assert [short.index(k) for k in ks] == expected
+    assert short.index(np.array(ks)).tolist() == expected
+    assert full.index(17) == 17 and full.index(np.array([0, 17])).tolist() == [0, 17]
+    o = ReferenceTable.OFFSET
+    for k in ks:
+        for name in ("q", "qd", "qdd"):
+            np.testing.assert_allclose(getattr(short, name)[o + short.index(k)], getattr(full, name)[o + k],
+                                       rtol=0, atol=1e-9)
