@@ -14,8 +14,8 @@ from conftest import make_cfg
 
 from impc_bench.config import LimitsConfig, RunSpec
 from impc_bench.controllers import build_controller
-from impc_bench.impc_math import build_condensed_qp, condense, prediction_model, weight_matrices
-from impc_bench.reference import CosineReference, ReferenceTable
+from impc_bench.controllers.impc_math import build_condensed_qp, condense, prediction_model, weight_matrices
+from impc_bench.sim.reference import CosineReference, ReferenceTable
 
 TS = 0.001
 GBAR = np.array([14.0, 32.0, 80.0])  # Section V-A
@@ -408,7 +408,7 @@ def test_at_limit_margin_and_deadline():
     step longer than ts (strictly)."""
     from types import SimpleNamespace
 
-    from impc_bench import metrics
+    from impc_bench.sim import metrics
 
     limit = np.array([2.0, 5.0])
     torque = np.array([[2.0, -5.0], [2.0 * (1 - 1e-9), -5.0 * (1 - 1e-9)], [2.0 * (1 - 3e-9), 4.0], [0.0, 0.0],

@@ -10,9 +10,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from impc_bench import metrics
-from impc_bench.impc_math import condense, prediction_model, reference_increment, stacked_state
-from impc_bench.plant import quantise
+from impc_bench.controllers.impc_math import condense, prediction_model, reference_increment, stacked_state
+from impc_bench.sim import metrics
+from impc_bench.sim.plant import quantise
 
 FAST = settings(max_examples=40, derandomize=True, deadline=None, database=None)
 
