@@ -1,4 +1,13 @@
-from impc_bench.app import cli
+import sys
+
+from impc_bench.util import interrupts
+
+interrupts.install()  # first: a Ctrl-C while the CLI's imports load is one line too
+try:
+    from impc_bench.app import cli
+except KeyboardInterrupt as exc:
+    print("impc_bench: interrupted while starting; nothing was run", file=sys.stderr)
+    sys.exit(interrupts.exit_code(getattr(exc, "signum", None)))
 
 if __name__ == "__main__":
     cli()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import signal
 import sys
 import traceback
 from pathlib import Path
@@ -16,6 +17,7 @@ from omegaconf import DictConfig
 from impc_bench.config import ConfigError, RunSpec
 from impc_bench.study.compose import register_configs
 from impc_bench.study.plan import resolve_runs
+from impc_bench.util import interrupts
 from impc_bench.util.paths import PACKAGE_ROOT
 
 log = logging.getLogger("impc_bench")
@@ -29,6 +31,9 @@ def format_table(summaries: list[dict[str, Any]]) -> str:
     for s in summaries:
         if "error" in s:
             lines.append(f"{s['label']:<18} FAILED: {s['error']}")
+            continue
+        if "rms_error_deg" not in s:  # interrupted before its metrics were written
+            lines.append(f"{s['label']:<18} interrupted")
             continue
         rms = "/".join("nan" if v is None else f"{100 * v:.2f}" for v in s["rms_error_deg"])
         tau = "/".join("nan" if v is None else f"{v:.2f}" for v in s["max_abs_torque"])
@@ -85,6 +90,11 @@ def run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> lis
                                                    plots=cfg.output.plots)
         except ConfigError:
             raise
+        except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM outside the loop (writing, plotting): a valid record
+            with interrupts.deferred():
+                summary = {"controller": spec.controller, "scenario": spec.scenario, "variant": spec.variant,
+                           "completed": False, "interrupted": str(exc) or "SIGINT"}
+                outputs.write_json(run_dir / "summary.json", summary)
         except Exception as exc:  # a broken run (a plugin's exception too) is recorded, never lost
             reason = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
             log.error("run %s failed: %s (traceback in the log file)", spec.label, reason)
@@ -95,7 +105,9 @@ def run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> lis
         summary["label"] = spec.label
         summaries.append(summary)
         if not summary.get("completed", True) and "error" not in summary:
-            log.warning("run %s interrupted at %.3f s; partial outputs written", spec.label, summary["simulated_s"])
+            if "simulated_s" in summary:
+                log.warning("run %s interrupted at %.3f s; partial outputs written", spec.label,
+                            summary["simulated_s"])
             break
         if "error" not in summary and summary["diverged"]:
             log.warning("run %s diverged at %.3f s: %s", spec.label, summary["diverged_at_s"],
@@ -162,8 +174,7 @@ def main(cfg: DictConfig) -> tuple | None:
     else:
         print(f"\n{table}\n\noutputs: {out_dir}")
     if interrupted:
-        print("impc_bench: interrupted; the last run's outputs are partial (completed: false)", file=sys.stderr)
-        sys.exit(130)
+        raise interrupts.Interrupted(interrupts.received() or signal.SIGINT)
     if failed and not multirun:  # a sweep's callback reports failed jobs and exits 1 at its end
         for s in failed:
             print(f"impc_bench: run {s['label']} failed: {s['error']}", file=sys.stderr)
@@ -174,11 +185,28 @@ def main(cfg: DictConfig) -> tuple | None:
 
 
 def cli() -> None:
-    from impc_bench.study.compose import check_override_values, open_free_mappings, quote_numeric_groups
+    """``python -m impc_bench``: check every override before Hydra starts (one line, exit 2), run, and
+    turn Ctrl-C / SIGTERM anywhere into one line and exit 130 / 143 (every started run keeps a valid
+    summary.json)."""
+    from impc_bench.study.compose import flags_first, open_free_mappings, quote_numeric_groups
+    from impc_bench.study.plan import preflight
 
-    sys.argv[1:] = open_free_mappings(quote_numeric_groups(sys.argv[1:]))
-    problem = check_override_values(sys.argv[1:])
-    if problem is not None:
-        print(f"impc_bench: error: {problem}", file=sys.stderr)
+    interrupts.install()
+    try:
+        sys.argv[1:] = flags_first(open_free_mappings(quote_numeric_groups(sys.argv[1:])))
+        argv = sys.argv[1:]
+        if not any(flag in argv for flag in _INFO_FLAGS):
+            preflight(argv, multirun=any(flag in argv for flag in ("-m", "--multirun")))
+        main()
+    except ConfigError as exc:
+        print(f"impc_bench: error: {exc}", file=sys.stderr)
         sys.exit(2)
-    main()
+    except KeyboardInterrupt as exc:
+        code = interrupts.exit_code(getattr(exc, "signum", None))
+        print(f"impc_bench: interrupted ({'SIGTERM' if code == 143 else 'SIGINT'}); every started run has a "
+              "summary.json (completed: false where it stopped)", file=sys.stderr)
+        sys.exit(code)
+
+
+#: flags that only print (help, the config, info): no override check, nothing runs
+_INFO_FLAGS = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--version", "--shell-completion", "-sc")

@@ -20,6 +20,7 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from impc_bench.controllers.base import Controller
+from impc_bench.sim.episode import ControllerContractError
 
 #: more than this many bytes retained per step over a replay counts as memory growth
 MAX_GROWTH_PER_STEP = 64
@@ -43,7 +44,12 @@ class _Recorder(Controller):
 
     def step(self, k, q, qd, u_prev):
         inputs = (q.copy(), qd.copy(), u_prev.copy())
-        out = self.inner.step(k, q, qd, u_prev)
+        try:
+            out = self.inner.step(k, q, qd, u_prev)
+        except (KeyboardInterrupt, SystemExit) as exc:  # a controller must not stop the process
+            reason = f"step raised {type(exc).__name__}({exc}) at step {k}: a controller must not end the run"
+            self.problems.setdefault("raised", reason)
+            raise ControllerContractError(reason) from None
         n = self.n_joints
         if not isinstance(out, np.ndarray):
             self.problems.setdefault("type", f"step returned {type(out).__name__}, expected a numpy array")
@@ -95,7 +101,8 @@ def check_controller(controller: type[Controller] | Controller, params: Mapping[
     elif isinstance(controller, type) and issubclass(controller, Controller):
         cls, first = controller, None
     else:
-        return [f"{controller!r} is neither a Controller subclass nor an instance of one"]
+        return _finish(type(controller), [f"{controller!r} is neither a Controller subclass nor an instance of one"],
+                       raise_on_problem)
 
     def build() -> Controller:
         from impc_bench.sim.robot import joint_count
@@ -105,22 +112,26 @@ def check_controller(controller: type[Controller] | Controller, params: Mapping[
     try:
         instance = first if first is not None else build()
     except Exception as exc:
-        return [f"construction {cls.__name__}(params, ts, horizon, limits, n_joints) raised "
-                f"{type(exc).__name__}: {exc}"]
+        return _finish(cls, [f"construction {cls.__name__}(params, ts, horizon, limits, n_joints) raised "
+                f"{type(exc).__name__}: {exc}"], raise_on_problem)
     # 1) a closed-loop episode on the plant, every call recorded and checked
     recorder = _Recorder(instance)
     try:
         result = run_episode(cfg, spec, controller=recorder)
     except Exception as exc:
-        return [f"a {duration:g} s episode raised {type(exc).__name__}: {exc}"]
+        return _finish(cls, list(recorder.problems.values())
+                       or [f"a {duration:g} s episode raised {type(exc).__name__}: {exc}"], raise_on_problem)
     problems += list(recorder.problems.values())
+    malformed = bool({"type", "shape", "dtype"} & set(recorder.problems))
     if result.summary["diverged"]:
         problems.append(f"the {duration:g} s Scenario-{scenario} episode diverged at "
                         f"{result.summary['diverged_at_s']:.3f} s: {result.summary['divergence_reason']} "
                         "(the remaining checks replay its recorded steps)")
     calls, outputs = recorder.calls, np.array(recorder.outputs)
     if not calls:
-        return problems + ["the episode made no controller call"]
+        problems.append("the episode made no controller call")
+    if not calls or malformed:  # the replays would compare torques the controller never returned
+        return _finish(cls, problems, raise_on_problem)
     reference = CosineReference.from_config(cfg.reference)
     table = ReferenceTable.build(reference, spec.ts, int(round(duration / spec.ts)), instance.lookahead + 1)
     q0 = calls[0][1]
@@ -168,6 +179,10 @@ def check_controller(controller: type[Controller] | Controller, params: Mapping[
     if p50_us * 1e-6 > spec.ts:
         problems.append(f"step takes {p50_us:.0f} us (median), more than the control period "
                         f"ts = {spec.ts * 1e6:.0f} us")
+    return _finish(cls, problems, raise_on_problem)
+
+
+def _finish(cls: type, problems: list[str], raise_on_problem: bool) -> list[str]:
     if raise_on_problem and problems:
         lines = "\n".join(f"- {p}" for p in problems)
         raise AssertionError(f"{cls.__name__} breaks the controller contract:\n{lines}")

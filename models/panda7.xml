@@ -12,8 +12,10 @@
   Links (mass, centre of mass and the full inertia about it, in the link frame): the identification
     of Gaz, Cognetti, Oliva, Robuffo Giordano, De Luca, "Dynamic Identification of the Franka Emika
     Panda Robot With Retrieval of Feasible Parameters Using Penalty-Based Optimization", IEEE RA-L 4(4),
-    2019, as distributed in franka_description/robots/common/inertial.yaml (the file names that paper
-    as its source) and, identically, in the authors' franka_model.h. MuJoCo's fullinertia order is
+    2019: its feasible parameter set p-hat (supplementary material, Tables VIII-IX), as distributed in
+    franka_description/robots/common/inertial.yaml (the file names that paper as its source). (The
+    authors' franka_model.h holds only the friction constants and function declarations, not these
+    masses.) MuJoCo's fullinertia order is
     ixx iyy izz ixy ixz iyz, the yaml's xx yy zz xy xz yz. link0 is fixed to the world (no effect on
     the dynamics, kept for completeness). No hand: the flange carries the `payload` point mass,
     0 kg by default (robot.payload_mass sets it; the Panda's rated payload is 3 kg).

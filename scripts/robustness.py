@@ -27,8 +27,10 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from impc_bench.config import ConfigError  # noqa: E402
 from impc_bench.study.aggregate import collect, group_stats  # noqa: E402
 from impc_bench.study.multirun import run_multirun  # noqa: E402
+from impc_bench.study.plan import preflight  # noqa: E402
 from impc_bench.util.files import write_csv  # noqa: E402
 
 
@@ -80,6 +82,12 @@ def main() -> int:
     t0 = time.time()
     tables, failed = [], 0
     study = factors(args.quick, duration)
+    try:  # every controller, preset and extra override checked before the first sweep starts
+        preflight([f"controller={args.controllers}", f"tuning={args.tuning}", f"duration={duration}",
+                   *study[0].overrides(), *args.extra], multirun=True)
+    except ConfigError as exc:
+        print(f"robustness.py: error: {exc}", file=sys.stderr)
+        return 2
     for i, factor in enumerate(study, start=1):
         controllers = args.controllers.split(",")
         count = len(controllers) * factor.seeds

@@ -92,7 +92,7 @@ def scan(robot: str, controller: str, joint: int, duration: float, factor: float
     # values, whose own saturation (TDC's joint 1 does) must not end joint i's scan
     saturation = "hardware_limit_fraction" if robot == "default" else "hardware_limit_fraction_any"
     # step 1, "a sufficiently large value to guarantee stability": GBAR_START on the paper's arm;
-    # on other arms the Remark-1 start (impc_bench/remark1.py; a fixed 400 is no such value on the
+    # on other arms the Remark-1 start (impc_bench/sim/remark1.py; a fixed 400 is no such value on the
     # Panda: with a TDE inertia estimate of 1/400 of joint 2's, the joint cannot follow its gravity
     # load and diverges)
     gbar = GBAR_START if robot == "default" else base[joint]

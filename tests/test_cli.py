@@ -92,12 +92,13 @@ def test_bad_input_one_line_error(tmp_path, args, key, allowed):
     assert not (tmp_path / "run" / "summary.json").exists()
 
 
-@pytest.mark.parametrize("args,needle", [(["scenario=9"], "scenario"), (["controller=pid"], "controller")])
-def test_unknown_group_choice_lists_valid_ones(tmp_path, args, needle):
+@pytest.mark.parametrize("args,needle,choice", [(["scenario=9"], "scenario", "ts_sweep"),
+                                               (["controller=pid"], "controller", "tsmc")])
+def test_unknown_group_choice_lists_valid_ones(tmp_path, args, needle, choice):
     proc = run_cli(tmp_path, *args)
-    assert proc.returncode != 0
-    assert "Traceback" not in proc.stderr
-    assert needle in proc.stderr and "Available options" in proc.stderr
+    assert proc.returncode == 2
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and needle in lines[0] and choice in lines[0], proc.stderr
 
 
 def test_malformed_mjcf_passes_mujoco_message(tmp_path):

@@ -32,6 +32,7 @@ from impc_bench.config.schema import (
     PluginConfig,
     ReferenceConfig,
     RobotConfig,
+    RobotLimitsConfig,
     RunSpec,
     ScenarioConfig,
     SensorConfig,
@@ -42,6 +43,6 @@ from impc_bench.config.schema import (
 
 __all__ = ["DEFAULT_MODEL", "DISTURBANCE_KINDS", "LIMIT_KINDS", "MAX_HORIZON", "TSMC_LAWS", "Config", "ConfigError",
            "DerivedScenarioConfig", "DisturbanceConfig", "IMPCConfig", "JointLimits", "LimitsConfig", "MetricConfig",
-           "OutputConfig", "PlantConfig", "PluginConfig", "ReferenceConfig", "RobotConfig", "RunSpec", "ScenarioConfig",
-           "SensorConfig", "TDCConfig", "TSMCConfig", "VariantConfig", "check_basics", "check_finite", "check_settings",
-           "is_multiple", "joint_limits", "per_joint", "require"]
+           "OutputConfig", "PlantConfig", "PluginConfig", "ReferenceConfig", "RobotConfig", "RobotLimitsConfig",
+           "RunSpec", "ScenarioConfig", "SensorConfig", "TDCConfig", "TSMCConfig", "VariantConfig", "check_basics",
+           "check_finite", "check_settings", "is_multiple", "joint_limits", "per_joint", "require"]

@@ -80,6 +80,7 @@ def check_basics(cfg: Any) -> None:
     require(cfg.duration > 0, "duration", "a number > 0 (seconds)", cfg.duration)
     step = cfg.plant.physics_timestep
     require(step > 0, "plant.physics_timestep", "a number > 0 (seconds)", step)
+    require(0 <= cfg.seed < 2**63, "seed", "an integer >= 0 (the seed of the episode's random generator)", cfg.seed)
 
 
 def check_settings(cfg: Any, n: int) -> None:

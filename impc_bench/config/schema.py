@@ -8,11 +8,10 @@ range checks a type cannot express. Imports nothing of the simulation or the con
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Optional
 
-from impc_bench.util.paths import PACKAGE_ROOT
-
-DEFAULT_MODEL = str(PACKAGE_ROOT / "models" / "arm3dof.xml")
+# a name in the package's models/ folder (sim.robot.model_file resolves it): no machine path in summaries
+DEFAULT_MODEL = "arm3dof.xml"
 MAX_HORIZON = 200
 
 
@@ -29,6 +28,16 @@ class LimitsConfig:
     position: Any = 2.0  # rad
     velocity: Any = 2.0  # rad/s
     torque: Any = 4.0  # N m
+
+
+@dataclass
+class RobotLimitsConfig:
+    """``robot.limits``: the robot's own Scenario-1 limits, each one number or one per joint; null
+    (the default) leaves that kind to the scenario files (all null) or to Table I's Scenario 1."""
+
+    position: Any = None  # rad
+    velocity: Any = None  # rad/s
+    torque: Any = None  # N m
 
 
 @dataclass(frozen=True)
@@ -63,13 +72,13 @@ class VariantConfig:
     """One run of a scenario; unset fields fall back to the scenario's / top-level values."""
 
     name: str = "main"
-    limits: LimitsConfig | None = None
+    limits: Optional[LimitsConfig] = None
     # which limits this variant tightens when the robot brings its own limits (robot.limits); null:
     # the scenario's `tighten`
-    tighten: list[str] | None = None
-    horizon: int | None = None
-    ts: float | None = None
-    controllers: list[str] | None = None
+    tighten: Optional[list[str]] = None
+    horizon: Optional[int] = None
+    ts: Optional[float] = None
+    controllers: Optional[list[str]] = None
 
 
 @dataclass
@@ -101,10 +110,11 @@ class RobotConfig:
     """Variations of the simulated arm; the controllers' parameters never follow them."""
 
     model_path: str = DEFAULT_MODEL
-    # The robot's own Scenario-1 limits (one number or a list per joint each). null: the scenario
-    # files' limits (Table I, the paper's arm). Set: Scenarios 2-5 are derived from these
-    # (scenario.tighten, scenario.derive; impc_bench/sim/scenarios.py).
-    limits: LimitsConfig | None = None
+    # The robot's own Scenario-1 limits (one number or a list per joint each). All null: the scenario
+    # files' limits (Table I, the paper's arm). Any set: Scenarios 2-5 are derived from these
+    # (scenario.tighten, scenario.derive; impc_bench/sim/scenarios.py); a kind left null takes Table I's
+    # Scenario-1 value (2 rad, 2 rad/s, 4 N m).
+    limits: Optional[RobotLimitsConfig] = field(default_factory=lambda: RobotLimitsConfig())
     payload_mass: float = 0.0  # kg, point mass at the tool tip
     mass_scale: float = 1.0  # scales every link mass and inertia
     friction_scale: float = 1.0  # scales viscous damping and Coulomb frictionloss
@@ -171,8 +181,8 @@ class TDCConfig:
 
     omega_n: float = 8.0  # rad/s
     zeta: float = 1.0
-    kp: float | None = None
-    kd: float | None = None
+    kp: Optional[float] = None
+    kd: Optional[float] = None
     gbar: list[float] = field(default_factory=lambda: [14.0, 32.0, 80.0])
 
 
@@ -185,8 +195,8 @@ class TSMCConfig:
 
     omega_n: float = 8.0  # rad/s, as TDC's
     zeta: float = 1.0
-    kp: float | None = None
-    kd: float | None = None
+    kp: Optional[float] = None
+    kd: Optional[float] = None
     gbar: list[float] = field(default_factory=lambda: [14.0, 32.0, 80.0])
     epsilon: list[float] = field(default_factory=lambda: [0.002, 0.001, 0.001])
     alpha: float = 50.0
@@ -194,7 +204,7 @@ class TSMCConfig:
     # adaptive law of the switching gain K (controllers/tsmc.py): one of TSMC_LAWS
     law: str = "constant_decay"
     # optional ceiling on K (null = none); in the units of K (rad/s^2, scaled by gbar^-1 into N m)
-    gain_max: float | None = None
+    gain_max: Optional[float] = None
 
 
 @dataclass
@@ -225,7 +235,7 @@ class IMPCConfig:
     state_constraints: bool = True
     # Solve the separable OCP as one QP per joint (same optimum): true, false, or null = auto
     # (split from SPLIT_FROM_HORIZON on, where it is faster; measured in scripts/bench_latency.py)
-    split_joints: bool | None = None
+    split_joints: Optional[bool] = None
     # Primal feasibility tolerance of the QP, in the units of its rows (rad, rad/s, N m: rows are
     # scaled so; 1e-7 rad is 1/300 of an encoder count). Tighter values (1e-10) make DAQP refine
     # the near-singular working sets of long horizons at every step (N = 60: p99 3 ms vs 0.1 ms).
@@ -262,7 +272,7 @@ class OutputConfig:
 class Config:
     scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
     # Set by `controller=NAME`; None runs the scenario's own list.
-    controllers: list[str] | None = None
+    controllers: Optional[list[str]] = None
     ts: float = 0.001  # control (sampling) period, s
     horizon: int = 15
     duration: float = 30.0  # s
@@ -277,7 +287,7 @@ class Config:
     metric: MetricConfig = field(default_factory=MetricConfig)
     # Names of summary metrics the task function returns (a hyperparameter sweeper's objectives,
     # conf/search/); null in ordinary runs. See app.OBJECTIVES.
-    objectives: list[str] | None = None
+    objectives: Optional[list[str]] = None
     tdc: TDCConfig = field(default_factory=TDCConfig)
     tsmc: TSMCConfig = field(default_factory=TSMCConfig)
     impc: IMPCConfig = field(default_factory=IMPCConfig)

@@ -65,7 +65,7 @@ def load_class(path: str, key: str = "plugin.cls") -> type[Controller]:
         obj: Any = importlib.import_module(module_name)
         for part in attr.split("."):
             obj = getattr(obj, part)
-    except Exception as exc:  # the plugin's own import error, on one line
+    except (Exception, SystemExit) as exc:  # the plugin's own import error (or sys.exit), on one line
         raise ConfigError(f"{key}={path!r} cannot be loaded: {type(exc).__name__}: "
                           f"{' '.join(str(exc).split())}") from exc
     if not (isinstance(obj, type) and issubclass(obj, Controller)):

@@ -61,6 +61,8 @@ class Panel:
     lines: list[tuple[str, np.ndarray, np.ndarray]] = field(default_factory=list)
     hlines: list[float] = field(default_factory=list)
     reduce: str = "stride"  # or "max": the maximum over each window (timing plots keep their spikes)
+    #: limit lines of one series (its run's own limits, from its summary.json), drawn where it is drawn
+    limits: dict[str, list[float]] = field(default_factory=dict)
 
 
 def _downsample(t: np.ndarray, y: np.ndarray, reduce: str) -> tuple[np.ndarray, np.ndarray]:
@@ -104,6 +106,9 @@ def save_figure(path_png: Path, title: str, panels: list[Panel], ncols: int = 1)
             rows.append(pd.Series(yd, index=np.round(td, 9), name=f"{panel.ylabel} | {label}"))
         for h in panel.hlines:
             ax.axhline(h, color="k", ls="--", lw=0.8)
+        for label, values in panel.limits.items():
+            for h in values:
+                ax.axhline(h, color=colors.get(label, "k"), ls="--", lw=0.8)
         ax.set_ylabel(panel.ylabel, fontsize=9)
         ax.grid(alpha=0.3)
         if len(panel.lines) > 1:
@@ -138,7 +143,7 @@ def save_split_figure(path_png: Path, title: str, panels: list[Panel]) -> None:
                     ax.plot(td, yd, lw=0.7, color=colors[label])
         for c in range(len(series)):
             ax = axes[r, c]
-            for h in panel.hlines:
+            for h in panel.hlines + panel.limits.get(series[c], []):
                 ax.axhline(h, color="k", ls="--", lw=0.8)
             ax.grid(alpha=0.3)
             if r == 0:
@@ -154,10 +159,20 @@ def _errors(runs: dict[str, Run], joints=None) -> list[Panel]:
     return [Panel(f"joint {j} error [deg]", [(k, r.t, r.error_deg(j)) for k, r in runs.items()]) for j in joints]
 
 
-def _torques(runs: dict[str, Run], limit: float | None = None) -> list[Panel]:
-    hl = [limit, -limit] if limit else []
-    return [Panel(f"joint {j} torque [N m]", [(k, r.t, r.col(f"torque_{j}")) for k, r in runs.items()], hl)
-            for j in next(iter(runs.values())).joints]
+def _limit_lines(runs: dict[str, Run], kind: str, joint: int, scale: float = 1.0) -> dict[str, list[float]]:
+    """Each run's own limit of ``kind`` on ``joint`` (1-based) as +-lines, from its summary.json."""
+    lines = {}
+    for name, run in runs.items():
+        limits = run.summary.get("limits", {}).get(kind)
+        if limits:
+            value = scale * float(limits[joint - 1])
+            lines[name] = [value, -value]
+    return lines
+
+
+def _torques(runs: dict[str, Run]) -> list[Panel]:
+    return [Panel(f"joint {j} torque [N m]", [(k, r.t, r.col(f"torque_{j}")) for k, r in runs.items()],
+                  limits=_limit_lines(runs, "torque", j)) for j in next(iter(runs.values())).joints]
 
 
 def build_figures(root: Path, out: Path) -> dict[str, Run]:
@@ -180,13 +195,13 @@ def build_figures(root: Path, out: Path) -> dict[str, Run]:
     save_split_figure(out / "fig03_s1_tracking_errors.png", "Fig. 3 — Scenario 1: tracking errors (paper presets)",
                       _errors(s1))
     save_split_figure(out / "fig04_s1_torques.png", "Fig. 4 — Scenario 1: torques (paper presets; dashed: 4 N m, "
-                      "IMPC's input limit; the hardware limit is 5 N m)", _torques(s1, 4.0))
+                      "IMPC's input limit; the hardware limit is 5 N m)", _torques(s1))
     if all(f"s1_tuned_{c}" in r for c in ("impc", "tdc", "tsmc")):
         tuned = {"IMPC": r["s1_tuned_impc"], "TDC": r["s1_tuned_tdc"], "TSMC": r["s1_tuned_tsmc"]}
         save_split_figure(out / "fig03t_s1_tuned_tracking_errors.png",
                           "Fig. 3 at the tuned presets — Scenario 1: tracking errors", _errors(tuned))
         save_split_figure(out / "fig04t_s1_tuned_torques.png", "Fig. 4 at the tuned presets — Scenario 1: torques",
-                          _torques(tuned, 4.0))
+                          _torques(tuned))
     clock = r.get("timing", r["s1_impc"])
     timing = [Panel("step time [us], max of each window",
                     [("IMPC", clock.t, clock.col("controller_time_us"))], [1000.0, 200.0], "max"),
@@ -195,25 +210,26 @@ def build_figures(root: Path, out: Path) -> dict[str, Run]:
     save_figure(out / "fig05_s1_computing_time.png", "Fig. 5 — Scenario 1: IMPC computing time per step "
                 "(lines: 1 ms period, 0.2 ms)", timing)
 
-    def limited(key: str, name: str, signal: str | None, scale: float, unit: str, limit: float | None,
-                torque_limit: float, fig: str, title: str) -> None:
+    def limited(key: str, name: str, signal: str | None, scale: float, unit: str, fig: str, title: str) -> None:
+        """Scenario ``name`` beside Scenario 1; every limit line is the run's own (its summary.json)."""
         pair = {"S1": r["s1_impc"], name: r[key]}
         panels = _errors(pair)
         if signal:
             ref = [("reference", pair["S1"].t, np.degrees(pair["S1"].col(f"{signal.replace('meas', 'ref')}_3")))]
             lines = [(k, v.t, scale * v.col(f"{signal}_3")) for k, v in pair.items()]
-            panels.append(Panel(f"joint 3 {unit}", ref + lines, [scale * limit, -scale * limit]))
-        panels += _torques(pair, torque_limit)
+            kind = "position" if signal == "q_meas" else "velocity"
+            panels.append(Panel(f"joint 3 {unit}", ref + lines, limits=_limit_lines(pair, kind, 3, scale)))
+        panels += _torques(pair)
         save_split_figure(out / fig, title, panels)
 
     deg = float(np.degrees(1.0))
-    limited("s2", "S2", None, 1, "", None, 2.0, "fig06_s2_input_limit.png",
+    limited("s2", "S2", None, 1, "", "fig06_s2_input_limit.png",
             "Fig. 6 — Scenario 2 (2 N m) vs Scenario 1: tracking errors and torques")
-    limited("s3", "S3", "q_meas", deg, "position [deg]", 1.1, 4.0, "fig07_s3_position_limit.png",
+    limited("s3", "S3", "q_meas", deg, "position [deg]", "fig07_s3_position_limit.png",
             "Fig. 7 — Scenario 3 (1.1 rad) vs Scenario 1: errors, joint-3 position, torques")
-    limited("s4", "S4", "qd_meas", deg, "velocity [deg/s]", 0.8, 4.0, "fig08_s4_velocity_limit.png",
+    limited("s4", "S4", "qd_meas", deg, "velocity [deg/s]", "fig08_s4_velocity_limit.png",
             "Fig. 8 — Scenario 4 (0.8 rad/s) vs Scenario 1: errors, joint-3 velocity, torques")
-    limited("s5", "S5", "q_meas", deg, "position [deg]", 1.1, 2.0, "fig09_s5_position_input_limit.png",
+    limited("s5", "S5", "q_meas", deg, "position [deg]", "fig09_s5_position_input_limit.png",
             "Fig. 9 — Scenario 5 (1.1 rad, 2 N m) vs Scenario 1: errors, joint-3 position, torques")
 
     s6_1 = {f"N={n}": r[f"s6_s1_N{n}"] for n in (8, 12, 15)}
@@ -222,7 +238,8 @@ def build_figures(root: Path, out: Path) -> dict[str, Run]:
     s6_3 = {f"N={n}": r[f"s6_s3_N{n}"] for n in (8, 12, 15)}
     ref3 = r["s6_s3_N15"]
     position = Panel("joint 3 position [deg]", [("reference", ref3.t, np.degrees(ref3.col("q_ref_3")))]
-                     + [(k, v.t, np.degrees(v.col("q_meas_3"))) for k, v in s6_3.items()], [63.03, -63.03])
+                     + [(k, v.t, np.degrees(v.col("q_meas_3"))) for k, v in s6_3.items()],
+                     limits=_limit_lines(s6_3, "position", 3, deg))
     save_split_figure(out / "fig11_s6_s3_horizons.png", "Fig. 11 — Scenario 6: Scenario 3 with N = 8, 12, 15",
                       _errors(s6_3) + [position])
     sweep = {f"Ts={t} s": r[f"ts_{t}"] for t in ("0.001", "0.005", "0.01", "0.02")}

@@ -8,7 +8,6 @@ import hashlib
 import json
 import os
 import subprocess
-import tempfile
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -18,7 +17,8 @@ import pandas as pd
 from omegaconf import OmegaConf
 
 from impc_bench.sim.episode import VECTOR_SIGNALS, Chunk, EpisodeResult
-from impc_bench.util.files import json_ready, read_json, write_csv, write_json
+from impc_bench.sim.robot import model_file
+from impc_bench.util.files import json_ready, read_json, temporary_beside, write_csv, write_json
 from impc_bench.util.paths import PACKAGE_ROOT
 
 TRACKED_PACKAGES = ("impc-bench", "mujoco", "numpy", "scipy", "daqp", "proxsuite", "qpsolvers", "quadprog",
@@ -31,9 +31,7 @@ class TimeseriesWriter:
 
     def __init__(self, path: Path, record_every: int = 1) -> None:
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd, self._tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".csv")
-        os.close(fd)
+        self._tmp = temporary_beside(self.path, suffix=".csv")
         self.record_every = record_every
         self.rows = 0
         self._header = True
@@ -83,11 +81,26 @@ def provenance() -> dict[str, Any]:
     return {"versions": versions, "git_commit": commit, "git_dirty": dirty}
 
 
+def portable_model_path(model_path: str) -> str:
+    """``robot.model_path`` as a summary records it: relative to the project when the file lies inside it
+    (so a clone elsewhere records the same), as given otherwise."""
+    path = Path(model_file(str(model_path)))
+    try:
+        relative = path.resolve().relative_to(PACKAGE_ROOT)
+    except ValueError:
+        return str(model_path)
+    return relative.name if relative.parent == Path("models") else str(relative)
+
+
 def config_hash(cfg: Any, label: str) -> str:
-    """Hash of everything that determines a run's numbers (not output/progress settings)."""
+    """Hash of everything that determines a run's numbers (not output/progress settings). The model
+    enters by its file's content, not its path: a fresh clone in another folder, or a copied run, gets
+    the same hash for the same run."""
     data = OmegaConf.to_container(cfg, resolve=True)
     data.pop("output", None)
     data.pop("hydra", None)
+    model = Path(model_file(str(cfg.robot.model_path)))
+    data["robot"]["model_path"] = hashlib.sha256(model.read_bytes()).hexdigest() if model.is_file() else str(model)
     blob = json.dumps({"run": label, "config": data}, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
@@ -99,6 +112,7 @@ def finished_summary(result: EpisodeResult, cfg: Any) -> dict[str, Any]:
     summary["config_hash"] = config_hash(cfg, result.spec.label)
     summary["provenance"] = provenance()
     summary["config"] = OmegaConf.to_container(cfg, resolve=True)
+    summary["config"]["robot"]["model_path"] = portable_model_path(cfg.robot.model_path)
     return json_ready(summary)
 
 
@@ -121,5 +135,6 @@ def write_run(result: EpisodeResult, run_dir: Path, cfg: Any, plots: bool = True
 
 
 def read_summary(run_dir: Path) -> dict[str, Any] | None:
-    """A run folder's summary.json, or None when it is missing or not valid JSON."""
-    return read_json(Path(run_dir) / "summary.json")
+    """A run folder's summary.json, or None when it is missing, not valid JSON or not a JSON object."""
+    summary = read_json(Path(run_dir) / "summary.json")
+    return summary if isinstance(summary, dict) else None

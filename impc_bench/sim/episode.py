@@ -26,10 +26,34 @@ from impc_bench.sim.plant import ArmPlant
 from impc_bench.sim.reference import CosineReference, ReferenceTable
 from impc_bench.sim.robot import robot_name
 from impc_bench.sim.status import STATUS_FALLBACK
+from impc_bench.util import interrupts
 
 VECTOR_SIGNALS = ("q_ref", "qd_ref", "q_true", "qd_true", "q_meas", "qd_meas", "torque")
 #: a long episode recorded to a sink keeps at most about this many evenly spaced rows in memory (plots)
 PREVIEW_ROWS = 60_000
+#: a controller may read at most this many reference rows past the episode's steps (its ``lookahead``)
+MAX_EXTRA_LOOKAHEAD = 100_000
+
+
+class ControllerContractError(RuntimeError):
+    """A controller broke the contract of docs/controllers.md (its output, its lookahead, or it raised
+    SystemExit / KeyboardInterrupt): the run fails with this one-line reason, the sweep goes on."""
+
+
+def conform(command: Any, n: int, k: int) -> np.ndarray:
+    """What ``step`` returned, as the float64 array of n torques the loop applies. The rule (docs/
+    controllers.md): a sequence or array of exactly n real numbers of any real dtype (a list, an int
+    array) is converted to float64; anything else (another shape, a scalar, None) fails the run."""
+    try:
+        array = np.asarray(command)
+    except Exception:  # a ragged list, say
+        raise ControllerContractError(f"step returned {type(command).__name__} at step {k}, expected an array "
+                                      f"of shape ({n},)") from None
+    if array.dtype.kind not in "iuf" or array.shape != (n,):
+        what = f"shape {array.shape}" if array.dtype.kind in "iufb" else f"{type(command).__name__}"
+        raise ControllerContractError(f"step returned {what} (dtype {array.dtype}) at step {k}, expected a float "
+                                      f"array of shape ({n},)")
+    return array.astype(np.float64)
 
 
 @dataclass
@@ -109,8 +133,13 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
     n = plant.n_joints
     reference = CosineReference.from_config(cfg.reference)
     size = chunk_steps(cfg, ts, n_steps)
+    lookahead = controller.lookahead
+    if not (isinstance(lookahead, (int, np.integer)) and 0 <= lookahead <= n_steps + MAX_EXTRA_LOOKAHEAD):
+        raise ControllerContractError(f"controller lookahead={lookahead!r} is not allowed: expected an integer in "
+                                      f"[0, {n_steps + MAX_EXTRA_LOOKAHEAD}] (the reference rows it reads past a "
+                                      "step; the table holds that many more rows)")
     # one period of the reference when the episode is longer than a chunk (bounded memory)
-    table = ReferenceTable.build(reference, ts, n_steps, controller.lookahead + 1, periodic_after=size)
+    table = ReferenceTable.build(reference, ts, n_steps, int(lookahead) + 1, periodic_after=size)
     period = table.period_steps
     q0 = table.q[ReferenceTable.OFFSET].copy()
     plant.reset(q0)
@@ -143,6 +172,7 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
     next_event = events[0][0] if events else -1
     q_now, qd_now, q_sim, qd_sim = plant.q_meas, plant.qd_meas, plant.q_true, plant.qd_true
     minimum, maximum, isfinite = np.minimum, np.maximum, math.isfinite
+    ndarray, float64, shape = np.ndarray, np.float64, (n,)
     wall_start = time.perf_counter()
     start = 0
     while start < n_steps:
@@ -166,12 +196,16 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
                 status[i] = controller.status
                 iterations[i] = controller.iterations
                 slack[i] = controller.slack_used
-                minimum(command, hardware, out=applied)  # the actuator's hardware limit
-                maximum(applied, hardware_low, out=applied)
-                if not isfinite(sum(applied.tolist())):  # before MuJoCo sees it (it would zero and warn)
-                    torque_rec[i] = applied
+                if type(command) is not ndarray or command.shape != shape or command.dtype != float64:
+                    command = conform(command, n, k)
+                # before the hardware limit (which would turn inf into a valid torque) and before MuJoCo
+                # sees it (it would zero and warn)
+                if not isfinite(sum(command.tolist())):
+                    torque_rec[i] = command
                     failure = "non-finite torque from the controller"
                     break
+                minimum(command, hardware, out=applied)  # the actuator's hardware limit
+                maximum(applied, hardware_low, out=applied)
                 if k == next_event:
                     plant.disturb(events[0][1])
                     events.pop(0)
@@ -189,10 +223,15 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
                     break
                 if progress is not None and k % 1000 == 999:
                     progress(1000)
-        except KeyboardInterrupt:
-            # Ctrl-C: keep what was recorded; the summary says completed: false and the caller stops
+        except KeyboardInterrupt as exc:
+            if not interrupts.by_signal(exc):  # raised by the controller, not by Ctrl-C or SIGTERM
+                raise ControllerContractError(f"the controller raised KeyboardInterrupt at step {start + i}") from None
+            # Ctrl-C / SIGTERM: keep what was recorded; the summary says completed: false, the caller stops
             completed = False
             i -= 1  # step i was not (fully) recorded
+        except SystemExit as exc:  # a controller must not end the process: the run fails, a sweep goes on
+            raise ControllerContractError(f"the controller raised SystemExit({exc.code!r}) at step "
+                                          f"{start + i}") from None
         # an episode interrupted at its very first step still records that step (as it always did)
         used = max(i + 1, 1) if start == 0 else i + 1
         if used > 0:

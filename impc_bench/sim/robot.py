@@ -18,7 +18,7 @@ from typing import Any
 
 import mujoco
 
-from impc_bench.config import ConfigError, JointLimits, joint_limits
+from impc_bench.config import LIMIT_KINDS, ConfigError, JointLimits, LimitsConfig, joint_limits
 from impc_bench.util.paths import PACKAGE_ROOT
 
 DRIVABLE = "an MJCF with one motor actuator per hinge or slide joint, in joint order"
@@ -88,6 +88,18 @@ def _read(file: str, size: int, mtime_ns: int) -> mujoco.MjModel:
     return load_model(file)
 
 
+def own_limits_set(limits: Any) -> bool:
+    """Whether ``robot.limits`` sets any kind (null or all-null: the scenario files' limits apply)."""
+    return limits is not None and any(getattr(limits, kind, None) is not None for kind in LIMIT_KINDS)
+
+
+def _completed(limits: Any) -> LimitsConfig:
+    """``robot.limits`` with each kind left null at Table I's Scenario-1 value (LimitsConfig's default)."""
+    table1 = LimitsConfig()
+    return LimitsConfig(**{kind: getattr(table1, kind) if getattr(limits, kind, None) is None
+                           else getattr(limits, kind) for kind in LIMIT_KINDS})
+
+
 @dataclass(frozen=True)
 class Robot:
     """One arm: the nominal (unperturbed, as in its MJCF) model, its joints and its own limits.
@@ -113,7 +125,7 @@ class Robot:
         model = _read(file, stat.st_size, stat.st_mtime_ns)
         n = check_drivable(model, str(model_path))
         names = tuple(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j + 1}" for j in range(n))
-        limits = None if own_limits is None else joint_limits("robot.limits", own_limits, n)
+        limits = joint_limits("robot.limits", _completed(own_limits), n) if own_limits_set(own_limits) else None
         return cls(str(model_path), file, model, n, names, limits)
 
     @classmethod

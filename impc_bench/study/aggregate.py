@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from impc_bench.util.files import read_json, write_csv
+
 JOINT_KEYS = ("rms_error_deg", "max_abs_error_deg", "max_abs_position", "max_abs_velocity", "max_abs_torque",
               "rms_delta_u")
 
@@ -122,9 +124,8 @@ def collect(root: Path, config_keys: list[str] | tuple[str, ...] = ()) -> pd.Dat
     column per dotted config key asked for."""
     rows = []
     for path in sorted(Path(root).rglob("summary.json")):
-        try:
-            summary = json.loads(path.read_text())
-        except json.JSONDecodeError:
+        summary = read_json(path) if path.is_file() else None
+        if not isinstance(summary, dict):  # not JSON, not an object ([1, 2], null, "hello"), a folder
             rows.append({"run_dir": str(path.parent.relative_to(root)), "error": "unreadable summary.json",
                          "completed": False})
             continue
@@ -150,16 +151,30 @@ def main(argv: list[str] | None = None) -> int:
     if frame.empty:
         print(f"impc_bench.aggregate: error: no summary.json below {args.root}", file=sys.stderr)
         return 1
-    from impc_bench.util.files import write_csv
-
+    unreadable = frame[frame.get("error", pd.Series(dtype=object)).eq("unreadable summary.json")]
+    for run_dir in unreadable["run_dir"]:
+        print(f"impc_bench.aggregate: skipped {run_dir}: unreadable summary.json", file=sys.stderr)
+    frame = frame.drop(unreadable.index)
+    unknown = [key for key in by if key not in frame.columns or frame[key].isna().all()]
+    if unknown:
+        known = sorted(c for c in frame.columns if not c.startswith(("config.", "provenance.")))
+        print(f"impc_bench.aggregate: error: --by {','.join(unknown)} is not allowed: expected summary keys "
+              f"(e.g. {', '.join(known[:12])}, ...) or config keys present in the runs (e.g. robot.payload_mass)",
+              file=sys.stderr)
+        return 2
     out = args.output or args.root / "runs.csv"
-    write_csv(out, frame)
-    print(f"{len(frame)} runs -> {out}")
-    if by:
-        table = group_stats(frame, by)
-        stats_path = args.stats or args.root / "stats.csv"
-        write_csv(stats_path, table)
-        print(f"{len(table)} groups by {','.join(by)} -> {stats_path}")
+    try:
+        write_csv(out, frame)
+        print(f"{len(frame)} runs -> {out}")
+        if by:
+            table = group_stats(frame, by)
+            stats_path = args.stats or args.root / "stats.csv"
+            write_csv(stats_path, table)
+            print(f"{len(table)} groups by {','.join(by)} -> {stats_path}")
+    except OSError as exc:
+        print(f"impc_bench.aggregate: error: cannot write {out}: {exc.strerror or exc}",
+              file=sys.stderr)
+        return 2
     return 0
 
 

@@ -8,16 +8,21 @@ knows no controller.
 
 from __future__ import annotations
 
+import math
 import re
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from impc_bench.config import Config, ConfigError
 from impc_bench.util.paths import PACKAGE_ROOT
 
 _SCHEMA: list[type] = []
+
+
+#: installed plugins whose section could not be typed: name -> the one-line reason (raised when used)
+BROKEN_PLUGINS: dict[str, str] = {}
 
 
 def schema() -> type:
@@ -36,6 +41,14 @@ def schema() -> type:
             params = getattr(load_class(entry_points()[name].value, key=f"entry point {name}"), "Params", None)
         except ConfigError:
             params = None  # reported when the controller is used
+        if dataclasses.is_dataclass(params):
+            try:  # a Params dataclass OmegaConf cannot type (e.g. `gains: list = None`) breaks only its plugin
+                OmegaConf.structured(params)
+            except Exception as exc:
+                BROKEN_PLUGINS[name] = (f"controller={name!r} is not allowed: its Params dataclass "
+                                        f"({params.__module__}.{params.__qualname__}) is not a valid structured "
+                                        f"config: {' '.join(str(exc).splitlines()[0].split())}")
+                params = None
         kind = params if dataclasses.is_dataclass(params) else dict[str, Any]
         extra.append((name, kind, dataclasses.field(default_factory=params if kind is params else dict)))
     _SCHEMA.append(dataclasses.make_dataclass("Config", extra, bases=(Config,)) if extra else Config)
@@ -79,54 +92,212 @@ def _free_mapping(schema: Any, key: str) -> bool:
     return False
 
 
-def check_override_values(argv: list[str]) -> str | None:
-    """One line naming the key, if a ``key=value`` override (or one value of a ``key=a,b`` sweep)
-    does not fit the schema's type or names no key; None otherwise. Hydra would otherwise report
-    it as a multi-line error with exit code 1, once per sweep job."""
+#: Hydra's command-line flags that take the next word as their value (that word is not an override)
+_FLAGS_WITH_VALUE = {"--cfg", "-c", "--package", "-p", "--config-path", "-cp", "--config-name", "-cn",
+                     "--config-dir", "-cd", "--experimental-rerun", "--shell-completion"}
+
+
+def flags_first(argv: list[str]) -> list[str]:
+    """Hydra's flags (and their values) before the overrides: Hydra's parser refuses overrides that
+    follow a flag which follows an override (``a=1 -m b=2``)."""
+    flags, skip = [], False
+    for word in argv:
+        if skip or word.startswith("-"):
+            flags.append(word)
+            skip = not skip and word in _FLAGS_WITH_VALUE
+    return flags + override_words(argv)
+
+
+def override_words(argv: list[str]) -> list[str]:
+    """The words of ``argv`` that are overrides (not Hydra's flags, nor a flag's value)."""
+    words, skip = [], False
+    for word in argv:
+        if skip:
+            skip = False
+        elif word.startswith("-"):
+            skip = word in _FLAGS_WITH_VALUE
+        else:
+            words.append(word)
+    return words
+
+
+def group_choices(group: str) -> list[str]:
+    """The options of a config group: its files in conf/<group>/ (and the installed plugins' names for
+    ``controller``)."""
+    from impc_bench.controllers.registry import entry_points
+
+    folder = PACKAGE_ROOT / "conf" / group
+    names = sorted(p.stem for p in folder.glob("*.yaml"))
+    return sorted(set(names) | set(entry_points())) if group == "controller" else names
+
+
+def parse_override(word: str) -> Any:
     from hydra.core.override_parser.overrides_parser import OverridesParser
-    from hydra.core.override_parser.types import OverrideType
     from hydra.errors import HydraException
+
+    try:
+        return OverridesParser.create().parse_overrides([word])[0]
+    except HydraException as exc:
+        reason = next((line for line in str(exc).splitlines()[1:] if line.strip() and "hydra.cc" not in line),
+                      str(exc).splitlines()[0])
+        raise ConfigError(f"{word!r} is not a valid override: expected key=value ({reason.strip()})") from None
+
+
+def _values(override: Any) -> list[Any] | None:
+    """Every value an override takes (a sweep's too); None for interval()/tag() sweeps (a sampler's)."""
+    from hydra.core.override_parser.types import QuotedString
+
+    if not override.is_sweep_override():
+        return [override.value()]
+    if override.is_choice_sweep():
+        return [v.text if isinstance(v, QuotedString) else v for v in override.value().list]
+    if override.is_range_sweep():
+        return list(override.sweep_iterator())
+    return None
+
+
+def _finite(value: Any) -> bool:
+    if isinstance(value, float):
+        return math.isfinite(value)
+    if isinstance(value, (list, tuple)):
+        return all(_finite(v) for v in value)
+    if isinstance(value, dict):
+        return all(_finite(v) for v in value.values())
+    return True
+
+
+def _declared_dataclass(structure: Any, path: str) -> type | None:
+    """The dataclass a None-valued Optional[Dataclass] field of the schema is declared with, if any."""
+    import dataclasses
+    import typing
+
+    from omegaconf import OmegaConf
+
+    parent, _, leaf = path.rpartition(".")
+    node = OmegaConf.select(structure, parent) if parent else structure
+    if not OmegaConf.is_dict(node):
+        return None
+    kind = node._get_node(leaf)._metadata.ref_type if leaf in node else None
+    for arg in typing.get_args(kind) or (kind,):
+        if dataclasses.is_dataclass(arg):
+            return arg
+    return None
+
+
+def _open_none_parents(structure: Any, key: str) -> None:
+    """Give every None-valued structured parent of ``key`` its default instance (OmegaConf cannot set a
+    key inside a None node), so ``robot.limits.torque=3`` checks against LimitsConfig's fields."""
+    from omegaconf import OmegaConf
+
+    parts = key.split(".")
+    for i in range(1, len(parts)):
+        path = ".".join(parts[:i])
+        if OmegaConf.select(structure, path) is None:
+            kind = _declared_dataclass(structure, path)
+            if kind is None:
+                return
+            OmegaConf.update(structure, path, OmegaConf.structured(kind()), merge=False)
+
+
+def check_override_values(argv: list[str], lengths: Any = None) -> str | None:
+    """One line naming the key, if an override (or one value of a sweep) names no key or group option,
+    does not fit the schema's type, is not finite, or would add or delete a key; None otherwise. Hydra
+    would otherwise report it as a multi-line error with exit code 1, once per sweep job.
+
+    ``lengths``: a composed configuration whose lists give the valid element indices (``tdc.gbar.5`` on
+    a 7-joint robot); default: the schema's."""
+    from hydra.core.override_parser.types import OverrideType
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
     full_schema = schema()
     groups = {path.name for path in (PACKAGE_ROOT / "conf").iterdir() if path.is_dir()}
-    candidates = [a for a in argv if "=" in a and not a.startswith("-")]
     try:
-        overrides = OverridesParser.create().parse_overrides(candidates)
-    except HydraException:
-        return None  # a syntax error: Hydra reports it
+        overrides = [(word, parse_override(word)) for word in override_words(argv)]
+    except ConfigError as exc:
+        return str(exc)
     structure = OmegaConf.structured(full_schema)
-    for override in overrides:
+    top_level = ", ".join(sorted(k for k in structure if k != "objectives"))
+    for word, override in overrides:
         key = override.key_or_group
-        group_choice = "/" in key or ("." not in key and key in groups | {"hydra"})
-        if override.type != OverrideType.CHANGE or override.package is not None or group_choice \
-                or key.startswith("hydra."):
-            continue  # group choices, Hydra's own keys and +/~ overrides: Hydra checks them
-        parent, _, leaf = key.rpartition(".")
-        node = OmegaConf.select(structure, parent) if parent else structure
+        if key == "hydra" or key.startswith(("hydra.", "hydra/")):
+            continue  # Hydra's own settings: Hydra checks them
+        values = _values(override)
+        if override.type == OverrideType.DEL:
+            return f"{word!r} is not allowed: deleting a key (~key) is not supported; set it to another value"
+        if "/" in key or ("." not in key and key in groups):  # a config-group choice: scenario=3, robot=panda7
+            group = key.split("/")[0]
+            choices = group_choices(group)
+            for value in values or []:
+                if str(value) not in choices and value is not None:
+                    return f"{key}={value!r} is not allowed: expected one of {choices}"
+            continue
         if _free_mapping(structure, key):
             continue  # plugin.params.* (a free mapping handed to a plugin): any key
+        if override.type != OverrideType.CHANGE:
+            return (f"{word!r} is not allowed: '+'/'++' adds a key the configuration does not have; set an "
+                    f"existing key with {key}=value (keys: {top_level})")
+        parent, _, leaf = key.rpartition(".")
+        probe = OmegaConf.structured(full_schema)
+        _open_none_parents(probe, key)
+        node = OmegaConf.select(probe, parent) if parent else probe
         if OmegaConf.is_list(node):  # one element of a per-joint list: tdc.gbar.0=20
-            if not (leaf.isdigit() and int(leaf) < len(node)):
-                return f"{key} is not a known key: {parent} has elements 0..{len(node) - 1}"
+            sized = OmegaConf.select(lengths, parent) if lengths is not None else node
+            size = len(sized) if OmegaConf.is_list(sized) else len(node)
+            if not (leaf.isdigit() and int(leaf) < size):
+                return f"{key} is not a known key: {parent} has elements 0..{size - 1}"
+            values = None if values is None else values  # checked below against the element type
         elif node is None or not OmegaConf.is_dict(node) or leaf not in node:
-            known = ", ".join(sorted(node)) if node is not None and OmegaConf.is_dict(node) else "see --cfg job"
-            return f"{key} is not a known key: expected one of {known}"
-        if override.is_sweep_override():
-            if not override.is_choice_sweep():
-                continue  # range()/interval() sweeps: Hydra checks them per job
-            values = override.value().list
-        else:
-            values = [override.value()]
-        for value in values:
+            if node is not None and OmegaConf.is_dict(node):
+                return f"{key} is not a known key: expected one of {', '.join(sorted(node))}"
+            return f"{key} is not a known key: expected a key under one of {top_level}"
+        for value in values or []:
+            if not _finite(value):
+                return f"{key}={value!r} is not allowed: expected a finite number"
+            if OmegaConf.is_list(node):
+                continue  # an element: its type is the list's, Hydra converts it
             trial = OmegaConf.structured(full_schema)
+            _open_none_parents(trial, key)
             try:
                 OmegaConf.update(trial, key, value, merge=True)
             except OmegaConfBaseException as exc:
                 reason = str(exc).splitlines()[0]
                 return f"{key}={value!r} is not allowed: {reason}"
     return None
+
+
+def sweep_representatives(argv: list[str]) -> list[list[str]]:
+    """Single-run override lists that together try every value of every sweep of ``argv`` once (the
+    other sweeps at their first value): validating these validates the sweep before any job runs."""
+    words = override_words(argv)
+    parsed = [(parse_override(w), w) for w in words]
+    firsts = []
+    for override, word in parsed:
+        values = _values(override) if not (override.key_or_group or "").startswith("hydra") else None
+        firsts.append(word if values is None or not override.is_sweep_override()
+                      else f"{override.get_key_element()}={_render(values[0])}")
+    combos = [firsts]
+    for i, (override, _word) in enumerate(parsed):
+        if override.key_or_group.startswith("hydra") or not override.is_sweep_override():
+            continue
+        for value in (_values(override) or [])[1:]:
+            combos.append(firsts[:i] + [f"{override.get_key_element()}={_render(value)}"] + firsts[i + 1:])
+    return [[w for w in combo if not w.split("=")[0].lstrip("+~").startswith("hydra")] for combo in combos]
+
+
+def _render(value: Any) -> str:
+    """A parsed override value back as override text."""
+    import json
+
+    if isinstance(value, str):
+        return repr(value) if value.replace(".", "").replace("_", "").replace("-", "").isalnum() else json.dumps(value)
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, (list, tuple, dict)):
+        return json.dumps(value)
+    return repr(value)
 
 
 def open_free_mappings(argv: list[str]) -> list[str]:
@@ -144,18 +315,17 @@ def open_free_mappings(argv: list[str]) -> list[str]:
     return fixed
 
 
-def compose_config(overrides: list[str]) -> DictConfig:
-    """The configuration the CLI would build from these overrides; ``ConfigError`` (the CLI's one-line
-    message) for an unknown key, a value of the wrong type or an unknown config-group choice."""
+def _is_group(key: str) -> bool:
+    groups = {path.name for path in (PACKAGE_ROOT / "conf").iterdir() if path.is_dir()}
+    return not key.startswith("hydra") and ("/" in key or ("." not in key and key in groups))
+
+
+def compose_overrides(overrides: list[str]) -> DictConfig:
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
-    overrides = open_free_mappings(quote_numeric_groups(overrides))
-    problem = check_override_values(overrides)
-    if problem is not None:
-        raise ConfigError(problem)
     register_configs()
     if GlobalHydra.instance().is_initialized():  # e.g. called from inside a Hydra app
         GlobalHydra.instance().clear()
@@ -164,3 +334,22 @@ def compose_config(overrides: list[str]) -> DictConfig:
             return compose("config", overrides=overrides)
     except (HydraException, OmegaConfBaseException) as exc:
         raise ConfigError(" ".join(str(exc).split())) from exc
+
+
+def check_overrides(argv: list[str]) -> None:
+    """``ConfigError`` (one line) for any override of ``argv`` that is malformed, names no key or group
+    option, has a wrong type or a non-finite value, or indexes past a list of the chosen robot."""
+    group_words = [w for w in override_words(argv) if _is_group(w.split("=")[0].lstrip("+~"))]
+    problem = check_override_values(group_words)
+    if problem is None:  # list lengths (per-joint lists) from the chosen groups: robot=panda7 has 7
+        problem = check_override_values(argv, lengths=compose_overrides(sweep_representatives(group_words)[0]))
+    if problem is not None:
+        raise ConfigError(problem)
+
+
+def compose_config(overrides: list[str]) -> DictConfig:
+    """The configuration the CLI would build from these overrides; ``ConfigError`` (the CLI's one-line
+    message) for an unknown key, a value of the wrong type or an unknown config-group choice."""
+    overrides = open_free_mappings(quote_numeric_groups(overrides))
+    check_overrides(overrides)
+    return compose_overrides(overrides)

@@ -13,6 +13,7 @@ from typing import Any
 
 from impc_bench.config import (
     MAX_HORIZON,
+    ConfigError,
     JointLimits,
     RunSpec,
     VariantConfig,
@@ -22,7 +23,8 @@ from impc_bench.config import (
     joint_limits,
     require,
 )
-from impc_bench.sim.robot import Robot
+from impc_bench.sim.robot import Robot, own_limits_set
+from impc_bench.study import compose
 
 # Conservative per-step wall times for the long-run estimate (scripts/bench_latency.py measured
 # 23-29 us for TDC/TSMC and 45-60 us for IMPC at N = 15 on a 2-core VM, physics and recording
@@ -72,11 +74,30 @@ def _derived_limits(cfg: Any, robot: Robot, tighten: Any, key: str) -> JointLimi
                                    derive.velocity_fraction, derive.torque_fraction, key)
 
 
+def _check_resolvable(cfg: Any) -> None:
+    """Every interpolation (``${...}``) resolves; else one line naming the key."""
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    for key in cfg:
+        if key == "hydra":
+            continue
+        try:
+            if OmegaConf.is_config(cfg[key]):
+                OmegaConf.to_container(cfg[key], resolve=True)
+        except OmegaConfBaseException as exc:
+            where = getattr(exc, "full_key", None) or key
+            reason = " ".join(str(exc).splitlines()[0].split())
+            raise ConfigError(f"{where} is not allowed: expected a value or an interpolation that resolves "
+                              f"({reason})") from None
+
+
 def resolve_runs(cfg: Any) -> list[RunSpec]:
     """Validate ``cfg`` and expand the scenario (and its variants) into episodes to run."""
     from impc_bench.controllers.registry import CONTROLLERS, available, controller_class
     from impc_bench.study.objectives import OBJECTIVES
 
+    _check_resolvable(cfg)
     check_basics(cfg)
     robot = Robot.load(str(cfg.robot.model_path))  # the MJCF, read and checked once
     n = robot.n_joints
@@ -87,7 +108,7 @@ def resolve_runs(cfg: Any) -> list[RunSpec]:
     scenario = cfg.scenario
     variants = list(scenario.variants) or [VariantConfig()]
     runs: list[RunSpec] = []
-    if cfg.robot.limits is not None:
+    if own_limits_set(cfg.robot.limits):
         robot = Robot.load(str(cfg.robot.model_path), cfg.robot.limits)
     own = robot.own_limits
     for variant in variants:
@@ -117,6 +138,8 @@ def resolve_runs(cfg: Any) -> list[RunSpec]:
             variant.controllers if variant.controllers is not None else scenario.controllers)
         for name in names:
             require(name in available(), "controller", f"one of {available()}", name)
+            if name in compose.BROKEN_PLUGINS:
+                raise ConfigError(compose.BROKEN_PLUGINS[name])
             if name not in CONTROLLERS:  # a plugin: its class must load before anything is simulated
                 if name == "plugin":
                     require(bool(cfg.plugin.cls), "plugin.cls", "'module:ClassName' (with controller=plugin)",
@@ -131,3 +154,49 @@ def resolve_runs(cfg: Any) -> list[RunSpec]:
         require(cfg.impc.solver in solvers, "impc.solver", f"one of the installed solvers {solvers}",
                  cfg.impc.solver)
     return runs
+
+
+def _check_output_dir(argv: list[str], multirun: bool) -> None:
+    """The run's (or sweep's) output folder can be made: no file in its way, its nearest existing
+    ancestor a writable folder (Hydra would otherwise fail with a traceback before the first run)."""
+    import tempfile
+    from pathlib import Path
+
+    key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
+    given = [w.split("=", 1)[1] for w in compose.override_words(argv) if w.split("=", 1)[0].lstrip("+") == key]
+    folder = Path(given[-1] if given and "${" not in given[-1] else ("multirun" if multirun else "outputs"))
+    probe = folder
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if probe.exists() and not probe.is_dir():
+        raise ConfigError(f"{key}={str(folder)!r} is not allowed: expected a folder, but {str(probe)!r} is a file")
+    try:  # a real attempt: os.access says yes to root even where the file system says no (/proc)
+        if given and "${" not in given[-1]:
+            folder.mkdir(parents=True, exist_ok=True)
+        else:
+            tempfile.TemporaryFile(dir=probe).close()
+    except OSError as exc:
+        raise ConfigError(f"{key}={str(folder)!r} is not allowed: expected a folder that can be created and "
+                          f"written ({exc.strerror or exc})") from None
+
+
+def preflight(argv: list[str], multirun: bool) -> None:
+    """Everything the CLI can refuse before Hydra starts: each override (``check_overrides``), a sweep
+    without ``-m``, and every run of every sweep value resolved (``study.plan.resolve_runs``), so a bad
+    value stops the sweep before its first job (exit 2) instead of failing jobs one by one."""
+    compose.check_overrides(argv)
+    _check_output_dir(argv, multirun)
+    sweeps = [w for w in compose.override_words(argv)
+              if not w.startswith("hydra") and compose.parse_override(w).is_sweep_override()]
+    if sweeps and not multirun:
+        raise ConfigError(f"{sweeps[0]!r} is not allowed without -m: a sweep (a,b / range() / ...) runs as a "
+                          "multirun: python -m impc_bench -m ...")
+    for words in compose.sweep_representatives(argv):
+        try:
+            if sweeps:  # this job's list lengths (a robot sweep changes them)
+                compose.check_overrides(words)
+            resolve_runs(compose.compose_overrides(words))
+        except ConfigError as exc:
+            if sweeps:
+                raise ConfigError(f"{exc} (in the sweep, with {' '.join(words)})") from None
+            raise

@@ -54,15 +54,40 @@ def _select(runs: pd.DataFrame, scenario: str, variant: str, controller: str,
                  & (plain["controller"] == controller) & (robots == robot)]
 
 
-def check(runs: pd.DataFrame, thresholds: dict[str, Any]) -> list[tuple[str, str, str]]:
-    """(what, limit, measured) for every broken bound or relation; empty when all hold."""
+class ThresholdsError(ValueError):
+    """A thresholds file that cannot be used (missing, not YAML, a wrong entry)."""
+
+
+def read_thresholds(path: Path) -> dict[str, Any]:
+    """The thresholds file as a mapping; ``ThresholdsError`` (one line) when it is missing or malformed."""
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except OSError as exc:
+        raise ThresholdsError(f"--thresholds {path}: {exc.strerror or exc}") from None
+    except yaml.YAMLError as exc:
+        raise ThresholdsError(f"--thresholds {path} is not valid YAML: {' '.join(str(exc).split())}") from None
+    if not isinstance(data, dict) or not isinstance(data.get("runs", []), list) \
+            or not isinstance(data.get("relations", []), list):
+        raise ThresholdsError(f"--thresholds {path} is not allowed: expected a mapping with lists 'runs' and "
+                              "'relations'")
+    return data
+
+
+def _name(robot: str, scenario: Any, variant: str, controller: str) -> str:
+    """A checked run's label: robot, scenario/variant/controller, and the preset the bounds are for."""
+    return f"{robot}:{scenario}/{variant}/{controller} (paper preset)"
+
+
+def check(runs: pd.DataFrame, thresholds: dict[str, Any], present_only: bool = False) -> list[tuple[str, str, str]]:
+    """(what, limit, measured) for every broken bound or relation; empty when all hold. ``present_only``:
+    a bound or relation whose run is not among ``runs`` is skipped instead of reported missing."""
     broken: list[tuple[str, str, str]] = []
 
     def one(scenario, variant, controller, robot=PAPER_ROBOT) -> pd.Series | None:
         rows = _select(runs, scenario, variant, controller, robot)
         if rows.empty:
-            where = "" if robot == PAPER_ROBOT else f"{robot}:"
-            broken.append((f"{where}{scenario}/{variant}/{controller}", "a run", "missing"))
+            if not present_only:
+                broken.append((_name(robot, scenario, variant, controller), "a run", "missing"))
             return None
         return rows.iloc[0]
 
@@ -71,8 +96,7 @@ def check(runs: pd.DataFrame, thresholds: dict[str, Any]) -> list[tuple[str, str
         row = one(entry["scenario"], entry.get("variant", "main"), entry["controller"], robot)
         if row is None:
             continue
-        name = ("" if robot == PAPER_ROBOT else f"{robot}:") + (
-            f"{entry['scenario']}/{entry.get('variant', 'main')}/{entry['controller']}")
+        name = _name(robot, entry["scenario"], entry.get("variant", "main"), entry["controller"])
         if bool(row.get("diverged")):
             broken.append((f"{name} diverged", "False", "True"))
         if "cost_J" in entry and not row["cost_J"] <= entry["cost_J"]:
@@ -107,7 +131,7 @@ def check(runs: pd.DataFrame, thresholds: dict[str, Any]) -> list[tuple[str, str
                 broken.append((f"{rel['scenario']}: {rel['metric']} increasing over {rel['order']}", "increasing",
                                ", ".join(f"{v:.4g}" for v in values)))
         else:
-            raise ValueError(f"thresholds: unknown relation type {kind!r}")
+            raise ThresholdsError(f"unknown relation type {kind!r}: expected cost_ratio, max_torque or increasing")
     return broken
 
 
@@ -136,20 +160,34 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--thresholds", type=Path, default=DEFAULT_THRESHOLDS)
     parser.add_argument("--write-thresholds", action="store_true",
                         help="rewrite the thresholds file's bounds from these runs (measured x (1 + margin))")
+    parser.add_argument("--present-only", action="store_true",
+                        help="check only the bounds and relations whose runs are present (e.g. one scenario)")
     args = parser.parse_args(argv)
     if not args.runs.exists():
         print(f"impc_bench.regress: error: {args.runs} does not exist", file=sys.stderr)
         return 2
-    thresholds = yaml.safe_load(args.thresholds.read_text())
-    runs = load_runs(args.runs)
-    if args.write_thresholds:
-        args.thresholds.write_text(yaml.safe_dump(measured_thresholds(runs, thresholds), sort_keys=False))
-        print(f"thresholds written to {args.thresholds}")
-        return 0
-    broken = check(runs, thresholds)
+    try:
+        thresholds = read_thresholds(args.thresholds)
+        runs = load_runs(args.runs)
+        if runs.empty or not {"scenario", "variant", "controller"} <= set(runs.columns):
+            print(f"impc_bench.regress: error: no runs with summaries in {args.runs}", file=sys.stderr)
+            return 2
+        if args.write_thresholds:
+            args.thresholds.write_text(yaml.safe_dump(measured_thresholds(runs, thresholds), sort_keys=False))
+            print(f"thresholds written to {args.thresholds}")
+            return 0
+        broken = check(runs, thresholds, present_only=args.present_only)
+    except (ThresholdsError, KeyError, TypeError) as exc:
+        reason = str(exc) if isinstance(exc, ThresholdsError) else f"a malformed entry ({type(exc).__name__}: {exc})"
+        print(f"impc_bench.regress: error: {reason}", file=sys.stderr)
+        return 2
+    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        print(f"impc_bench.regress: error: {args.runs}: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
     if not broken:
         n = len(thresholds.get("runs", [])) + len(thresholds.get("relations", []))
-        print(f"regression check passed: {n} bounds and relations hold ({args.thresholds})")
+        scope = " (those whose runs are present)" if args.present_only else ""
+        print(f"regression check passed: {n} bounds and relations{scope} hold ({args.thresholds})")
         return 0
     width = max(len(b[0]) for b in broken)
     print(f"regression check FAILED: {len(broken)} broken ({args.thresholds})")

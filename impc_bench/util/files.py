@@ -15,12 +15,31 @@ import numpy as np
 import pandas as pd
 
 
-def atomic_write(path: Path, write: Callable[[str], None]) -> None:
-    """Call ``write(tmp_path)`` and move the result over ``path`` in one rename."""
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+#: the mode a file created with open() would get: mkstemp's 0600 would hide results from the group
+FILE_MODE = 0o666 & ~_umask()
+
+
+def temporary_beside(path: Path, suffix: str | None = None) -> str:
+    """A new empty temporary file in ``path``'s folder (to be renamed over ``path``), with the mode the
+    umask gives new files (not mkstemp's private 0600)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix if suffix is None
+                               else suffix)
+    os.fchmod(fd, FILE_MODE)
     os.close(fd)
+    return tmp
+
+
+def atomic_write(path: Path, write: Callable[[str], None]) -> None:
+    """Call ``write(tmp_path)`` and move the result over ``path`` in one rename."""
+    tmp = temporary_beside(path)
     try:
         write(tmp)
         os.replace(tmp, path)

@@ -1,0 +1,68 @@
+"""Ctrl-C (SIGINT) and SIGTERM (what Slurm preemption, a time limit and ``docker stop`` send) as one
+exception, ``Interrupted``, so that every layer handles both the same way: the episode loop stops and
+keeps what it recorded, the CLI writes a valid summary.json (``completed: false``) and exits 130 / 143.
+
+``install()`` is called by the CLI only. Without it (a notebook, a script) a plain KeyboardInterrupt
+stays what Python makes of Ctrl-C. With it, a KeyboardInterrupt that no signal caused was raised by
+user code (a controller), and the episode loop records it as that run's failure instead.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+from collections.abc import Iterator
+
+_state: dict[str, int | bool | None] = {"installed": False, "signal": None}
+
+
+class Interrupted(KeyboardInterrupt):
+    """A SIGINT or SIGTERM arrived; ``signum`` says which."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _handler(signum: int, frame: object) -> None:
+    _state["signal"] = signum
+    raise Interrupted(signum)
+
+
+def install() -> None:
+    """SIGINT and SIGTERM raise ``Interrupted`` from now on (in the main thread)."""
+    signal.signal(signal.SIGINT, _handler)
+    signal.signal(signal.SIGTERM, _handler)
+    _state["installed"] = True
+
+
+def installed() -> bool:
+    return bool(_state["installed"])
+
+
+def received() -> int | None:
+    """The signal that interrupted this process, if one did."""
+    return _state["signal"]  # type: ignore[return-value]
+
+
+def exit_code(signum: int | None = None) -> int:
+    """The shell's convention: 128 + the signal's number (130 for SIGINT, 143 for SIGTERM)."""
+    return 128 + int(signum if signum is not None else (received() or signal.SIGINT))
+
+
+def by_signal(exc: BaseException) -> bool:
+    """Whether a KeyboardInterrupt came from a signal (not raised by user code). Without ``install``
+    every KeyboardInterrupt counts as Ctrl-C."""
+    return isinstance(exc, Interrupted) or not installed()
+
+
+@contextlib.contextmanager
+def deferred() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM back while the block runs (the last file of an interrupted run is written
+    whole); a signal that arrived meanwhile is delivered when it ends."""
+    mask = {signal.SIGINT, signal.SIGTERM}
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, mask)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
