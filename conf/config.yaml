@@ -6,7 +6,8 @@ defaults:
   - robot: default
   - tuning: paper         # parameter preset of all controllers at once: paper (Section V-A) or tuned
   - _self_
-  - search: null          # search=<controller>: equal-budget Optuna tuning (conf/search/, README)
+  # tuning=tuned on robot=R: R's tuned parameters (conf/presets/tuned_R.yaml, scripts/tune.py); none for paper
+  - optional presets: ${tuning}_${robot}
 
 ts: 0.001                 # sampling (control) period [s]
 horizon: 15               # IMPC prediction horizon N

@@ -123,34 +123,13 @@ def run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> lis
     return summaries
 
 
-def objective_result(cfg: Any, summaries: list[dict[str, Any]], out_dir: Path, job_num: int | None) -> tuple:
-    """The sweeper's objectives of a one-run job (conf/search/); a rejected trial raises
-    ``TrialRejected`` after its summary.json records why, so the sweeper marks it failed."""
-    from impc_bench.study.objectives import TrialRejected, objective_values, rejection
-    from impc_bench.util.files import write_json
-
-    summary = {k: v for k, v in summaries[0].items() if k != "label"}
-    reason = rejection(summary)
-    # the values are recorded for rejected trials too (when the run produced metrics): plots and
-    # pareto.csv show where the failures lie
-    values = None if "error" in summary else list(objective_values(summary, list(cfg.objectives)))
-    summary["trial"] = {"number": job_num, "objectives": list(cfg.objectives), "rejected": reason, "values": values}
-    write_json(out_dir / "summary.json", summary)
-    if reason is not None:
-        raise TrialRejected(reason)
-    return tuple(values)
-
-
 @hydra.main(config_path=str(PACKAGE_ROOT / "conf"), config_name="config", version_base="1.3")
-def main(cfg: DictConfig) -> tuple | None:
+def main(cfg: DictConfig) -> None:
     hydra_cfg = HydraConfig.get()
     out_dir = Path(hydra_cfg.runtime.output_dir)
     multirun = hydra_cfg.mode == RunMode.MULTIRUN
     try:
         runs = resolve_runs(cfg)
-        if cfg.objectives is not None and len(runs) != 1:
-            raise ConfigError(f"objectives={list(cfg.objectives)!r} is not allowed here: a tuning trial must be "
-                              f"exactly one run, this config gives {len(runs)} (set controller=NAME)")
     except ConfigError as exc:
         print(f"impc_bench: error: {exc}", file=sys.stderr)
         if multirun:  # one bad job must not stop the sweep: record it, the sweep report lists it
@@ -179,8 +158,6 @@ def main(cfg: DictConfig) -> tuple | None:
         for s in failed:
             print(f"impc_bench: run {s['label']} failed: {s['error']}", file=sys.stderr)
         sys.exit(1)
-    if cfg.objectives is not None:
-        return objective_result(cfg, summaries, out_dir, hydra_cfg.job.num if multirun else None)
     return None
 
 

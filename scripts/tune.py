@@ -1,25 +1,30 @@
 #!/usr/bin/env python
-"""Tune every controller on this plant with the same budget, and pick one preset from each front.
+"""Tune every controller on every robot with the same budget (Optuna), and pick one preset from each front.
 
-    python scripts/tune.py                        # the full search (conf/search/: 250 trials each, ~9 min)
-    python scripts/tune.py --trials 6 --duration 0.5 --results /tmp/r --preset /tmp/tuned.yaml   # tiny
+    python scripts/tune.py                                   # 3 robots x 3 built-ins, 250 trials each, 2 workers
+    python scripts/tune.py --robots default \
+        --controllers impc,tdc,tsmc,plugin:examples.pid_gravity.pid_gravity:PIDGravity
+    python scripts/tune.py --trials 6 --duration 0.5 --results /tmp/r --preset-dir /tmp/p    # tiny
+    python scripts/tune.py --worker --robots panda7 --controllers impc --index 3 \
+        --storage postgresql://...                             # one worker (a Slurm array task)
 
-For each controller, one Hydra multirun with the Optuna sweeper (``search=<controller>``, the same
-trials, episodes, seed and two objectives for all: RMS tracking error and RMS torque increment),
-trials in parallel through the joblib launcher. The paper's preset is run on the same episode for
-reference. Writes ``pareto.csv`` (every trial: controller, trial number, both objectives, J,
-parameters, whether it failed and whether it is on its controller's Pareto front),
-``fig13_pareto.png`` and the tuned preset ``conf/tuning/tuned.yaml`` (per controller: on the front,
-the lowest J of eq. (39) with the fixed metric). The same searches run on a cluster with
-``python -m impc_bench search=<controller> hydra/launcher=submitit_slurm ...``; then
-``--collect-only`` builds the same files from their sweep folders.
+One Optuna study per (robot, controller) in a shared storage (a journal file under --runs-dir, or
+--storage URL), run by --workers processes that share it (impc_bench/study/tuning.py: in-process trials,
+the failure rule as a constraint, the budget exact). A study that exists is continued to its budget
+(--fresh starts it anew). Writes ``pareto.csv`` (every trial of every study: robot, controller,
+objectives, feasibility, J, parameters, Pareto flag; and each controller's configured preset on the same
+episode), ``fig13_pareto_<robot>.png``, ``tuning_cost.csv`` (trials per second, the share of wall time
+outside episodes) and the presets ``conf/presets/tuned_<robot>.yaml`` (``tuning=tuned``; per controller,
+the lowest J of eq. (39) on its feasible front).
 """
 
 from __future__ import annotations
 
 import argparse
+import subprocess
 import sys
 import time
+from importlib import metadata
 from pathlib import Path
 
 import pandas as pd
@@ -27,120 +32,170 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from impc_bench.results.run_files import provenance, read_summary  # noqa: E402
+from impc_bench.config import ConfigError  # noqa: E402
+from impc_bench.results.run_files import provenance  # noqa: E402
 from impc_bench.study import tuning  # noqa: E402
-from impc_bench.study.multirun import run_multirun  # noqa: E402
-from impc_bench.study.objectives import objective_values, rejection  # noqa: E402
 from impc_bench.util.files import write_csv  # noqa: E402
 
 
-def run_paper_presets(runs_dir: Path, duration: float | None, jobs: int) -> None:
-    """The paper's preset of each controller on the trials' episode (for the figure and the note)."""
-    overrides = ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={jobs}", "hydra.sweep.subdir=${controllers.0}",
-                 "controller=" + ",".join(tuning.CONTROLLERS), "output.plots=false",
-                 f"duration={duration if duration is not None else search_setting('duration')}"]
-    run_multirun(overrides, runs_dir / "paper", runs_dir / "paper_sweep.log", len(tuning.CONTROLLERS))
-
-
-def paper_rows(runs_dir: Path) -> pd.DataFrame:
-    rows = []
-    for controller in tuning.CONTROLLERS:
-        summary = read_summary(runs_dir / "paper" / controller) or {"error": "missing"}
-        values = objective_values(summary, list(tuning.OBJECTIVE_COLUMNS)) if "error" not in summary else (None,) * 2
-        rows.append({"controller": controller, "source": "paper", "trial": None,
-                     tuning.OBJECTIVE_COLUMNS[0]: values[0], tuning.OBJECTIVE_COLUMNS[1]: values[1],
-                     "cost_J": summary.get("cost_J"), "hardware_limit_fraction": summary.get("hardware_limit_fraction"),
-                     "rejected": rejection(summary), "duration": summary.get("duration"), "pareto": False})
-    return pd.DataFrame(rows)
-
-
-def search_setting(name: str) -> float:
-    """``duration`` or the sweeper's ``n_trials`` from conf/search/common.yaml (the shared budget)."""
-    import yaml
-
-    common = yaml.safe_load((ROOT / "conf" / "search" / "common.yaml").read_text())
-    return common[name] if name in common else common["hydra"]["sweeper"][name]
-
-
-def main() -> int:
+def arguments(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[1])
-    parser.add_argument("--trials", type=int, default=None, help="trials per controller (default: conf/search)")
-    parser.add_argument("--duration", type=float, default=None, help="trial episode length (default: conf/search)")
-    parser.add_argument("--jobs", type=int, default=2, help="parallel trials")
-    parser.add_argument("--runs-dir", type=Path, default=ROOT / "outputs" / "tuning")
+    parser.add_argument("--robots", default=",".join(tuning.robots()), help="conf/robot/ names, comma-separated")
+    parser.add_argument("--controllers", default=",".join(tuning.BUILT_INS),
+                        help="built-ins, entry points, plugin:module:Class; comma-separated")
+    parser.add_argument("--trials", type=int, default=None, help="budget per study (default conf/search/common.yaml)")
+    parser.add_argument("--duration", type=float, default=None, help="trial episode [s] (default conf/search)")
+    parser.add_argument("--seed", type=int, default=None, help="sampler seed (default conf/search; worker i: + i)")
+    parser.add_argument("--workers", type=int, default=2, help="processes sharing each study")
+    parser.add_argument("--storage", default=None, help="Optuna RDB URL (default: a journal file per study)")
+    parser.add_argument("--fresh", action="store_true", help="delete existing studies first (else: continue them)")
+    parser.add_argument("--runs-dir", type=Path, default=ROOT / "outputs" / "tuning", help="journals and locks")
     parser.add_argument("--results", type=Path, default=ROOT / "results")
-    parser.add_argument("--preset", type=Path, default=ROOT / "conf" / "tuning" / "tuned.yaml")
-    parser.add_argument("--collect-only", action="store_true", help="only read existing sweep folders")
-    args = parser.parse_args()
-    t0 = time.time()
-    prov = provenance()  # before this script writes anything: the commit the trials ran on
-    extra = []
-    if args.trials is not None:
-        extra.append(f"hydra.sweeper.n_trials={args.trials}")
-    if args.duration is not None:
-        extra.append(f"duration={args.duration}")
-    frames = []
-    for i, controller in enumerate(tuning.CONTROLLERS, start=1):
-        sweep_dir = args.runs_dir / controller
-        if not args.collect_only:
-            import shutil
+    parser.add_argument("--preset-dir", type=Path, default=tuning.PRESET_DIR)
+    parser.add_argument("--collect-only", action="store_true", help="only read the studies and write the results")
+    parser.add_argument("--worker", action="store_true", help="run as one worker of one study (Slurm array task)")
+    parser.add_argument("--index", type=int, default=0, help="this worker's index (its sampler seed offset)")
+    return parser.parse_args(argv)
 
-            shutil.rmtree(sweep_dir, ignore_errors=True)  # a study starts from its seed, never from old trials
-            print(f"{i}/{len(tuning.CONTROLLERS) + 1} search {controller}", flush=True)
-            run_multirun([f"search={controller}", f"hydra.launcher.n_jobs={args.jobs}",
-                          f"hydra.sweeper.n_jobs={args.jobs}", *extra], sweep_dir,
-                         args.runs_dir / f"{controller}_search.log", args.trials or search_setting("n_trials"),
-                         quiet_every=10)
-        trials = tuning.read_trials(sweep_dir, controller)
-        if trials.empty:
-            print(f"tune: error: no trials in {sweep_dir}", file=sys.stderr)
-            return 1
-        frames.append(trials)
+
+def settings_of(args: argparse.Namespace) -> tuning.Settings:
+    return tuning.Settings.from_file(trials=args.trials, duration=args.duration, seed=args.seed)
+
+
+def journal(args: argparse.Namespace, target: tuning.Target) -> Path:
+    return args.runs_dir / "journal" / f"{target.study_name}.log"
+
+
+def worker_command(args: argparse.Namespace, target: tuning.Target, index: int) -> list[str]:
+    command = [sys.executable, str(Path(__file__).resolve()), "--worker", "--robots", target.robot,
+               "--controllers", target.name, "--index", str(index), "--runs-dir", str(args.runs_dir)]
+    for flag, value in (("--trials", args.trials), ("--duration", args.duration), ("--seed", args.seed),
+                        ("--storage", args.storage)):
+        if value is not None:
+            command += [flag, str(value)]
+    return command
+
+
+def tune_one(args: argparse.Namespace, target: tuning.Target, settings: tuning.Settings) -> dict:
+    """Run (or continue) one study with --workers processes; returns its cost line."""
+    problem = tuning.Problem.build(target, settings)
+    path = journal(args, target)
+    if args.fresh and not args.collect_only:
+        if args.storage:
+            import optuna
+
+            try:
+                optuna.delete_study(study_name=target.study_name, storage=args.storage)
+            except KeyError:
+                pass
+        path.unlink(missing_ok=True)
+    storage = tuning.storage_for(args.storage, path)
+    study = tuning.open_study(target, settings, storage)
+    before = len(study.get_trials(deepcopy=False))
+    t0 = time.perf_counter()
     if not args.collect_only:
-        print(f"{len(tuning.CONTROLLERS) + 1}/{len(tuning.CONTROLLERS) + 1} paper presets on the trial episode")
-        run_paper_presets(args.runs_dir, args.duration, args.jobs)
-    frames.append(paper_rows(args.runs_dir))
-    table = pd.concat(frames, ignore_index=True)
-    write_csv(args.results / "pareto.csv", table)
-    picks, missing = {}, []
-    for controller in tuning.CONTROLLERS:
-        trials = table[table["controller"] == controller]
+        stale = tuning.fail_stale(study)
+        if stale:
+            print(f"  {target.study_name}: {stale} trials of an interrupted run marked failed (not counted)")
+        if args.workers <= 1:
+            tuning.run_worker(problem, study, path.with_suffix(".lock"))
+        else:
+            procs = [subprocess.Popen(worker_command(args, target, i), cwd=ROOT) for i in range(args.workers)]
+            while any(p.poll() is None for p in procs):
+                time.sleep(5)
+                print(f"  {target.study_name}: {tuning.counted(study)}/{settings.trials} trials", flush=True)
+            if any(p.returncode for p in procs):
+                raise RuntimeError(f"a worker of {target.study_name} failed (exit {[p.returncode for p in procs]})")
+    wall = time.perf_counter() - t0
+    trials = study.get_trials(deepcopy=False)
+    ran = [t for t in trials[before:] if t.state.name == "COMPLETE"]
+    episodes = sum(t.user_attrs.get("episode_wall_s", 0.0) for t in ran)
+    return {"robot": target.robot, "controller": target.label, "trials": len(ran), "workers": args.workers,
+            "wall_s": round(wall, 2), "trials_per_s": round(len(ran) / wall, 3) if wall > 0 and ran else None,
+            "episode_s": round(episodes, 2),
+            "outside_episodes_share": round(1 - episodes / (wall * max(args.workers, 1)), 3) if ran else None}
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = arguments(argv)
+    try:
+        settings = settings_of(args)
+        targets = tuning.parse_targets(args.robots.split(","), args.controllers.split(","))
+        unknown = [r for r in args.robots.split(",") if r not in tuning.robots()]
+        if unknown:
+            raise ConfigError(f"--robots {','.join(unknown)} is not allowed: expected names from {tuning.robots()}")
+        if args.worker:
+            (target,) = targets
+            problem = tuning.Problem.build(target, settings)
+            path = journal(args, target)
+            study = tuning.open_study(target, settings, tuning.storage_for(args.storage, path), worker=args.index)
+            tuning.run_worker(problem, study, path.with_suffix(".lock"))
+            return 0
+        for target in targets:  # every problem built (and refused) before the first trial
+            tuning.Problem.build(target, settings)
+    except ConfigError as exc:
+        print(f"tune.py: error: {exc}", file=sys.stderr)
+        return 2
+    prov = provenance()  # before this script writes anything: the commit the trials ran on
+    t0 = time.time()
+    tables, costs, picks = [], [], {}
+    for i, target in enumerate(targets, start=1):
+        print(f"{i}/{len(targets)} {target.study_name}: {settings.trials} trials, {args.workers} workers", flush=True)
+        costs.append(tune_one(args, target, settings))
+        study = tuning.open_study(target, settings, tuning.storage_for(args.storage, journal(args, target)))
+        problem = tuning.Problem.build(target, settings)
+        table = tuning.trials_table(study, target, settings)
+        paper = pd.DataFrame([tuning.paper_row(problem)])
+        tables.append(pd.concat([table, paper], ignore_index=True))
         try:
-            picks[controller] = tuning.pick(trials)
-        except ValueError as exc:  # every trial failed: the preset keeps the paper's parameters for it
-            print(f"tune: warning: {exc}; tuning=tuned keeps the paper's parameters for {controller}", file=sys.stderr)
-            missing.append(controller)
-    counts = table[table["source"] == "search"].groupby("controller").size().to_dict()
-    header = "\n".join([
-        "Tuned presets: one per controller, found by scripts/tune.py (README, 'Tuning'); select with tuning=tuned.",
-        f"Found on {time.strftime('%Y-%m-%d')} at commit {(prov['git_commit'] or 'unknown')[:10]}"
-        f"{' (dirty tree)' if prov['git_dirty'] else ''}; "
-        f"Optuna {prov_version('optuna')} multi-objective TPE (conf/search/common.yaml), seed 0.",
-        f"Trials per controller: {counts}; episode: Scenario 1, {table['duration'].dropna().iloc[0]:g} s.",
-        "Objectives (both minimised): mean RMS tracking error [deg], mean RMS torque increment [N m]; a trial",
-        "failed on divergence or with the torque at the hardware limit on more than 1 % of steps.",
-        "Pick: on each controller's Pareto front, the trial with the lowest J of eq. (39) (metric.*, fixed).",
-        *[f"{c}: trial {int(r['trial'])}, RMS error {r['rms_error_mean_deg']:.4g} deg, "
-          f"RMS du {r['rms_delta_u_mean']:.4g} N m, J {r['cost_J']:.4g}" for c, r in picks.items()],
-        *[f"{c}: no valid trial; the paper's parameters are kept" for c in missing],
-    ])
-    tuning.write_preset(args.preset, picks, header)
+            picks[target] = (problem, tuning.pick(table))
+        except (ValueError, KeyError) as exc:
+            print(f"tune.py: warning: {exc}; tuning=tuned keeps its configured parameters", file=sys.stderr)
+        feasible = int(table["feasible"].sum()) if not table.empty else 0
+        print(f"  {target.study_name}: {len(table)} trials, {feasible} feasible ({costs[-1]['wall_s']} s)", flush=True)
+    all_trials = pd.concat(tables, ignore_index=True)
+    all_trials["sampler"] = f"TPE multivariate, constraints, {settings.startup_trials} startup"
+    all_trials["sampler_seed"] = settings.seed
+    all_trials["optuna"] = metadata.version("optuna")
+    write_csv(args.results / "pareto.csv", all_trials)
+    write_csv(args.results / "tuning_cost.csv", pd.DataFrame(costs))
+    write_presets(args, settings, picks, all_trials, prov)
     from impc_bench.results.figures import pareto_figure
 
-    pareto_figure(table, args.results / "fig13_pareto.png")
-    failed = table[(table["source"] == "search") & table["rejected"].notna()].groupby("controller").size().to_dict()
-    print(f"done in {time.time() - t0:.0f} s: trials {counts}, failed {failed}; preset {args.preset}, "
-          f"{args.results / 'pareto.csv'}")
+    for robot in dict.fromkeys(t.robot for t in targets):
+        pareto_figure(all_trials[all_trials["robot"] == robot], args.results / f"fig13_pareto_{robot}.png", robot)
+    print(f"done in {time.time() - t0:.0f} s: {args.results / 'pareto.csv'}, presets in {args.preset_dir}")
     return 0
 
 
-def prov_version(name: str) -> str:
-    from importlib import metadata
-
-    try:
-        return metadata.version(name)
-    except metadata.PackageNotFoundError:
-        return "?"
+def write_presets(args: argparse.Namespace, settings: tuning.Settings, picks: dict, table: pd.DataFrame,
+                  prov: dict) -> None:
+    """conf/presets/tuned_<robot>.yaml, each with its provenance header."""
+    for robot in dict.fromkeys(t.robot for t in picks):
+        chosen = {t: v for t, v in picks.items() if t.robot == robot}
+        counts = table[(table["robot"] == robot) & (table["source"] == "search")].groupby("controller").size()
+        feasible = table[(table["robot"] == robot) & (table["source"] == "search")].groupby("controller")[
+            "feasible"].sum()
+        header = [
+            f"Tuned presets of robot={robot}: found by scripts/tune.py (docs/tuning.md); selected by tuning=tuned.",
+            f"Found on {time.strftime('%Y-%m-%d')} at commit {(prov['git_commit'] or 'unknown')[:10]}"
+            f"{' (dirty tree)' if prov['git_dirty'] else ''}; Optuna {metadata.version('optuna')} TPE "
+            f"(multi-objective, multivariate, Trial.set_constraint; {settings.startup_trials} startup trials), seed "
+            f"{settings.seed} (worker i: seed + i).",
+            f"Budget per controller: {settings.trials} trials; episode: Scenario {settings.scenario}, "
+            f"{settings.duration:g} s; trials {counts.to_dict()}, feasible {feasible.astype(int).to_dict()}.",
+            f"Objectives (both minimised): {', '.join(settings.objectives)}. Constraint: no divergence or run error, "
+            f"torque at the hardware limit on at most {settings.max_saturated_fraction:.0%} of steps.",
+            "Pick: on each controller's feasible Pareto front, the trial with the lowest J of eq. (39) (metric.*).",
+            *[f"{t.label}: trial {int(r['trial'])}, RMS error {r['rms_error_mean_deg']:.4g} deg, "
+              f"RMS du {r['rms_delta_u_mean']:.4g} N m, J {r['cost_J']:.4g}" for t, (_, r) in chosen.items()],
+        ]
+        sections = {t.section: tuning.preset_section(p, r) for t, (p, r) in chosen.items()}
+        for t in chosen:  # an ad hoc plugin: its class with its parameters (one per robot's preset)
+            if t.name.startswith("plugin:"):
+                sections["plugin.cls"] = t.name.split(":", 1)[1]
+        sections["preset"] = "tuned"
+        tuning.write_preset(tuning.preset_path(robot, args.preset_dir), sections, header)
 
 
 if __name__ == "__main__":

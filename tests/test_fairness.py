@@ -166,7 +166,7 @@ def test_every_float_setting_must_be_finite(key, value):
     (["tdc.kp=nan", "controller=tdc"], "tdc.kp", "finite"),
     (["tsmc.gain_max=0"], "tsmc.gain_max", "> 0"),
     (["tdc.gbar.5=3"], "tdc.gbar.5", "0..2"),
-    (["objectives=[rms,foo]"], "objectives", "rms_error_mean_deg"),
+    (["search=tdc"], "search", "scripts/tune.py"),
 ])
 def test_new_settings_bad_input_one_line(tmp_path, args, key, allowed):
     proc = run_cli(tmp_path, *args)
@@ -181,33 +181,47 @@ def test_pareto_mask():
 
 
 def test_tiny_tuning_run_writes_well_formed_files(tmp_path):
-    proc = subprocess.run([sys.executable, "scripts/tune.py", "--trials", "4", "--duration", "0.3", "--runs-dir",
-                           str(tmp_path / "runs"), "--results", str(tmp_path), "--preset",
-                           str(tmp_path / "tuned.yaml")], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    proc = subprocess.run([sys.executable, "scripts/tune.py", "--robots", "default", "--trials", "4", "--duration",
+                           "0.3", "--workers", "1", "--runs-dir", str(tmp_path / "runs"), "--results", str(tmp_path),
+                           "--preset-dir", str(tmp_path)], cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     table = pd.read_csv(tmp_path / "pareto.csv")
     trials = table[table["source"] == "search"]
     assert trials.groupby("controller").size().to_dict() == {"impc": 4, "tdc": 4, "tsmc": 4}
     assert set(table.loc[table["source"] == "paper", "controller"]) == {"impc", "tdc", "tsmc"}
-    assert {"trial", "rms_error_mean_deg", "rms_delta_u_mean", "cost_J", "rejected", "pareto",
-            "param.tdc.omega_n", "param.tsmc.law", "param.impc.q_weights.0"} <= set(table.columns)
-    # every valid trial's values are finite; the front is non-empty wherever a trial was valid
-    valid = trials[trials["rejected"].isna()]
+    assert {"robot", "trial", "rms_error_mean_deg", "rms_delta_u_mean", "cost_J", "rejected", "feasible", "pareto",
+            "sampler", "sampler_seed", "param.tdc.omega_n", "param.tsmc.law", "param.impc.q_weights.0"} <= set(
+        table.columns)
+    # every feasible trial's values are finite; the front is non-empty wherever a trial was feasible
+    valid = trials[trials["feasible"]]
     assert np.isfinite(valid[["rms_error_mean_deg", "rms_delta_u_mean", "cost_J"]].to_numpy()).all()
     for controller, group in valid.groupby("controller"):
         assert group["pareto"].any(), controller
-    preset = yaml.safe_load((tmp_path / "tuned.yaml").read_text())
-    assert set(preset) <= {"tdc", "tsmc", "impc", "preset"} and preset["preset"] == "tuned"
-    text = (tmp_path / "tuned.yaml").read_text()
-    assert text.startswith("# @package _global_") and "Trials per controller" in text
-    assert (tmp_path / "fig13_pareto.png").stat().st_size > 10_000
+    assert (trials.loc[~trials["feasible"], "rejected"].notna()).all()  # every infeasible trial says why
+    preset_file = tmp_path / "tuned_default.yaml"
+    if preset_file.is_file():
+        preset = yaml.safe_load(preset_file.read_text())
+        assert set(preset) <= {"tdc", "tsmc", "impc", "preset"} and preset["preset"] == "tuned"
+        assert preset_file.read_text().startswith("# @package _global_") and "Budget per controller" in \
+            preset_file.read_text()
+    assert (tmp_path / "fig13_pareto_default.png").stat().st_size > 10_000
+    cost = pd.read_csv(tmp_path / "tuning_cost.csv")
+    assert set(cost["controller"]) == {"impc", "tdc", "tsmc"} and (cost["trials_per_s"] > 0).all()
 
 
 def test_committed_presets_compose():
-    paper, tuned = make_cfg("tuning=paper"), make_cfg("tuning=tuned")
-    assert OmegaConf.to_container(paper.tdc) == OmegaConf.to_container(make_cfg().tdc)
-    assert OmegaConf.to_container(tuned.tdc) != OmegaConf.to_container(paper.tdc)
-    for name in ("tdc", "tsmc", "impc"):  # the tuned preset names only real keys
-        assert set(OmegaConf.to_container(tuned[name])) == set(OmegaConf.to_container(paper[name]))
-    resolve_runs(tuned)  # and valid values
-    assert paper.preset == "paper" and tuned.preset == "tuned"
+    """Every robot of conf/robot/ has a tuned preset for every built-in, and tuning=tuned selects it."""
+    from impc_bench.study.tuning import BUILT_INS, preset_path, robots
+
+    for robot in robots():
+        assert preset_path(robot).is_file(), robot
+        preset = yaml.safe_load(preset_path(robot).read_text())
+        assert set(BUILT_INS) <= set(preset), (robot, sorted(preset))
+        paper, tuned = make_cfg(f"robot={robot}", "tuning=paper"), make_cfg(f"robot={robot}", "tuning=tuned")
+        assert tuned.preset == "tuned" and paper.preset == "paper"
+        for name in BUILT_INS:
+            assert OmegaConf.to_container(tuned[name]) != OmegaConf.to_container(paper[name]), (robot, name)
+            # the tuned preset names only real keys, with the robot's joint count
+            assert set(OmegaConf.to_container(tuned[name])) == set(OmegaConf.to_container(paper[name]))
+            assert len(tuned[name].gbar) == len(paper[name].gbar)
+        resolve_runs(tuned)  # and valid values

@@ -85,15 +85,14 @@ def test_interrupted_run_is_marked_incomplete(tmp_path):
     assert not list((tmp_path / "run").glob(".*.csv"))  # no temp file left behind
 
 
-def test_failing_job_does_not_stop_the_sweep(tmp_path):
+def test_a_refused_sweep_value_stops_the_sweep_before_its_first_job(tmp_path):
+    """A value the checks refuse (ts not a multiple of the physics step) is exit 2 before any job (issue 19);
+    a job that fails while running does not stop the sweep (tests/test_promises.py)."""
     proc = run_cli(tmp_path, "-m", "controller=tdc", "ts=0.0013,0.001", "duration=0.2")
-    assert proc.returncode == 1  # the sweep reports its failure...
-    summaries = {p.parent.name: json.loads(p.read_text()) for p in (tmp_path / "sweep").glob("*/summary.json")}
-    assert len(summaries) == 2  # ...after running every job
-    bad = [s for s in summaries.values() if "error" in s]
-    good = [s for s in summaries.values() if "error" not in s]
-    assert len(bad) == 1 and "ts=0.0013" in bad[0]["error"] and good[0]["completed"]
-    assert "1 failed" in proc.stdout and "ts=0.0013" in proc.stdout
+    assert proc.returncode == 2
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and "ts=0.0013" in lines[0]
+    assert not list((tmp_path / "sweep").glob("*/summary.json"))
 
 
 def test_soak_twenty_episodes_no_growth():

@@ -29,6 +29,13 @@ DEFAULTS = {
 
 class PIDGravity(Controller):
     name = "pid_gravity"
+    #: what equal-budget tuning searches (scripts/tune.py --controllers plugin:examples.pid_gravity.pid_gravity:PIDGravity);
+    #: per-joint gains, the syntax of conf/search/*.yaml (impc_bench/study/search_space.py)
+    search_space = {
+        "kp.*": "tag(log, interval(1.0, 1000.0))",
+        "kd.*": "tag(log, interval(0.01, 30.0))",
+        "ki.*": "tag(log, interval(0.1, 3000.0))",
+    }
 
     def __init__(self, params, ts, horizon, limits, n_joints=3) -> None:
         super().__init__(params, ts, horizon, limits, n_joints)

@@ -285,9 +285,6 @@ class Config:
     # which parameter preset the controllers' sections started from (set by conf/tuning/)
     preset: str = "paper"
     metric: MetricConfig = field(default_factory=MetricConfig)
-    # Names of summary metrics the task function returns (a hyperparameter sweeper's objectives,
-    # conf/search/); null in ordinary runs. See app.OBJECTIVES.
-    objectives: Optional[list[str]] = None
     tdc: TDCConfig = field(default_factory=TDCConfig)
     tsmc: TSMCConfig = field(default_factory=TSMCConfig)
     impc: IMPCConfig = field(default_factory=IMPCConfig)

@@ -263,35 +263,36 @@ def table2(runs: dict[str, Run]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def pareto_figure(table: pd.DataFrame, path_png: Path) -> None:
-    """Fig. 13: every tuning trial, RMS error against RMS du, one colour per controller: failed trials
-    as crosses, valid ones as dots, the Pareto front as a line, the paper preset (on the trials'
-    episode) as a star and the tuned pick (lowest J on the front) as a diamond."""
+def pareto_figure(table: pd.DataFrame, path_png: Path, robot: str | None = None) -> None:
+    """Fig. 13 (one per robot): every tuning trial, RMS error against RMS du, one colour per controller:
+    infeasible trials as crosses, feasible ones as dots, the feasible Pareto front as a line, the
+    configured (paper) preset on the trials' episode as a star and the tuned pick (lowest J on the front)
+    as a diamond."""
     from impc_bench.study.tuning import pick
 
     fig, ax = plt.subplots(figsize=(8.0, 5.6))
     x_col, y_col = "rms_error_mean_deg", "rms_delta_u_mean"
-    for controller in ("tdc", "tsmc", "impc"):
+    palette = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    feasible_col = table["feasible"].astype(bool) if "feasible" in table else table["rejected"].isna()
+    for i, controller in enumerate(dict.fromkeys(table["controller"])):
         rows = table[table["controller"] == controller]
-        if rows.empty:
-            continue
-        color = STYLE[controller.upper()]
+        color = STYLE.get(str(controller).upper(), palette[(i + 3) % len(palette)])
+        name = str(controller).upper() if controller in ("tdc", "tsmc", "impc", "ctc") else str(controller)
         trials = rows[rows["source"] == "search"]
-        bad = trials[trials["rejected"].notna()]
-        good = trials[trials["rejected"].isna()]
+        good = trials[feasible_col.loc[trials.index]]
+        bad = trials.drop(good.index)
         ax.scatter(bad[x_col], bad[y_col], marker="x", s=12, color=color, alpha=0.25, lw=0.8)
         ax.scatter(good[x_col], good[y_col], s=12, color=color, alpha=0.5,
-                   label=f"{controller.upper()}: {len(good)} valid / {len(trials)} trials")
-        front = good[good["pareto"]].sort_values(x_col)
+                   label=f"{name}: {len(good)} feasible / {len(trials)} trials")
+        front = good[good["pareto"].astype(bool)].sort_values(x_col)
         ax.plot(front[x_col], front[y_col], "-o", ms=3.5, color=color, lw=1.3)
         paper = rows[rows["source"] == "paper"]
         ax.scatter(paper[x_col], paper[y_col], marker="*", s=220, color=color, edgecolor="k", zorder=5,
-                   label=f"{controller.upper()} paper preset" + (" (fails the trial rules)"
-                                                                 if paper["rejected"].notna().any() else ""))
-        if good["pareto"].any():
+                   label=f"{name} configured preset" + (" (infeasible)" if paper["rejected"].notna().any() else ""))
+        if len(front):
             chosen = pick(trials)
             ax.scatter([chosen[x_col]], [chosen[y_col]], marker="D", s=90, color=color, edgecolor="k", zorder=6,
-                       label=f"{controller.upper()} tuned pick (J {chosen['cost_J']:.3g})")
+                       label=f"{name} tuned pick (J {chosen['cost_J']:.3g})")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("RMS tracking error, mean over joints [deg]")
@@ -300,7 +301,8 @@ def pareto_figure(table: pd.DataFrame, path_png: Path) -> None:
     ax.legend(fontsize=7, loc="best")
     duration = table["duration"].dropna()
     episode = f"{duration.iloc[0]:g} s" if len(duration) else "?"
-    ax.set_title(f"Fig. 13 — equal-budget tuning, Scenario 1 ({episode} episodes): Pareto fronts\n"
-                 "x: failed trial (diverged or > 1 % of steps at the torque limit)", fontsize=10)
+    where = f" on {robot}" if robot else ""
+    ax.set_title(f"Fig. 13 — equal-budget tuning{where}, Scenario 1 ({episode} episodes): Pareto fronts\n"
+                 "x: infeasible trial (diverged, failed, or > 1 % of steps at the torque limit)", fontsize=10)
     fig.tight_layout()
     save(fig, path_png)

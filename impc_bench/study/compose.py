@@ -92,6 +92,12 @@ def _free_mapping(schema: Any, key: str) -> bool:
     return False
 
 
+#: folders of conf/ that are not choices on the command line, and what to use instead
+NOT_SELECTABLE = {
+    "search": "the searches run through scripts/tune.py (python scripts/tune.py --controllers tdc; docs/tuning.md)",
+    "presets": "tuning=tuned selects the chosen robot's preset (conf/presets/tuned_<robot>.yaml)",
+}
+
 #: Hydra's command-line flags that take the next word as their value (that word is not an override)
 _FLAGS_WITH_VALUE = {"--cfg", "-c", "--package", "-p", "--config-path", "-cp", "--config-name", "-cn",
                      "--config-dir", "-cd", "--experimental-rerun", "--shell-completion"}
@@ -225,6 +231,8 @@ def check_override_values(argv: list[str], lengths: Any = None) -> str | None:
         values = _values(override)
         if override.type == OverrideType.DEL:
             return f"{word!r} is not allowed: deleting a key (~key) is not supported; set it to another value"
+        if key in NOT_SELECTABLE:
+            return f"{key}= is not allowed: {NOT_SELECTABLE[key]}"
         if "/" in key or ("." not in key and key in groups):  # a config-group choice: scenario=3, robot=panda7
             group = key.split("/")[0]
             choices = group_choices(group)

@@ -95,16 +95,12 @@ def _check_resolvable(cfg: Any) -> None:
 def resolve_runs(cfg: Any) -> list[RunSpec]:
     """Validate ``cfg`` and expand the scenario (and its variants) into episodes to run."""
     from impc_bench.controllers.registry import CONTROLLERS, available, controller_class
-    from impc_bench.study.objectives import OBJECTIVES
 
     _check_resolvable(cfg)
     check_basics(cfg)
     robot = Robot.load(str(cfg.robot.model_path))  # the MJCF, read and checked once
     n = robot.n_joints
     check_settings(cfg, n)
-    if cfg.objectives is not None:
-        for name in cfg.objectives:
-            require(name in OBJECTIVES, "objectives", f"a list of names from {sorted(OBJECTIVES)}", name)
     scenario = cfg.scenario
     variants = list(scenario.variants) or [VariantConfig()]
     runs: list[RunSpec] = []

@@ -1,27 +1,276 @@
-"""Equal-budget tuning: reading the Optuna sweeps' trials, their Pareto fronts, the tuned preset.
+"""Equal-budget tuning with Optuna: one study per (robot, controller), in-process trials, shared storage.
 
-The searches themselves are ordinary Hydra multiruns (``python -m impc_bench search=tdc``,
-conf/search/); ``scripts/tune.py`` runs them for every controller. This module turns their
-run folders into ``results/pareto.csv`` (one row per trial), picks one preset per controller from
-its front by J of eq. (39) (the fixed metric), and writes ``conf/tuning/tuned.yaml``.
+A trial sets the controller's searched parameters (``study.search_space``) on the configuration the
+CLI would build (``study.compose``) and runs its episodes through the CLI's own path
+(``study.plan.resolve_runs`` -> ``study.episode.run_episode``), with no process or Hydra job per trial.
+Its objectives are the mean over its episodes (``settings.objectives``, from the fixed metric; never a
+controller's own parameters); the failure rule (divergence, a run error, the torque at the hardware
+limit on more than ``max_saturated_fraction`` of steps) is an Optuna **constraint**, so the sampler
+learns from infeasible trials instead of ignoring them (multi-objective TPE, ``Trial.set_constraint``).
+
+Studies live in an Optuna storage that many workers share: a journal file by default, an RDB URL
+(``postgresql://...``) on a cluster. Workers (``run_worker``) ask for trials under a file lock until
+the study holds its budget, so two workers finish with exactly the budgeted trials; rerunning a
+finished study adds none, rerunning an interrupted one continues it. One worker with a fixed seed
+reproduces a study.
 """
 
 from __future__ import annotations
 
-import json
+import contextlib
+import copy
+import fcntl
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import optuna
 import pandas as pd
 import yaml
-from omegaconf import OmegaConf
+from omegaconf import DictConfig, OmegaConf
 
-from impc_bench.config import Config
+from impc_bench.config import ConfigError
+from impc_bench.study.compose import compose_config
+from impc_bench.study.episode import run_episode
+from impc_bench.study.objectives import OBJECTIVES, rejection
+from impc_bench.study.plan import resolve_runs
+from impc_bench.study.search_space import SEARCH_DIR, Parameter, assemble, search_space
+from impc_bench.util.files import write_text
+from impc_bench.util.paths import PACKAGE_ROOT
 
-CONTROLLERS = ("tdc", "tsmc", "impc")
+BUILT_INS = ("tdc", "tsmc", "impc")
 OBJECTIVE_COLUMNS = ("rms_error_mean_deg", "rms_delta_u_mean")
 PARAM_PREFIX = "param."
+PRESET_DIR = PACKAGE_ROOT / "conf" / "presets"
+#: objective values recorded for a trial whose episode gave none (diverged to NaN): infeasible anyway
+PENALTY = 1.0e3
+optuna.logging.set_verbosity(optuna.logging.WARNING)
+
+
+@dataclass(frozen=True)
+class Settings:
+    """What every controller's search shares (conf/search/common.yaml): the equal budget."""
+
+    trials: int = 250
+    duration: float = 10.0
+    seed: int = 0
+    startup_trials: int = 30
+    objectives: tuple[str, ...] = OBJECTIVE_COLUMNS
+    max_saturated_fraction: float = 0.01
+    scenario: str = "1"
+    #: each trial's episodes: one override list each (one list = one episode; the objectives are their mean)
+    episodes: tuple[tuple[str, ...], ...] = ((),)
+
+    @classmethod
+    def from_file(cls, path: Path = SEARCH_DIR / "common.yaml", **changes: Any) -> Settings:
+        data = yaml.safe_load(Path(path).read_text()) or {}
+        known = {f: data[f] for f in ("trials", "duration", "seed", "startup_trials", "max_saturated_fraction",
+                                      "scenario") if f in data}
+        if "objectives" in data:
+            known["objectives"] = tuple(data["objectives"])
+        settings = cls(**known)
+        return settings.replace(**{k: v for k, v in changes.items() if v is not None})
+
+    def replace(self, **changes: Any) -> Settings:
+        from dataclasses import replace
+
+        return replace(self, **changes)
+
+    def check(self) -> None:
+        unknown = [o for o in self.objectives if o not in OBJECTIVES]
+        if unknown or len(self.objectives) < 1:
+            raise ConfigError(f"objectives={list(self.objectives)!r} is not allowed: expected names from "
+                              f"{sorted(OBJECTIVES)}")
+        if self.trials < 1 or self.duration <= 0 or self.startup_trials < 0:
+            raise ConfigError("trials, duration, startup_trials are not allowed: expected trials >= 1, "
+                              "duration > 0, startup_trials >= 0")
+
+
+@dataclass(frozen=True)
+class Target:
+    """One controller on one robot: ``name`` is a built-in, an entry point, or ``plugin:module:Class``."""
+
+    robot: str  # a conf/robot/ name
+    name: str
+
+    @property
+    def overrides(self) -> list[str]:
+        if self.name.startswith("plugin:"):
+            return ["controller=plugin", f"plugin.cls={self.name.split(':', 1)[1]}"]
+        return [f"controller={self.name}"]
+
+    @property
+    def section(self) -> str:
+        """Where its parameters live in the configuration."""
+        return "plugin.params" if self.name.startswith("plugin:") else self.name
+
+    @property
+    def label(self) -> str:
+        """Its name in tables and presets: the built-in's or entry point's name, the class name of an ad hoc plugin."""
+        return self.name.rsplit(":", 1)[-1] if self.name.startswith("plugin:") else self.name
+
+    @property
+    def study_name(self) -> str:
+        return f"{self.robot}-{self.label}"
+
+
+def controller_class(target: Target) -> type:
+    from impc_bench.controllers.registry import controller_class as lookup
+
+    cfg = OmegaConf.create({"plugin": {"cls": target.name.split(":", 1)[1] if target.name.startswith("plugin:")
+                                       else ""}})
+    return lookup("plugin" if target.name.startswith("plugin:") else target.name, cfg)
+
+
+@dataclass
+class Problem:
+    """A target's trial: its base configurations (one per episode) and its search space."""
+
+    target: Target
+    settings: Settings
+    configs: list[DictConfig] = field(default_factory=list)
+    space: list[Parameter] = field(default_factory=list)
+
+    @classmethod
+    def build(cls, target: Target, settings: Settings, tuning: str = "paper") -> Problem:
+        settings.check()
+        base = [f"robot={target.robot}", f"scenario={settings.scenario}", *target.overrides,
+                f"duration={settings.duration}", f"seed={settings.seed}", f"tuning={tuning}",
+                "output.plots=false", "output.progress=false"]
+        configs = [compose_config(base + list(extra)) for extra in settings.episodes]
+        runs = [resolve_runs(cfg) for cfg in configs]
+        if any(len(r) != 1 for r in runs):
+            raise ConfigError(f"scenario={settings.scenario!r} is not allowed for tuning: expected a scenario of "
+                              "one run (a trial episode)")
+        n = runs[0][0].robot.n_joints
+        return cls(target, settings, configs, search_space(target.label, n, controller_class(target)))
+
+    @property
+    def distributions(self) -> dict[str, optuna.distributions.BaseDistribution]:
+        return {p.key: p.distribution for p in self.space}
+
+    def configured(self, params: dict[str, Any]) -> list[DictConfig]:
+        """The episodes' configurations with ``params`` (sampled values by key) set."""
+        out = []
+        for cfg in self.configs:
+            trial_cfg = copy.deepcopy(cfg)
+            loose = {}
+            for key, value in params.items():
+                base, _, index = key.rpartition(".")
+                existing = OmegaConf.select(trial_cfg, f"{self.target.section}.{base}") if base else None
+                if index.isdigit() and OmegaConf.is_list(existing) and int(index) < len(existing):
+                    existing[int(index)] = value  # one element of the robot's per-joint list
+                else:
+                    loose[key] = value
+            for key, value in assemble(loose).items():  # a plugin's free parameters: whole lists
+                OmegaConf.update(trial_cfg, f"{self.target.section}.{key}", value, merge=False, force_add=True)
+            out.append(trial_cfg)
+        return out
+
+    def evaluate(self, params: dict[str, Any]) -> dict[str, Any]:
+        """Run the trial's episodes; its objectives (means), constraint and what the results record."""
+        summaries, error = [], None
+        t0 = time.perf_counter()
+        for cfg in self.configured(params):
+            try:
+                (spec,) = resolve_runs(cfg)
+                summaries.append(run_episode(cfg, spec).summary)
+            except (ConfigError, Exception) as exc:  # a failed trial is data: recorded, infeasible
+                error = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+                break
+        wall = time.perf_counter() - t0
+        reasons = [r for r in (rejection(s, self.settings.max_saturated_fraction) for s in summaries) if r]
+        rejected = error or (reasons[0] if reasons else None)
+        values = []
+        for name in self.settings.objectives:
+            per_episode = [OBJECTIVES[name](s) for s in summaries] if summaries else []
+            value = float(np.mean(per_episode)) if per_episode and all(
+                v is not None and np.isfinite(v) for v in per_episode) else float("nan")
+            values.append(value if np.isfinite(value) else PENALTY)
+        saturated = max((s.get("hardware_limit_fraction") or 0.0 for s in summaries), default=1.0)
+        # <= 0 feasible: a failure or divergence counts 1 + saturation; else the saturation beyond the allowed one
+        constraint = (1.0 + saturated) if (error or any(s.get("diverged") for s in summaries)) else (
+            saturated - self.settings.max_saturated_fraction)
+        if rejected is None and constraint > 0:
+            rejected = f"torque at the hardware limit on {saturated:.1%} of steps"
+        first = summaries[0] if summaries else {}
+        costs = [s.get("cost_J") for s in summaries]
+        return {"values": values, "constraint": float(constraint), "rejected": rejected,
+                "cost_J": float(np.mean(costs)) if costs and all(c is not None for c in costs) else None,
+                "hardware_limit_fraction": saturated if summaries else None,
+                "rms_error_deg": first.get("rms_error_deg"), "rms_delta_u": first.get("rms_delta_u"),
+                "episode_wall_s": wall, "episodes": len(summaries)}
+
+
+def sampler(settings: Settings, worker: int = 0) -> optuna.samplers.BaseSampler:
+    """Multi-objective TPE that learns from infeasible trials (their constraint, ``Trial.set_constraint``);
+    seeded (worker i: seed + i)."""
+    return optuna.samplers.TPESampler(seed=settings.seed + worker, n_startup_trials=settings.startup_trials,
+                                      multivariate=True)
+
+
+def storage_for(url: str | None, journal: Path) -> optuna.storages.BaseStorage | str:
+    """An RDB URL as given, or the journal file (the default; created with its folder)."""
+    if url:
+        return url
+    from optuna.storages.journal import JournalFileBackend, JournalStorage
+
+    journal.parent.mkdir(parents=True, exist_ok=True)
+    return JournalStorage(JournalFileBackend(str(journal)))
+
+
+def open_study(target: Target, settings: Settings, storage: Any, worker: int = 0) -> optuna.Study:
+    return optuna.create_study(study_name=target.study_name, storage=storage, load_if_exists=True,
+                               directions=["minimize"] * len(settings.objectives), sampler=sampler(settings, worker))
+
+
+@contextlib.contextmanager
+def locked(path: Path) -> Iterator[None]:
+    """An exclusive lock on ``path`` (flock) across the workers of one study."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def counted(study: optuna.Study) -> int:
+    """Trials toward the budget: finished or being run by a live worker."""
+    states = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.RUNNING)
+    return len(study.get_trials(deepcopy=False, states=states))
+
+
+def fail_stale(study: optuna.Study) -> int:
+    """Trials left RUNNING by an interrupted run (no worker is live when a run starts): FAIL, not counted."""
+    stale = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
+    for trial in stale:
+        study._storage.set_trial_state_values(trial._trial_id, optuna.trial.TrialState.FAIL)
+    return len(stale)
+
+
+def run_worker(problem: Problem, study: optuna.Study, lock: Path, progress: Any = None) -> int:
+    """Ask, evaluate and tell trials until the study holds the budget; returns how many this worker ran."""
+    done = 0
+    distributions = problem.distributions
+    while True:
+        with locked(lock):  # count and create atomically: the budget is exact with any number of workers
+            if counted(study) >= problem.settings.trials:
+                return done
+            trial = study.ask(fixed_distributions=distributions)
+        result = problem.evaluate(trial.params)
+        for key in ("constraint", "rejected", "cost_J", "hardware_limit_fraction", "rms_error_deg", "rms_delta_u",
+                    "episode_wall_s", "episodes"):
+            trial.set_user_attr(key, result[key])
+        trial.set_constraint("failure_rule", result["constraint"])  # <= 0 feasible; the sampler uses it
+        study.tell(trial, result["values"])
+        done += 1
+        if progress is not None:
+            progress(done)
 
 
 def pareto_mask(values: np.ndarray) -> np.ndarray:
@@ -34,68 +283,91 @@ def pareto_mask(values: np.ndarray) -> np.ndarray:
     return keep
 
 
-def _overrides(job_dir: Path) -> list[str]:
-    path = job_dir / ".hydra" / "overrides.yaml"
-    return list(yaml.safe_load(path.read_text()) or []) if path.is_file() else []
-
-
-def read_trials(sweep_dir: Path, controller: str) -> pd.DataFrame:
-    """One row per trial folder of one controller's sweep: objectives, J, rejection, parameters."""
+def trials_table(study: optuna.Study, target: Target, settings: Settings) -> pd.DataFrame:
+    """One row per finished trial: objectives, feasibility, J, parameters, and the Pareto front of the
+    feasible ones."""
     rows = []
-    for path in sorted(Path(sweep_dir).glob("trial_*/summary.json"), key=lambda p: int(p.parent.name[6:])):
-        summary = json.loads(path.read_text())
-        trial = summary.get("trial") or {}
-        values = trial.get("values") or [np.nan, np.nan]
-        row: dict[str, Any] = {
-            "controller": controller, "source": "search", "trial": int(path.parent.name[6:]),
-            OBJECTIVE_COLUMNS[0]: values[0], OBJECTIVE_COLUMNS[1]: values[1],
-            "cost_J": summary.get("cost_J"), "hardware_limit_fraction": summary.get("hardware_limit_fraction"),
-            "rejected": trial.get("rejected") or summary.get("error"), "duration": summary.get("duration"),
-        }
-        for override in _overrides(path.parent):
-            key, _, value = override.partition("=")
-            if key.startswith(f"{controller}."):
-                row[PARAM_PREFIX + key] = yaml.safe_load(value)
+    for trial in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)):
+        attrs = trial.user_attrs
+        row: dict[str, Any] = {"robot": target.robot, "controller": target.label, "source": "search",
+                               "trial": trial.number, "rejected": attrs.get("rejected"),
+                               "feasible": attrs.get("constraint", 1.0) <= 0, "cost_J": attrs.get("cost_J"),
+                               "hardware_limit_fraction": attrs.get("hardware_limit_fraction"),
+                               "duration": settings.duration, "episode_wall_s": attrs.get("episode_wall_s")}
+        row.update(dict(zip(settings.objectives, trial.values)))
+        row.update({f"{PARAM_PREFIX}{target.section}.{k}": v for k, v in trial.params.items()})
         rows.append(row)
     frame = pd.DataFrame(rows)
     if frame.empty:
         return frame
     frame["pareto"] = False
-    valid = frame["rejected"].isna()
-    if valid.any():
-        front = pareto_mask(frame.loc[valid, list(OBJECTIVE_COLUMNS)].to_numpy())
-        frame.loc[frame.index[valid][front], "pareto"] = True
+    feasible = frame["feasible"].astype(bool)
+    if feasible.any():
+        front = pareto_mask(frame.loc[feasible, list(settings.objectives)].to_numpy())
+        frame.loc[frame.index[feasible][front], "pareto"] = True
     return frame
 
 
 def pick(trials: pd.DataFrame) -> pd.Series:
-    """The tuned preset of one controller: on its Pareto front, the lowest J (eq. 39)."""
+    """The tuned preset of one controller: on its feasible Pareto front, the lowest J (eq. 39, fixed metric)."""
     front = trials[trials["pareto"] & (trials["source"] == "search")]
     if front.empty:
-        raise ValueError(f"no valid trial for {trials['controller'].iloc[0]}: every trial failed")
-    return front.loc[front["cost_J"].idxmin()]
+        raise ValueError(f"no feasible trial for {trials['controller'].iloc[0]} on {trials['robot'].iloc[0]}")
+    return front.loc[front["cost_J"].astype(float).idxmin()]
 
 
-def preset_section(controller: str, row: pd.Series) -> dict[str, Any]:
-    """The parameters a trial of ``controller`` set, as its config section's fields (whole lists)."""
-    prefix = f"{PARAM_PREFIX}{controller}."
-    section = OmegaConf.structured(Config)[controller]
-    changed = set()
-    for column, value in row.items():
-        if column.startswith(prefix) and not pd.isna(value):
-            key = column[len(prefix):]
-            OmegaConf.update(section, key, value.item() if hasattr(value, "item") else value, merge=True)
-            changed.add(key.split(".")[0])
-    data = OmegaConf.to_container(section)
-    return {k: v for k, v in data.items() if k in changed}
+def preset_section(problem: Problem, row: pd.Series) -> dict[str, Any]:
+    """The parameters a trial set, as whole fields of the controller's section (per-joint lists whole)."""
+    prefix = f"{PARAM_PREFIX}{problem.target.section}."
+    values = {c[len(prefix):]: (v.item() if hasattr(v, "item") else v) for c, v in row.items()
+              if c.startswith(prefix) and not (isinstance(v, float) and np.isnan(v))}
+    return assemble(values)
 
 
-def write_preset(path: Path, picks: dict[str, pd.Series], header: str) -> None:
-    """conf/tuning/tuned.yaml: the picked parameters of every controller (Hydra, global package)."""
-    body = {c: preset_section(c, row) for c, row in picks.items()}
-    lines = ["# @package _global_"] + [f"# {line}".rstrip() for line in header.splitlines()]
-    body["preset"] = "tuned"
-    text = "\n".join(lines) + "\n" + yaml.safe_dump(body, sort_keys=True, default_flow_style=None)
-    from impc_bench.util.files import write_text
+def preset_path(robot: str, directory: Path = PRESET_DIR) -> Path:
+    """conf/presets/tuned_<robot>.yaml: selected by ``tuning=tuned`` on ``robot=<robot>`` (conf/config.yaml)."""
+    return Path(directory) / f"tuned_{robot}.yaml"
 
-    write_text(path, text)
+
+def write_preset(path: Path, sections: dict[str, dict[str, Any]], header: list[str]) -> None:
+    """A robot's tuned preset: each controller's picked parameters (Hydra, global package). Sections of
+    controllers not tuned this time are kept from the file."""
+    body: dict[str, Any] = {}
+    if Path(path).is_file():
+        old = yaml.safe_load(Path(path).read_text()) or {}
+        body.update({k: v for k, v in old.items() if k not in sections})
+    for section, values in sections.items():
+        node = body
+        *parents, leaf = section.split(".")
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = values
+    lines = ["# @package _global_"] + [f"# {line}".rstrip() for line in header]
+    write_text(path, "\n".join(lines) + "\n" + yaml.safe_dump(body, sort_keys=True, default_flow_style=None))
+
+
+def load_preset(path: Path, section: str) -> dict[str, Any]:
+    """One controller's section of a preset file (``plugin.params`` for an ad hoc plugin)."""
+    node = yaml.safe_load(Path(path).read_text()) or {}
+    for part in section.split("."):
+        node = node.get(part, {}) if isinstance(node, dict) else {}
+    return dict(node)
+
+
+def paper_row(problem: Problem) -> dict[str, Any]:
+    """The controller's configured (paper) parameters on the same trial episodes, for reference."""
+    result = problem.evaluate({})
+    return {"robot": problem.target.robot, "controller": problem.target.label, "source": "paper", "trial": None,
+            "rejected": result["rejected"], "feasible": result["constraint"] <= 0, "cost_J": result["cost_J"],
+            "hardware_limit_fraction": result["hardware_limit_fraction"], "duration": problem.settings.duration,
+            "episode_wall_s": result["episode_wall_s"], "pareto": False,
+            **dict(zip(problem.settings.objectives, result["values"]))}
+
+
+def robots() -> list[str]:
+    """Every robot of conf/robot/."""
+    return sorted(p.stem for p in (PACKAGE_ROOT / "conf" / "robot").glob("*.yaml"))
+
+
+def parse_targets(robot_names: Sequence[str], controllers: Sequence[str]) -> list[Target]:
+    return [Target(r, c) for r in robot_names for c in controllers]

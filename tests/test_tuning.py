@@ -1,0 +1,129 @@
+"""The tuning engine: Optuna studies with the failure rule as a constraint, an exact budget with several
+workers on one journal storage, resumable and reproducible studies, spaces sized to the robot, any controller."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import optuna
+import pytest
+from conftest import make_cfg
+
+from impc_bench.config import ConfigError
+from impc_bench.study import tuning
+from impc_bench.study.search_space import assemble, parse_distribution, search_space
+
+ROOT = Path(__file__).resolve().parent.parent
+TINY = tuning.Settings(trials=6, duration=0.2, startup_trials=3)
+PLUGIN = "plugin:examples.pid_gravity.pid_gravity:PIDGravity"
+
+
+def test_spaces_follow_the_robots_joint_count():
+    three = {p.key for p in search_space("tdc", 3)}
+    seven = {p.key for p in search_space("tdc", 7)}
+    assert three == {"omega_n", "zeta", "gbar.0", "gbar.1", "gbar.2"}
+    assert {f"gbar.{j}" for j in range(7)} <= seven and "gbar.7" not in seven
+    log = parse_distribution("tag(log, interval(3.0, 300.0))", "x")
+    assert isinstance(log, optuna.distributions.FloatDistribution) and log.log and (log.low, log.high) == (3, 300)
+    assert parse_distribution("choice(constant_decay, inverse_decay)", "x").choices == ("constant_decay",
+                                                                                         "inverse_decay")
+    assert assemble({"gbar.1": 2.0, "gbar.0": 1.0, "zeta": 0.5}) == {"gbar": [1.0, 2.0], "zeta": 0.5}
+    with pytest.raises(ConfigError, match="interval"):
+        parse_distribution("uniform(1, 2)", "tdc.zeta")
+    with pytest.raises(ConfigError, match="search space"):
+        search_space("nosuch", 3)
+
+
+def test_trial_parameters_reach_the_controller_and_the_constraint_is_the_failure_rule():
+    problem = tuning.Problem.build(tuning.Target("panda7", "tdc"), TINY)
+    assert len(problem.space) == 2 + 7
+    cfg = problem.configured({"gbar.6": 123.0, "omega_n": 9.0})[0]
+    assert cfg.tdc.gbar[6] == 123.0 and cfg.tdc.omega_n == 9.0 and len(cfg.tdc.gbar) == 7
+    good = tuning.Problem.build(tuning.Target("default", "tdc"), TINY).evaluate({})
+    assert good["constraint"] <= 0 and good["rejected"] is None and good["cost_J"] > 0
+    # a gain so high the torque sits at the hardware limit: infeasible, with its reason and a positive constraint
+    bad = tuning.Problem.build(tuning.Target("default", "tdc"), TINY).evaluate({"omega_n": 60.0, "gbar.0": 3.0,
+                                                                                 "gbar.1": 3.0, "gbar.2": 3.0})
+    assert bad["constraint"] > 0 and bad["rejected"]
+
+
+def _study(tmp_path: Path, target: tuning.Target, settings: tuning.Settings, name: str = "j") -> optuna.Study:
+    return tuning.open_study(target, settings, tuning.storage_for(None, tmp_path / f"{name}.log"))
+
+
+def test_constraints_reach_the_sampler(tmp_path):
+    target = tuning.Target("default", "tdc")
+    study = _study(tmp_path, target, TINY)
+    tuning.run_worker(tuning.Problem.build(target, TINY), study, tmp_path / "j.lock")
+    trials = study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))
+    assert len(trials) == TINY.trials
+    for trial in trials:  # what TPE reads as feasibility: Trial.set_constraint's value
+        assert trial.constraints == {"failure_rule": trial.user_attrs["constraint"]}
+
+
+def test_one_worker_with_a_seed_reproduces_a_study(tmp_path):
+    target = tuning.Target("default", "impc")
+    params = []
+    for name in ("a", "b"):
+        study = _study(tmp_path, target, TINY, name)
+        tuning.run_worker(tuning.Problem.build(target, TINY), study, tmp_path / f"{name}.lock")
+        params.append([t.params for t in study.get_trials()])
+    assert params[0] == params[1]
+
+
+def test_two_workers_on_one_journal_finish_the_exact_budget_and_a_rerun_adds_none(tmp_path):
+    args = [sys.executable, "scripts/tune.py", "--robots", "default", "--controllers", "tdc", "--trials", "9",
+            "--duration", "0.2", "--workers", "2", "--runs-dir", str(tmp_path / "runs"), "--results", str(tmp_path),
+            "--preset-dir", str(tmp_path)]
+    proc = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    journal = tmp_path / "runs" / "journal" / "default-tdc.log"
+    study = tuning.open_study(tuning.Target("default", "tdc"), TINY, tuning.storage_for(None, journal))
+    trials = study.get_trials()
+    assert len(trials) == 9 and sorted(t.number for t in trials) == list(range(9))
+    assert all(t.state == optuna.trial.TrialState.COMPLETE for t in trials)
+    assert len({tuple(sorted(t.params.items())) for t in trials}) == 9  # no trial duplicated
+    rerun = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert rerun.returncode == 0, rerun.stdout + rerun.stderr
+    assert len(study.get_trials()) == 9
+
+
+def test_an_interrupted_study_continues_to_its_budget(tmp_path):
+    target = tuning.Target("default", "tdc")
+    study = _study(tmp_path, target, TINY)
+    study.ask()  # a trial left RUNNING by a killed worker
+    assert tuning.fail_stale(study) == 1
+    tuning.run_worker(tuning.Problem.build(target, TINY), study, tmp_path / "j.lock")
+    complete = study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))
+    assert len(complete) == TINY.trials
+
+
+def test_the_example_plugin_is_tuned_and_its_preset_loads(tmp_path):
+    proc = subprocess.run([sys.executable, "scripts/tune.py", "--robots", "default", "--controllers", PLUGIN,
+                           "--trials", "5", "--duration", "0.3", "--workers", "1", "--runs-dir", str(tmp_path / "r"),
+                           "--results", str(tmp_path), "--preset-dir", str(tmp_path)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    preset = tmp_path / "tuned_default.yaml"
+    params = tuning.load_preset(preset, "plugin.params")
+    assert set(params) == {"kp", "kd", "ki"} and all(len(v) == 3 for v in params.values())
+    assert tuning.load_preset(preset, "plugin")["cls"] == "examples.pid_gravity.pid_gravity:PIDGravity"
+    sys.path.insert(0, str(ROOT))
+    from examples.pid_gravity.pid_gravity import PIDGravity
+
+    from impc_bench import simulate
+
+    run = simulate(PIDGravity, duration=0.3, params=params, overrides={"output.plots": False})
+    assert run.summary["completed"] and run.config.plugin.params.kp == params["kp"]
+
+
+def test_a_controller_without_a_space_is_refused_in_one_line(tmp_path):
+    (tmp_path / "nospace.py").write_text("from impc_bench.controllers.tdc import TDC\n\nclass T(TDC):\n    pass\n")
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "tune.py"), "--robots", "default", "--controllers",
+                           "plugin:nospace:T", "--trials", "2", "--results", str(tmp_path)], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=300, env={"PYTHONPATH": str(tmp_path),
+                                                                            "PATH": "/usr/bin:/bin"})
+    assert proc.returncode == 2 and "search_space" in proc.stderr and "Traceback" not in proc.stderr
+    assert make_cfg().preset == "paper"
