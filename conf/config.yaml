@@ -4,6 +4,7 @@ defaults:
   - scenario: "1"
   - controller: null      # controller=NAME runs NAME alone; unset runs the scenario's list
   - robot: default
+  - reference: cosine     # trajectory family: cosine (the paper's), multisine, waypoints (reference.seed)
   - tuning: paper         # parameter preset of all controllers at once: paper (Section V-A) or tuned
   - _self_
   # tuning=tuned on robot=R: R's tuned parameters (conf/presets/tuned_R.yaml, scripts/tune.py); none for paper

@@ -88,7 +88,7 @@ def _params(cls: type[Controller], params: Mapping[str, Any] | Any | None, cfg: 
 def check_controller(controller: type[Controller] | Controller, params: Mapping[str, Any] | None = None,
                      duration: float = 1.0, scenario: str = "1", raise_on_problem: bool = False) -> list[str]:
     """Check the controller contract (docs/controllers.md); returns one line per broken rule."""
-    from impc_bench.sim.reference import CosineReference, ReferenceTable
+    from impc_bench.sim.reference import ReferenceTable, make_reference
     from impc_bench.study.compose import compose_config
     from impc_bench.study.episode import run_episode
     from impc_bench.study.plan import resolve_runs
@@ -132,7 +132,7 @@ def check_controller(controller: type[Controller] | Controller, params: Mapping[
         problems.append("the episode made no controller call")
     if not calls or malformed:  # the replays would compare torques the controller never returned
         return _finish(cls, problems, raise_on_problem)
-    reference = CosineReference.from_config(cfg.reference)
+    reference = make_reference(cfg.reference)
     table = ReferenceTable.build(reference, spec.ts, int(round(duration / spec.ts)), instance.lookahead + 1)
     q0 = calls[0][1]
 

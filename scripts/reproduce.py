@@ -76,8 +76,8 @@ def main() -> int:
     parser.add_argument("--runs-dir", type=Path, default=ROOT / "outputs" / "reproduce")
     parser.add_argument("--results", type=Path, default=ROOT / "results")
     parser.add_argument("--retune", action="store_true",
-                        help="rerun the equal-budget tuning (scripts/tune.py, ~10 min) and the gbar procedure "
-                             "(scripts/tune_gbar.py) instead of reusing results/pareto.csv and conf/tuning/tuned.yaml")
+                        help="rerun the equal-budget tuning (scripts/tune.py) and the gbar procedure "
+                             "(scripts/tune_gbar.py) instead of reusing results/pareto.csv, conf/presets/")
     parser.add_argument("--duration", type=float, default=None,
                         help="episode length override (a quick smoke test; numbers then differ from the report)")
     args = parser.parse_args()
@@ -86,18 +86,18 @@ def main() -> int:
     n_main = sum(EPISODES.values())
     n_diag = 12 + 3 * len(FILTER_HZ)
     print(f"reproduce: {n_main} paper episodes + 3 at the tuned presets + {n_diag} diagnostic episodes + "
-          f"{7 * len(ROBOTS)} robot episodes, {args.jobs} jobs, runs in {args.runs_dir}")
+          f"{10 * len(ROBOTS)} robot episodes, {args.jobs} jobs, runs in {args.runs_dir}")
     if args.retune:
-        print("0/5 retuning: scripts/tune.py and scripts/tune_gbar.py")
-        for script in ("tune.py", "tune_gbar.py"):
-            cmd = [sys.executable, str(ROOT / "scripts" / script), "--results", str(args.results)]
+        print("0/5 retuning: scripts/tune.py (every robot, every built-in, fresh studies) and scripts/tune_gbar.py")
+        for cmd in ([sys.executable, str(ROOT / "scripts" / "tune.py"), "--fresh", "--results", str(args.results)],
+                    [sys.executable, str(ROOT / "scripts" / "tune_gbar.py"), "--results", str(args.results)]):
             rc |= subprocess.run(cmd, cwd=ROOT, env=dict(os.environ, **SINGLE_THREADED)).returncode
     print("1/5 scenarios 1-6 and the Ts sweep")
     rc_main, executed = sweep(args.runs_dir, "scenario_${scenario.name}",
                               ["scenario=" + ",".join(f"'{s}'" for s in SCENARIOS)], args.jobs, args.redo,
                               args.duration, n_main)
     rc |= rc_main
-    print("2/5 Scenario 1 at the tuned presets (tuning=tuned, conf/tuning/tuned.yaml)")
+    print("2/5 Scenario 1 at the tuned presets (tuning=tuned, conf/presets/tuned_default.yaml)")
     rc_tuned, executed_tuned = sweep(args.runs_dir / "tuned", "${controllers.0}",
                                      ["scenario='1'", "tuning=tuned", "controller=impc,tdc,tsmc"], args.jobs,
                                      args.redo, args.duration, 3, log_name="tuned")
@@ -118,9 +118,12 @@ def main() -> int:
     print(f"robots: {', '.join(ROBOTS)} (Scenario 1 x 3 controllers, Scenarios 2-5 IMPC)")
     robots_dir = args.runs_dir / "robots"
     robot_subdir = "${hydra:runtime.choices.robot}/s${scenario.name}/${controllers.0}"
-    for overrides, count, name in ((["scenario='1'", "controller=impc,tdc,tsmc"], 3, "robots_s1"),
-                                   (["scenario='2','3','4','5'", "controller=impc"], 4, "robots_s2-5")):
-        rc_robots, executed_robots = sweep(robots_dir, robot_subdir, ["robot=" + ",".join(ROBOTS), *overrides],
+    for overrides, count, name, subdir in (
+            (["scenario='1'", "controller=impc,tdc,tsmc"], 3, "robots_s1", robot_subdir),
+            (["scenario='1'", "controller=impc,tdc,tsmc", "tuning=tuned"], 3, "robots_s1_tuned",
+             "${hydra:runtime.choices.robot}/s1_tuned/${controllers.0}"),
+            (["scenario='2','3','4','5'", "controller=impc"], 4, "robots_s2-5", robot_subdir)):
+        rc_robots, executed_robots = sweep(robots_dir, subdir, ["robot=" + ",".join(ROBOTS), *overrides],
                                            args.jobs, args.redo, args.duration, count * len(ROBOTS), log_name=name)
         rc |= rc_robots
         executed += executed_robots
@@ -144,8 +147,10 @@ def main() -> int:
     write_csv(args.results / "table2.csv", table2(runs))
     write_csv(args.results / "tuning.csv", tuning_table(runs, args.duration))
     pareto_path = args.results / "pareto.csv"
-    if pareto_path.is_file():  # the committed trials (scripts/tune.py; --retune reruns them)
-        pareto_figure(pd.read_csv(pareto_path), args.results / "fig13_pareto.png")
+    if pareto_path.is_file():  # the committed trials (scripts/tune.py; --retune reruns them): one figure per robot
+        pareto = pd.read_csv(pareto_path)
+        for robot, trials in pareto.groupby("robot", sort=False):
+            pareto_figure(trials, args.results / f"fig13_pareto_{robot}.png", str(robot))
     all_runs = collect(args.runs_dir)
     write_csv(args.results / "runs.csv", all_runs)
     from impc_bench.results.robots_figures import robots_figure, robots_table

@@ -56,14 +56,15 @@ def test_reproduce_pipeline_on_short_episodes(tmp_path):
     assert "[17/17]" in proc.stdout and "done in" in proc.stdout  # progress and total wall time
     runs = pd.read_csv(results / "runs.csv")
     # paper episodes, tuned presets, diagnostics (friction/encoder, filter), timing, and per robot of
-    # conf/robot/ Scenario 1 x 3 controllers + Scenarios 2-5 with IMPC
-    total = 17 + 3 + 12 + 6 + 1 + 3 * 7
+    # conf/robot/ Scenario 1 x 3 controllers at both presets + Scenarios 2-5 with IMPC
+    total = 17 + 3 + 12 + 6 + 1 + 3 * 10
     assert len(runs) == total and runs["error"].isna().all()
     robots = pd.read_csv(results / "robots.csv", dtype={"scenario": str})
-    assert set(robots["robot"]) == {"arm3dof", "planar2", "panda7"} and len(robots) == 21
+    assert set(robots["robot"]) == {"arm3dof", "planar2", "panda7"} and len(robots) == 30
+    assert set(robots["preset"]) == {"paper", "tuned"}
     assert set(robots[robots["robot"] == "panda7"]["joints"]) == {7} and "rms_error_deg_7" in robots
     assert (results / "fig14_robots.png").stat().st_size > 10_000 and "## Other arms" in report
-    assert (runs["preset"] == "tuned").sum() == 3
+    assert (runs["preset"] == "tuned").sum() == 3 + 3 * 3
     timing = pd.read_csv(results / "reproduce_timing.csv")  # a fresh runs folder: everything executed
     assert timing.loc[0, "runs"] == total and timing.loc[0, "runs_executed"] == total
     assert timing.loc[0, "wall_time_s"] > 0

@@ -112,7 +112,6 @@ def test_the_example_plugin_is_tuned_and_its_preset_loads(tmp_path):
     assert tuning.load_preset(preset, "plugin")["cls"] == "examples.pid_gravity.pid_gravity:PIDGravity"
     sys.path.insert(0, str(ROOT))
     from examples.pid_gravity.pid_gravity import PIDGravity
-
     from impc_bench import simulate
 
     run = simulate(PIDGravity, duration=0.3, params=params, overrides={"output.plots": False})

@@ -29,8 +29,9 @@ DEFAULTS = {
 
 class PIDGravity(Controller):
     name = "pid_gravity"
-    #: what equal-budget tuning searches (scripts/tune.py --controllers plugin:examples.pid_gravity.pid_gravity:PIDGravity);
-    #: per-joint gains, the syntax of conf/search/*.yaml (impc_bench/study/search_space.py)
+    #: what equal-budget tuning searches, per-joint gains in the syntax of conf/search/*.yaml
+    #: (impc_bench/study/search_space.py); scripts/tune.py --controllers
+    #: plugin:examples.pid_gravity.pid_gravity:PIDGravity
     search_space = {
         "kp.*": "tag(log, interval(1.0, 1000.0))",
         "kd.*": "tag(log, interval(0.01, 30.0))",

@@ -18,6 +18,7 @@ from impc_bench.config.schema import (
     DISTURBANCE_KINDS,
     LIMIT_KINDS,
     MAX_HORIZON,
+    REFERENCE_FAMILIES,
     TSMC_LAWS,
     Config,
     ConfigError,
@@ -27,6 +28,7 @@ from impc_bench.config.schema import (
     JointLimits,
     LimitsConfig,
     MetricConfig,
+    MultisineConfig,
     OutputConfig,
     PlantConfig,
     PluginConfig,
@@ -39,10 +41,12 @@ from impc_bench.config.schema import (
     TDCConfig,
     TSMCConfig,
     VariantConfig,
+    WaypointsConfig,
 )
 
-__all__ = ["DEFAULT_MODEL", "DISTURBANCE_KINDS", "LIMIT_KINDS", "MAX_HORIZON", "TSMC_LAWS", "Config", "ConfigError",
-           "DerivedScenarioConfig", "DisturbanceConfig", "IMPCConfig", "JointLimits", "LimitsConfig", "MetricConfig",
-           "OutputConfig", "PlantConfig", "PluginConfig", "ReferenceConfig", "RobotConfig", "RobotLimitsConfig",
-           "RunSpec", "ScenarioConfig", "SensorConfig", "TDCConfig", "TSMCConfig", "VariantConfig", "check_basics",
+__all__ = ["Config", "ConfigError", "DEFAULT_MODEL", "DISTURBANCE_KINDS", "DerivedScenarioConfig",
+           "DisturbanceConfig", "IMPCConfig", "JointLimits", "LIMIT_KINDS", "LimitsConfig", "MAX_HORIZON",
+           "MetricConfig", "MultisineConfig", "OutputConfig", "PlantConfig", "PluginConfig", "REFERENCE_FAMILIES",
+           "ReferenceConfig", "RobotConfig", "RobotLimitsConfig", "RunSpec", "ScenarioConfig", "SensorConfig",
+           "TDCConfig", "TSMCConfig", "TSMC_LAWS", "VariantConfig", "WaypointsConfig", "check_basics",
            "check_finite", "check_settings", "is_multiple", "joint_limits", "per_joint", "require"]

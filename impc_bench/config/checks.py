@@ -9,7 +9,14 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from impc_bench.config.schema import DISTURBANCE_KINDS, LIMIT_KINDS, TSMC_LAWS, ConfigError, JointLimits
+from impc_bench.config.schema import (
+    DISTURBANCE_KINDS,
+    LIMIT_KINDS,
+    REFERENCE_FAMILIES,
+    TSMC_LAWS,
+    ConfigError,
+    JointLimits,
+)
 
 
 def require(ok: bool, key: str, allowed: str, value: Any) -> None:
@@ -86,7 +93,19 @@ def check_basics(cfg: Any) -> None:
 def check_settings(cfg: Any, n: int) -> None:
     """Every setting of ``cfg`` that does not need the model, for a robot of ``n`` joints."""
     _check_joint_lists(cfg, n)
-    require(cfg.reference.period > 0, "reference.period", "a number > 0 (seconds)", cfg.reference.period)
+    ref = cfg.reference
+    require(ref.period > 0, "reference.period", "a number > 0 (seconds)", ref.period)
+    require(ref.family in REFERENCE_FAMILIES, "reference.family", f"one of {REFERENCE_FAMILIES}", ref.family)
+    require(0 <= ref.seed < 2**32, "reference.seed", "an integer in [0, 2^32)", ref.seed)
+    ms, wp = ref.multisine, ref.waypoints
+    require(ms.base_period > 0, "reference.multisine.base_period", "a number > 0 (seconds)", ms.base_period)
+    require(ms.max_frequency_hz * ms.base_period >= 1, "reference.multisine.max_frequency_hz",
+            "at least 1 / reference.multisine.base_period (one harmonic)", ms.max_frequency_hz)
+    require(ms.harmonics >= 1, "reference.multisine.harmonics", "an integer >= 1", ms.harmonics)
+    require(ms.ramp > 0, "reference.multisine.ramp", "a number > 0 (seconds)", ms.ramp)
+    require(wp.count >= 1, "reference.waypoints.count", "an integer >= 1", wp.count)
+    require(wp.rest >= 0, "reference.waypoints.rest", "a number >= 0 (seconds)", wp.rest)
+    require(wp.min_move > 0, "reference.waypoints.min_move", "a number > 0 (seconds)", wp.min_move)
     robot = cfg.robot
     require(robot.payload_mass >= 0, "robot.payload_mass", "a number >= 0 (kg)", robot.payload_mass)
     require(robot.mass_scale > 0, "robot.mass_scale", "a number > 0", robot.mass_scale)

@@ -97,12 +97,41 @@ class ScenarioConfig:
 
 
 @dataclass
-class ReferenceConfig:
-    """q_ref_i(t) = A_i (1 - cos(2 pi t / T)); inferred from Section V-A (see reference.py)."""
+class MultisineConfig:
+    """``reference=multisine``: per joint a sum of ``harmonics`` sines of the base period, band-limited."""
 
+    base_period: float = 10.0  # s: every frequency is a whole multiple of 1 / base_period (periodic)
+    max_frequency_hz: float = 0.5  # band limit
+    harmonics: int = 3  # sines per joint
+    ramp: float = 2.5  # s: the smooth (quintic) envelope that starts the motion from rest
+
+
+@dataclass
+class WaypointsConfig:
+    """``reference=waypoints``: minimum-jerk moves through ``count`` random waypoints and back, with rests."""
+
+    count: int = 4  # waypoints per cycle (then back to the start pose)
+    rest: float = 0.5  # s at each waypoint
+    min_move: float = 0.5  # s: the shortest move
+
+
+REFERENCE_FAMILIES = ("cosine", "multisine", "waypoints")
+
+
+@dataclass
+class ReferenceConfig:
+    """The joint reference (impc_bench/sim/reference.py). ``cosine`` (the paper's, inferred from Section
+    V-A): q_ref_i(t) = offset_i + A_i (1 - cos(2 pi t / T)). ``multisine`` and ``waypoints`` (drawn from
+    ``seed``) move each joint over the same range [offset_i, offset_i + 2 A_i] no faster than the cosine's
+    peak speed A_i 2 pi / T, start at rest at the offset and are periodic after a start-up."""
+
+    family: str = "cosine"
     amplitude: list[float] = field(default_factory=lambda: [0.5, 0.2, 0.8])  # rad
     period: float = 5.0  # s
     offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # rad, q_ref(0) and the start pose
+    seed: int = 0  # the families' draw (not the episode's seed: a reference is the same for every episode)
+    multisine: MultisineConfig = field(default_factory=MultisineConfig)
+    waypoints: WaypointsConfig = field(default_factory=WaypointsConfig)
 
 
 @dataclass

@@ -78,19 +78,48 @@ def _table2_rows(add, named: dict[str, dict]) -> None:
 
 
 def front_dominance(trials: pd.DataFrame) -> str:
-    """How much of each baseline's Pareto front IMPC's front dominates (both objectives minimised)."""
+    """How much of each baseline's feasible Pareto front IMPC's front dominates (both objectives minimised)."""
     cols = ["rms_error_mean_deg", "rms_delta_u_mean"]
     front = {c: trials[(trials["controller"] == c) & trials["pareto"].astype(bool)][cols].to_numpy()
-             for c in ("impc", "tdc", "tsmc")}
+             for c in dict.fromkeys(trials["controller"])}
     parts = []
-    for c in ("tdc", "tsmc"):
-        if len(front[c]) == 0 or len(front["impc"]) == 0:
+    for c in front:
+        if c == "impc" or len(front[c]) == 0 or len(front.get("impc", [])) == 0:
             continue
         dominated = [bool(np.any(np.all(front["impc"] <= p, axis=1) & np.any(front["impc"] < p, axis=1)))
                      for p in front[c]]
-        parts.append(f"{sum(dominated)} of {c.upper()}'s {len(dominated)}")
-    return ("Pareto fronts on the trial episodes: IMPC's front dominates " + " and ".join(parts)
-            + " front points (some IMPC trial is at least as accurate and as smooth, and better in one).")
+        back = [bool(np.any(np.all(front[c] <= p, axis=1) & np.any(front[c] < p, axis=1))) for p in front["impc"]]
+        parts.append(f"{sum(dominated)} of {c.upper()}'s {len(dominated)} (and {c.upper()}'s dominates {sum(back)} of "
+                     f"IMPC's {len(back)})")
+    return ("Pareto fronts on the trial episodes: IMPC's front dominates " + "; ".join(parts)
+            + " front points (some trial is at least as accurate and as smooth, and better in one).")
+
+
+def _search_line(trials: pd.DataFrame) -> str:
+    counts = trials.groupby("controller").size()
+    feasible = trials[trials["feasible"].astype(bool)].groupby("controller").size()
+    fronts = trials[trials["pareto"].astype(bool)].groupby("controller").size()
+    sampler = trials["sampler"].iloc[0] if "sampler" in trials else "TPE"
+    version = trials["optuna"].iloc[0] if "optuna" in trials else "?"
+    return ("Each controller was tuned with the same budget (`scripts/tune.py`, docs/tuning.md; Optuna "
+            f"{version}, {sampler}, seed {trials['sampler_seed'].iloc[0] if 'sampler_seed' in trials else 0}): "
+            + ", ".join(f"{c.upper()} {int(counts.get(c, 0))} trials ({int(feasible.get(c, 0))} feasible, "
+                        f"{int(fronts.get(c, 0))} on the front)" for c in counts.index)
+            + f"; episodes of {trials['duration'].iloc[0]:g} s; the pick on each front is the lowest J (eq. 39, "
+            "fixed metric).")
+
+
+def _trials(results: Path, robot: str) -> pd.DataFrame | None:
+    """The search trials of one robot in results/pareto.csv (scripts/tune.py), or None."""
+    path = results / "pareto.csv"
+    if not path.is_file():
+        return None
+    table = pd.read_csv(path)
+    robots = table["robot"] if "robot" in table else pd.Series("default", index=table.index)
+    if "feasible" not in table:
+        table["feasible"] = table["rejected"].isna()
+    trials = table[(table["source"] == "search") & (robots == robot)]
+    return trials if len(trials) else None
 
 
 def tuned_section(add, s: dict[str, dict], results: Path) -> None:
@@ -99,18 +128,10 @@ def tuned_section(add, s: dict[str, dict], results: Path) -> None:
     if any(v is None for v in tuned.values()):
         return
     add("## At the tuned presets: Table II again (`tuning=tuned`)\n")
-    pareto_path = results / "pareto.csv"
-    if pareto_path.is_file():
-        pareto = pd.read_csv(pareto_path)
-        trials = pareto[pareto["source"] == "search"]
-        counts = trials.groupby("controller").size()
-        failed = trials[trials["rejected"].notna()].groupby("controller").size()
-        fronts = trials[trials["pareto"].astype(bool)].groupby("controller").size()
-        add("Each controller was tuned on this plant with the same budget (`scripts/tune.py`, README 'Tuning'): "
-            + ", ".join(f"{c.upper()} {int(counts.get(c, 0))} trials ({int(failed.get(c, 0))} failed, "
-                        f"{int(fronts.get(c, 0))} on the front)" for c in ("tdc", "tsmc", "impc"))
-            + f"; episodes of {trials['duration'].iloc[0]:g} s; the pick on each front is the lowest J (eq. 39, "
-            "fixed metric); below, every preset validated on the full 30 s. Fronts: `fig13_pareto.png`.\n")
+    trials = _trials(results, "default")
+    if trials is not None:
+        add(_search_line(trials) + " Below, every preset validated on the full 30 s. Fronts: "
+            "`fig13_pareto_default.png`.\n")
         add(front_dominance(trials) + "\n")
     paper = {c: s[f"s1_{c}"] for c in ("tdc", "tsmc", "impc")}
     _table2_rows(add, {"TDC tuned": tuned["tdc"], "TDC paper preset": paper["tdc"], "TSMC tuned": tuned["tsmc"],
@@ -268,26 +289,39 @@ def robots_section(add, results: Path) -> None:
         return
     table = pd.read_csv(path, dtype={"scenario": str})
     add("## Other arms (`robot=...`, Scenario 1 and Scenarios 2-5; `robots.csv`, `fig14_robots.png`)\n")
-    add("Every arm of `conf/robot/` at its configured parameters (the paper's on its arm; the others' gbar from "
-        "Remark 1 and the paper's procedure, `scripts/tune_gbar.py --robot`; gains omega_n = 8, zeta = 1 "
-        "everywhere), the fixed metric of each robot's config. Scenarios 2-5 on the paper's arm are Table I; on "
-        "the others they tighten one limit on one joint so that it binds: position and velocity to 70 % of the "
-        "reference's travel and peak speed there, torque to its gravity load plus 70 % of the reference's dynamic "
-        "margin above it (`impc_bench/sim/scenarios.py`). No tuning=tuned preset exists for the other arms: these are "
-        "the paper's procedures, not an equal-budget search.\n")
-    add("| robot | joints | controller | J | RMS error per joint [1e-2 deg] | RMS du per joint [N m] | max abs torque "
-        "[N m] | diverged |")
-    add("|---|---|---|---|---|---|---|---|")
+    add("Every arm of `conf/robot/` at two parameter sets: its configured ones (`preset` paper: the paper's on its "
+        "arm; the others' gbar from Remark 1 and the paper's procedure, `scripts/tune_gbar.py --robot`; gains "
+        "omega_n = 8, zeta = 1 everywhere) and its equal-budget tuned presets (`preset` tuned: "
+        "`conf/presets/tuned_<robot>.yaml`, the same Optuna search for every controller on that arm, "
+        "`scripts/tune.py`), scored with the fixed metric of each robot's config. Scenarios 2-5 (IMPC, configured "
+        "parameters) on the paper's arm are Table I; on the others they tighten one limit on one joint so that it "
+        "binds: position and velocity to 70 % of the reference's travel and peak speed there, torque to its "
+        "gravity load plus 70 % of the reference's dynamic margin above it (`impc_bench/sim/scenarios.py`).\n")
+    add("| robot | joints | preset | controller | J | RMS error per joint [1e-2 deg] | RMS du per joint [N m] | "
+        "max abs torque [N m] | diverged |")
+    add("|---|---|---|---|---|---|---|---|---|")
+    if "preset" not in table:
+        table["preset"] = "paper"
     s1 = table[table["scenario"] == "1"]
     for _, row in s1.iterrows():
-        add(f"| {row['robot']} | {int(row['joints'])} | {row['controller'].upper()} | {row['cost_J']:.4g} | "
-            f"{_fmt(_joint_values(row, 'rms_error_deg'), 100)} | {_fmt(_joint_values(row, 'rms_delta_u'), digits=3)} | "
+        add(f"| {row['robot']} | {int(row['joints'])} | {row['preset']} | {row['controller'].upper()} | "
+            f"{row['cost_J']:.4g} | {_fmt(_joint_values(row, 'rms_error_deg'), 100)} | "
+            f"{_fmt(_joint_values(row, 'rms_delta_u'), digits=3)} | "
             f"{_fmt(_joint_values(row, 'max_abs_torque'), digits=1)} | {bool(row['diverged'])} |")
-    add("\n| robot | IMPC's advantage | carries over? | evidence |")
-    add("|---|---|---|---|")
-    for robot, rows in table.groupby("robot", sort=False):
-        for claim, (ok, evidence) in robot_verdicts(rows).items():
-            add(f"| {robot} | {claim} | {'yes' if ok else '**no**'} | {evidence} |")
+    add("\n| robot | preset | IMPC's advantage | carries over? | evidence |")
+    add("|---|---|---|---|---|")
+    for (robot, preset), rows in table.groupby(["robot", "preset"], sort=False):
+        scoped = pd.concat([rows, table[(table["robot"] == robot) & (table["scenario"] != "1")]]) \
+            if preset != "paper" else rows
+        verdicts = robot_verdicts(scoped)
+        for claim, (ok, evidence) in verdicts.items():
+            if preset != "paper" and claim.startswith("constraint"):
+                continue  # Scenarios 2-5 ran at the configured parameters only
+            add(f"| {robot} | {preset} | {claim} | {'yes' if ok else '**no**'} | {evidence} |")
+    for robot in dict.fromkeys(table["robot_config"] if "robot_config" in table else []):
+        trials = _trials(results, robot)
+        if trials is not None:
+            add(f"\n{robot}: {_search_line(trials)} {front_dominance(trials)} (`fig13_pareto_{robot}.png`)")
     add("")
 
 
@@ -411,7 +445,7 @@ DISCUSSION = """## What explains the differences
 
 **Tuned for this plant, the baselines stop chattering, and IMPC's lead in J shrinks but holds.** The
 equal-budget search gives TDC and TSMC a much larger gbar than the paper's (a smaller inertia estimate
-gbar^-1, so the quantised acceleration reaches the torque weaker; `conf/tuning/tuned.yaml`), and neither
+gbar^-1, so the quantised acceleration reaches the torque weaker; `conf/presets/tuned_default.yaml`), and neither
 touches the hardware limit any more (tables above). IMPC's Pareto front still dominates both baselines'
 fronts (the dominance count above; Fig. 13): for every accuracy a baseline reaches, some IMPC setting is
 smoother. The preset pick minimises J, whose R-term weighs du heavily, so IMPC's pick sits at the smooth

@@ -2,7 +2,8 @@
 results/fig14_robots.png, from the collected runs' summaries only.
 
 Every robot of conf/robot/ runs Scenario 1 with IMPC, TDC and TSMC at its configured (paper-
-procedure) parameters, and Scenarios 2-5 with IMPC (Table I on the paper's arm, derived from the
+procedure) parameters and at its equal-budget tuned presets (tuning=tuned), and Scenarios 2-5 with
+IMPC (Table I on the paper's arm, derived from the
 robot's own limits on the others, impc_bench/sim/scenarios.py).
 """
 
@@ -33,7 +34,11 @@ def robots_table(all_runs: pd.DataFrame) -> pd.DataFrame:
     if runs.empty:
         return runs
     runs["robot_config"] = runs["run_dir"].astype(str).str.split("/").str[1]
-    keep = ["robot_config", "robot", "joints", "scenario", "controller", "cost_J", "diverged", "divergence_reason"]
+    if "preset" not in runs:
+        runs["preset"] = "paper"
+    runs["preset"] = runs["preset"].fillna("paper")
+    keep = ["robot_config", "robot", "joints", "scenario", "preset", "controller", "cost_J", "diverged",
+            "divergence_reason"]
     keep = [k for k in keep if k in runs]
     for key in PER_JOINT:
         keep += joint_columns(runs.columns, key)
@@ -43,12 +48,14 @@ def robots_table(all_runs: pd.DataFrame) -> pd.DataFrame:
     table["max_abs_torque_max"] = runs[joint_columns(runs.columns, "max_abs_torque")].max(axis=1, skipna=True)
     order = {c: i for i, c in enumerate(CONTROLLER_ORDER)}
     table["_order"] = table["controller"].map(lambda c: order.get(c, len(order)))
-    return table.sort_values(["joints", "robot", "scenario", "_order"]).drop(columns="_order").reset_index(drop=True)
+    return table.sort_values(["joints", "robot", "scenario", "preset", "_order"]).drop(columns="_order").reset_index(
+        drop=True)
 
 
 def robots_figure(table: pd.DataFrame, path: Path) -> None:
-    """Scenario 1 per robot: J (log), mean RMS error and mean RMS du over the joints, one bar per controller."""
-    s1 = table[table["scenario"].astype(str) == "1"]
+    """Scenario 1 per robot at the configured (paper-procedure) parameters: J (log), mean RMS error and mean
+    RMS du over the joints, one bar per controller (the tuned presets: REPORT's robots table)."""
+    s1 = table[(table["scenario"].astype(str) == "1") & (table.get("preset", "paper") == "paper")]
     robots = list(dict.fromkeys(s1["robot"]))
     controllers = [c for c in CONTROLLER_ORDER if c in set(s1["controller"])]
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))

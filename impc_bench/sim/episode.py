@@ -23,7 +23,7 @@ import numpy as np
 from impc_bench.config import RunSpec
 from impc_bench.sim import metrics
 from impc_bench.sim.plant import ArmPlant
-from impc_bench.sim.reference import CosineReference, ReferenceTable
+from impc_bench.sim.reference import ReferenceTable, make_reference
 from impc_bench.sim.robot import robot_name
 from impc_bench.sim.status import STATUS_FALLBACK
 from impc_bench.util import interrupts
@@ -131,7 +131,7 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
     ts = spec.ts
     n_steps = int(round(cfg.duration / ts))
     n = plant.n_joints
-    reference = CosineReference.from_config(cfg.reference)
+    reference = make_reference(cfg.reference)
     size = chunk_steps(cfg, ts, n_steps)
     lookahead = controller.lookahead
     if not (isinstance(lookahead, (int, np.integer)) and 0 <= lookahead <= n_steps + MAX_EXTRA_LOOKAHEAD):
@@ -141,6 +141,8 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
     # one period of the reference when the episode is longer than a chunk (bounded memory)
     table = ReferenceTable.build(reference, ts, n_steps, int(lookahead) + 1, periodic_after=size)
     period = table.period_steps
+    begin = table.periodic_start  # a periodic table: step k >= begin + period reads begin + (k - begin) mod period
+    wrap = begin + (period or 0)
     q0 = table.q[ReferenceTable.OFFSET].copy()
     plant.reset(q0)
     controller.reset(table, plant.q_meas.copy())
@@ -191,7 +193,8 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
                 t0 = clock()
                 # the controller reads the reference table at k (or, periodic, at k's phase):
                 # ReferenceTable.index inlined, a method call per step costs more
-                command = step(k if period is None else ((k - 1) % period + 1 if k else 0), q_now, qd_now, applied)
+                command = step(k if period is None or k < wrap else begin + (k - begin) % period, q_now, qd_now,
+                               applied)
                 step_time[i] = clock() - t0
                 status[i] = controller.status
                 iterations[i] = controller.iterations

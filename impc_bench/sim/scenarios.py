@@ -24,6 +24,7 @@ Pure functions apart from ``reference_demand``, which evaluates the robot's nomi
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
@@ -103,3 +104,43 @@ def derive_limits(base: JointLimits, tighten: list[str], reference: CosineRefere
         j = int(np.argmax(margin))
         torque[j] = min(torque[j], hold[j] + torque_fraction * (peak[j] - hold[j]))
     return JointLimits(tuple(position.tolist()), tuple(velocity.tolist()), tuple(torque.tolist()))
+
+
+#: a drawn reference stays within these shares of the robot's Scenario-1 limits (``check_reference``)
+REFERENCE_MARGIN = {"position": 0.95, "velocity": 0.95, "torque": 0.9}
+
+
+def reference_extremes(robot: Robot, reference: Any, samples_per_s: int = 200) -> dict[str, np.ndarray]:
+    """Per joint: max |q|, max |qdot| and the peak joint torque the nominal model needs (inverse dynamics,
+    rigid body, gravity, viscous and kinetic Coulomb friction) over the reference's start-up and one period."""
+    import mujoco
+
+    span = float(reference.periodic_from) + float(reference.period)
+    t = np.linspace(0.0, span, max(2, int(span * samples_per_s)) + 1)
+    q, qd, qdd = reference.sample(t)
+    model = robot.model_copy()
+    coulomb = model.dof_frictionloss.copy()
+    model.dof_frictionloss[:] = 0.0
+    data = mujoco.MjData(model)
+    torque = np.zeros(model.nv)
+    for k in range(len(t)):
+        data.qpos[:], data.qvel[:], data.qacc[:] = q[k], qd[k], qdd[k]
+        mujoco.mj_inverse(model, data)
+        np.maximum(torque, np.abs(data.qfrc_inverse + coulomb * np.sign(qd[k])), out=torque)
+    gear = model.actuator_gear[:, 0]
+    return {"position": np.abs(q).max(axis=0), "velocity": np.abs(qd).max(axis=0), "torque": torque / gear}
+
+
+def check_reference(robot: Robot, reference: Any, limits: JointLimits, key: str) -> None:
+    """A drawn reference inside the robot's Scenario-1 limits with a margin (``REFERENCE_MARGIN``) and
+    within its torque capability; else a ConfigError naming the joint and the numbers."""
+    peaks = reference_extremes(robot, reference)
+    for kind, share in REFERENCE_MARGIN.items():
+        bound = share * np.asarray(getattr(limits, kind))
+        over = np.flatnonzero(peaks[kind] > bound)
+        if over.size:
+            j = int(over[0])
+            unit = {"position": "rad", "velocity": "rad/s", "torque": "N m"}[kind]
+            raise ConfigError(f"{key} is not allowed: expected a trajectory within {share:.0%} of the robot's "
+                              f"{kind} limit; joint {j + 1} reaches {peaks[kind][j]:.3g} {unit} of "
+                              f"{getattr(limits, kind)[j]:.3g} (another seed, or smaller reference.amplitude)")

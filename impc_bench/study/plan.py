@@ -15,6 +15,7 @@ from impc_bench.config import (
     MAX_HORIZON,
     ConfigError,
     JointLimits,
+    LimitsConfig,
     RunSpec,
     VariantConfig,
     check_basics,
@@ -64,6 +65,7 @@ def _derived_limits(cfg: Any, robot: Robot, tighten: Any, key: str) -> JointLimi
     from impc_bench.sim.reference import CosineReference
 
     tighten = [str(k) for k in tighten]
+    # the scenarios are the robot's, derived from its cosine whatever the run's reference family
     reference = CosineReference.from_config(cfg.reference)
     demand = scenarios.reference_demand(robot, reference) if "torque" in tighten else None
     derive = cfg.scenario.derive
@@ -142,6 +144,13 @@ def resolve_runs(cfg: Any) -> list[RunSpec]:
                              cfg.plugin.cls)
                 controller_class(name, cfg)
             runs.append(RunSpec(str(scenario.name), variant.name, name, limits, int(horizon), float(ts), robot))
+    if cfg.reference.family != "cosine":  # a drawn trajectory must fit the robot (the cosine is the robot's own)
+        from impc_bench.sim import scenarios
+        from impc_bench.sim.reference import make_reference
+
+        s1 = own if own is not None else joint_limits("scenario.limits", LimitsConfig(), n)
+        scenarios.check_reference(robot, make_reference(cfg.reference), s1, f"reference={cfg.reference.family} "
+                                  f"reference.seed={cfg.reference.seed}")
     _check_budget(cfg, runs)
     if any(r.controller == "impc" for r in runs):
         from impc_bench.qp import available_solvers
