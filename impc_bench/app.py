@@ -178,6 +178,12 @@ def cli() -> None:
     except ConfigError as exc:
         print(f"impc_bench: error: {exc}", file=sys.stderr)
         sys.exit(2)
+    except Exception:
+        if interrupts.received() is None:
+            raise
+        code = interrupts.exit_code()  # a library failed while the signal unwound it: still an interrupt
+        print(f"impc_bench: interrupted ({'SIGTERM' if code == 143 else 'SIGINT'})", file=sys.stderr)
+        sys.exit(code)
     except KeyboardInterrupt as exc:
         code = interrupts.exit_code(getattr(exc, "signum", None))
         print(f"impc_bench: interrupted ({'SIGTERM' if code == 143 else 'SIGINT'}); every started run has a "

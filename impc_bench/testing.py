@@ -40,7 +40,12 @@ class _Recorder(Controller):
         self.n_joints = inner.n_joints
 
     def reset(self, reference, q0) -> None:
-        self.inner.reset(reference, q0)
+        try:
+            self.inner.reset(reference, q0)
+        except (KeyboardInterrupt, SystemExit) as exc:  # the checker reports it (a real Ctrl-C here too)
+            reason = f"reset raised {type(exc).__name__}({exc}): a controller must not end the run"
+            self.problems.setdefault("raised", reason)
+            raise ControllerContractError(reason) from None
 
     def step(self, k, q, qd, u_prev):
         inputs = (q.copy(), qd.copy(), u_prev.copy())
@@ -111,7 +116,7 @@ def check_controller(controller: type[Controller] | Controller, params: Mapping[
 
     try:
         instance = first if first is not None else build()
-    except Exception as exc:
+    except (Exception, KeyboardInterrupt, SystemExit) as exc:  # the checker reports what construction raised
         return _finish(cls, [f"construction {cls.__name__}(params, ts, horizon, limits, n_joints) raised "
                 f"{type(exc).__name__}: {exc}"], raise_on_problem)
     # 1) a closed-loop episode on the plant, every call recorded and checked

@@ -86,6 +86,36 @@ class KbdInStep(PD):
 
 class HugeLookahead(PD):
     lookahead = 10**9
+
+
+class ExitInit(PD):
+    def __init__(self, *args, **kwargs):
+        raise SystemExit(0)
+
+
+class ExitReset(PD):
+    def reset(self, reference, q0):
+        raise SystemExit(3)
+
+
+class KbdReset(PD):
+    def reset(self, reference, q0):
+        raise KeyboardInterrupt
+
+
+class GenExit(PD):
+    def step(self, k, q, qd, u_prev):
+        raise GeneratorExit
+
+
+class BaseExc(PD):
+    def step(self, k, q, qd, u_prev):
+        raise BaseException("bare")
+
+
+class Huge(PD):
+    def step(self, k, q, qd, u_prev):
+        return np.full(self.n_joints, 1e308)
 '''
 
 
@@ -145,6 +175,10 @@ def test_documented_keys_work(tmp_path, args, check):
     (["controller=plugin", "plugin.cls=advplug:Good", "plugin.params.x=${nonexistent.key}"], ["plugin.params.x"]),
     (["seed=-1"], ["seed", ">= 0"]),
     (["ts=0.001,0.002"], ["-m"]),
+    (["controller=tdc", "controllers=[]"], ["controllers"]),
+    (["preset=nosuch"], ["preset", "tuned"]),
+    (["robot.payload_mass=1e30"], ["robot.payload_mass"]),
+    (["tdc.kp=-5"], ["tdc.kp", ">= 0"]),
 ])
 def test_bad_settings_are_one_line_exit_2(plugin_dir, args, needles):
     proc = run_cli(plugin_dir, "duration=0.1", *args)
@@ -158,6 +192,8 @@ def test_bad_settings_are_one_line_exit_2(plugin_dir, args, needles):
     ["-m", "controller=tdc", "horizon=range(-1,1)"],
     ["-m", "controller=tdc,nosuch"],
     ["-m", "robot=panda7,planar2", "controller=tdc", "tdc.gbar.5=3"],
+    ["-m", "controller=tdc", "seed=range(0,3,0)"],
+    ["-m", "controller=tdc", "tdc.kp=glob(*)"],
 ])
 def test_a_sweep_with_a_refused_value_stops_before_its_first_job(tmp_path, args):
     _one_line(run_cli(tmp_path, "duration=0.1", *args), 2)
@@ -181,6 +217,11 @@ def test_api_refuses_in_one_line():
     ("advplug:SysExitInStep", 1, "SystemExit(7)"),
     ("advplug:KbdInStep", 1, "KeyboardInterrupt"),
     ("advplug:HugeLookahead", 1, "lookahead"),
+    ("advplug:ExitInit", 1, "SystemExit"),
+    ("advplug:ExitReset", 1, "SystemExit"),
+    ("advplug:KbdReset", 1, "KeyboardInterrupt"),
+    ("advplug:GenExit", 1, "GeneratorExit"),
+    ("advplug:BaseExc", 1, "BaseException"),
 ])
 def test_contract_breakers_are_caught(plugin_dir, cls, code, needle):
     proc = run_cli(plugin_dir, "duration=0.3", "output.plots=false", "controller=plugin", f"plugin.cls={cls}")
@@ -204,6 +245,13 @@ def test_lists_and_int_arrays_of_n_are_converted(plugin_dir, cls):
 
 def test_a_plugin_module_that_exits_at_import_is_one_line(plugin_dir):
     _one_line(run_cli(plugin_dir, "controller=plugin", "plugin.cls=exitplug:X"), 2, "plugin.cls", "SystemExit")
+    (plugin_dir / "kbdplug.py").write_text("raise KeyboardInterrupt\n")
+    _one_line(run_cli(plugin_dir, "controller=plugin", "plugin.cls=kbdplug:X"), 2, "plugin.cls", "KeyboardInterrupt")
+
+
+def test_huge_torques_diverge_without_warnings_on_the_terminal(plugin_dir):
+    proc = run_cli(plugin_dir, "duration=0.3", "output.plots=false", "controller=plugin", "plugin.cls=advplug:Huge")
+    assert proc.returncode == 0 and "Warning" not in proc.stderr, proc.stderr
 
 
 def test_a_sweep_goes_on_past_a_controller_that_exits(plugin_dir):
@@ -237,6 +285,7 @@ def test_a_broken_entry_point_plugin_breaks_only_its_runs(tmp_path):
     ("KbdInStep", "KeyboardInterrupt", None), ("SysExitInStep", "SystemExit", None),
     ("WrongShapeOne", "shape (1,)", "state kept"), ("ScalarOut", "shape ()", "different output"),
     ("NoneOut", "NoneType", "state kept"),
+    ("ExitInit", "SystemExit", None), ("KbdReset", "KeyboardInterrupt", None),
 ])
 def test_check_controller_reports_the_real_problem_only(plugin_dir, cls, needle, absent, monkeypatch):
     monkeypatch.syspath_prepend(str(plugin_dir))
@@ -323,11 +372,13 @@ def test_aggregate_fails_in_one_line(run_folders, args, needle):
     assert [line for line in _lines(proc.stderr) if "error" in line][0].count(needle) >= 1
 
 
-@pytest.mark.parametrize("what", ["empty", "missing_thresholds", "bad_yaml"])
+@pytest.mark.parametrize("what", ["empty", "missing_thresholds", "bad_yaml", "no_bounds"])
 def test_regress_fails_in_one_line(tmp_path, run_folders, what):
     args = {"empty": [str(tmp_path)], "missing_thresholds": [str(run_folders), "--thresholds", "nope.yaml"],
-            "bad_yaml": [str(run_folders), "--thresholds", str(tmp_path / "bad.yaml")]}[what]
+            "bad_yaml": [str(run_folders), "--thresholds", str(tmp_path / "bad.yaml")],
+            "no_bounds": [str(run_folders), "--thresholds", str(tmp_path / "none.yaml")]}[what]
     (tmp_path / "bad.yaml").write_text("runs: [\n")
+    (tmp_path / "none.yaml").write_text("{}\n")
     proc = _tool("-m", "impc_bench.regress", *args)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert len(_lines(proc.stderr)) == 1

@@ -65,6 +65,12 @@ def load_class(path: str, key: str = "plugin.cls") -> type[Controller]:
         obj: Any = importlib.import_module(module_name)
         for part in attr.split("."):
             obj = getattr(obj, part)
+    except KeyboardInterrupt as exc:  # raised by the module (a real Ctrl-C comes from a signal)
+        from impc_bench.util import interrupts
+
+        if interrupts.by_signal(exc):
+            raise
+        raise ConfigError(f"{key}={path!r} cannot be loaded: KeyboardInterrupt raised at import") from None
     except (Exception, SystemExit) as exc:  # the plugin's own import error (or sys.exit), on one line
         raise ConfigError(f"{key}={path!r} cannot be loaded: {type(exc).__name__}: "
                           f"{' '.join(str(exc).split())}") from exc

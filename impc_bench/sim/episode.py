@@ -40,6 +40,22 @@ class ControllerContractError(RuntimeError):
     SystemExit / KeyboardInterrupt): the run fails with this one-line reason, the sweep goes on."""
 
 
+def guarded(call: Callable[[], Any], what: str) -> Any:
+    """``call()`` (controller code: construction, reset), with anything that would end the process or the
+    run by surprise (SystemExit, GeneratorExit, a KeyboardInterrupt no signal caused, a bare BaseException)
+    turned into this run's ControllerContractError; ordinary exceptions and real Ctrl-C/SIGTERM pass."""
+    try:
+        return call()
+    except Exception:
+        raise
+    except KeyboardInterrupt as exc:
+        if interrupts.by_signal(exc):
+            raise
+        raise ControllerContractError(f"the controller raised KeyboardInterrupt in {what}") from None
+    except BaseException as exc:  # SystemExit, GeneratorExit, a bare BaseException
+        raise ControllerContractError(f"the controller raised {type(exc).__name__}({exc}) in {what}") from None
+
+
 def conform(command: Any, n: int, k: int) -> np.ndarray:
     """What ``step`` returned, as the float64 array of n torques the loop applies. The rule (docs/
     controllers.md): a sequence or array of exactly n real numbers of any real dtype (a list, an int
@@ -145,7 +161,7 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
     wrap = begin + (period or 0)
     q0 = table.q[ReferenceTable.OFFSET].copy()
     plant.reset(q0)
-    controller.reset(table, plant.q_meas.copy())
+    guarded(lambda: controller.reset(table, plant.q_meas.copy()), "reset")
 
     rec = {name: np.zeros((size, n)) for name in VECTOR_SIGNALS}
     off = ReferenceTable.OFFSET
@@ -234,6 +250,11 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
             i -= 1  # step i was not (fully) recorded
         except SystemExit as exc:  # a controller must not end the process: the run fails, a sweep goes on
             raise ControllerContractError(f"the controller raised SystemExit({exc.code!r}) at step "
+                                          f"{start + i}") from None
+        except Exception:
+            raise
+        except BaseException as exc:  # GeneratorExit, a bare BaseException: this run's failure, recorded
+            raise ControllerContractError(f"the controller raised {type(exc).__name__}({exc}) at step "
                                           f"{start + i}") from None
         # an episode interrupted at its very first step still records that step (as it always did)
         used = max(i + 1, 1) if start == 0 else i + 1

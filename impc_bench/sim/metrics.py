@@ -116,6 +116,11 @@ class EpisodeMetrics:
     def add(self, s: dict[str, np.ndarray], step_time_ns: np.ndarray, status: np.ndarray, slack: np.ndarray,
             qd_ref_next: np.ndarray) -> None:
         """Fold in one chunk's recorded signals (each (K, n)) and per-step data."""
+        with np.errstate(over="ignore", invalid="ignore"):  # a diverged run's huge values: NaN/inf, reported
+            self._add(s, step_time_ns, status, slack, qd_ref_next)
+
+    def _add(self, s: dict[str, np.ndarray], step_time_ns: np.ndarray, status: np.ndarray, slack: np.ndarray,
+             qd_ref_next: np.ndarray) -> None:
         gbar, q_weights, r_weights = self.metric
         error = s["q_ref"] - s["q_meas"]
         self.sum_sq_error += np.sum(error ** 2, axis=0)

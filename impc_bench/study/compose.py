@@ -92,6 +92,9 @@ def _free_mapping(schema: Any, key: str) -> bool:
     return False
 
 
+#: at most this many values of one sweep are composed and resolved before it starts (the rest are typed)
+MAX_CHECKED_VALUES = 64
+
 #: folders of conf/ that are not choices on the command line, and what to use instead
 NOT_SELECTABLE = {
     "search": "the searches run through scripts/tune.py (python scripts/tune.py --controllers tdc; docs/tuning.md)",
@@ -151,15 +154,22 @@ def parse_override(word: str) -> Any:
 
 def _values(override: Any) -> list[Any] | None:
     """Every value an override takes (a sweep's too); None for interval()/tag() sweeps (a sampler's)."""
-    from hydra.core.override_parser.types import QuotedString
+    from hydra.core.override_parser.types import ChoiceSweep, QuotedString, RangeSweep
 
     if not override.is_sweep_override():
         return [override.value()]
-    if override.is_choice_sweep():
-        return [v.text if isinstance(v, QuotedString) else v for v in override.value().list]
-    if override.is_range_sweep():
-        return list(override.sweep_iterator())
-    return None
+    value = override.value()
+    if isinstance(value, ChoiceSweep):
+        return [v.text if isinstance(v, QuotedString) else v for v in value.list]
+    if isinstance(value, RangeSweep):
+        if value.step == 0:
+            raise ConfigError(f"{override.input_line!r} is not allowed: expected range(start, stop, step) with "
+                              "step != 0")
+        values = list(override.sweep_iterator())
+        if not values:
+            raise ConfigError(f"{override.input_line!r} is not allowed: expected a range with at least one value")
+        return values
+    return None  # glob(), interval(), tag(): not a list of values here
 
 
 def _finite(value: Any) -> bool:
@@ -288,7 +298,10 @@ def sweep_representatives(argv: list[str]) -> list[list[str]]:
     for i, (override, _word) in enumerate(parsed):
         if override.key_or_group.startswith("hydra") or not override.is_sweep_override():
             continue
-        for value in (_values(override) or [])[1:]:
+        values = (_values(override) or [])[1:]
+        if override.is_range_sweep() and len(values) > 2:  # a range's checks are monotone: its ends suffice
+            values = [values[-1]]
+        for value in values[:MAX_CHECKED_VALUES]:
             combos.append(firsts[:i] + [f"{override.get_key_element()}={_render(value)}"] + firsts[i + 1:])
     return [[w for w in combo if not w.split("=")[0].lstrip("+~").startswith("hydra")] for combo in combos]
 

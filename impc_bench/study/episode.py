@@ -11,7 +11,7 @@ import numpy as np
 from impc_bench.config import RunSpec
 from impc_bench.controllers.base import Controller
 from impc_bench.controllers.registry import build_controller
-from impc_bench.sim.episode import Chunk, EpisodeResult, simulate_episode
+from impc_bench.sim.episode import Chunk, EpisodeResult, guarded, simulate_episode
 from impc_bench.sim.plant import ArmPlant
 from impc_bench.sim.robot import Robot
 
@@ -24,5 +24,6 @@ def run_episode(cfg: Any, spec: RunSpec, progress: Callable[[int], None] | None 
     rng = np.random.default_rng(int(cfg.seed))  # the episode's one generator (plant spread, encoder noise)
     robot = spec.robot if spec.robot is not None else Robot.from_config(cfg.robot)
     plant = ArmPlant(robot, cfg.robot, cfg.sensor, cfg.plant, spec.ts, rng)
-    controller = build_controller(cfg, spec, plant.n_joints) if controller is None else controller
+    if controller is None:
+        controller = guarded(lambda: build_controller(cfg, spec, plant.n_joints), "its construction")
     return simulate_episode(cfg, spec, plant, controller, progress=progress, sink=sink)

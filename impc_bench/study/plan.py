@@ -151,6 +151,8 @@ def resolve_runs(cfg: Any) -> list[RunSpec]:
         s1 = own if own is not None else joint_limits("scenario.limits", LimitsConfig(), n)
         scenarios.check_reference(robot, make_reference(cfg.reference), s1, f"reference={cfg.reference.family} "
                                   f"reference.seed={cfg.reference.seed}")
+    require(bool(runs), "controllers", "at least one controller (controller=NAME, or the scenario's list)",
+            list(cfg.controllers) if cfg.controllers is not None else None)
     _check_budget(cfg, runs)
     if any(r.controller == "impc" for r in runs):
         from impc_bench.qp import available_solvers

@@ -67,9 +67,9 @@ def read_thresholds(path: Path) -> dict[str, Any]:
     except yaml.YAMLError as exc:
         raise ThresholdsError(f"--thresholds {path} is not valid YAML: {' '.join(str(exc).split())}") from None
     if not isinstance(data, dict) or not isinstance(data.get("runs", []), list) \
-            or not isinstance(data.get("relations", []), list):
+            or not isinstance(data.get("relations", []), list) or not (data.get("runs") or data.get("relations")):
         raise ThresholdsError(f"--thresholds {path} is not allowed: expected a mapping with lists 'runs' and "
-                              "'relations'")
+                              "'relations', not both empty")
     return data
 
 

@@ -1,0 +1,285 @@
+"""A benchmark protocol: presets tuned on training trajectories, ranked on held-out ones, with intervals.
+
+A protocol file (``conf/protocol/<name>.yaml``) names the robots and controllers, a training set
+(references with their seeds, an episode length, the sensing to tune under), a test set (other
+references, at least one family the training set does not use, and one or more sensing levels), the
+trial budget, objectives, failure rule and pick rule. Training and test references are disjoint (checked
+when the file loads). Each controller is tuned on each robot by the tuning engine (``study.tuning``)
+with the objectives' **mean over the training references**; then its pick and its whole feasible
+training front are re-run on every test reference and sensing level. ``leaderboard`` reduces that to
+mean and 95 % t-interval over the test references per metric, ranks and train -> test ratios.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import yaml
+
+from impc_bench.config import REFERENCE_FAMILIES, ConfigError
+from impc_bench.study import tuning
+from impc_bench.util.paths import PACKAGE_ROOT
+
+PROTOCOL_DIR = PACKAGE_ROOT / "conf" / "protocol"
+#: what the test set measures per episode (lower is better for each)
+TEST_METRICS = ("rms_error_mean_deg", "rms_delta_u_mean", "cost_J", "max_constraint_excess", "step_time_p50_us")
+PICK_RULES = ("min_cost_J",)
+
+
+@dataclass(frozen=True)
+class ReferenceSpec:
+    """One reference of a set: a family and its seed (the cosine has none)."""
+
+    family: str
+    seed: int = 0
+
+    @property
+    def overrides(self) -> list[str]:
+        words = [f"reference={self.family}"]
+        return words + ([f"reference.seed={self.seed}"] if self.family != "cosine" else [])
+
+    @property
+    def label(self) -> str:
+        return self.family if self.family == "cosine" else f"{self.family}:{self.seed}"
+
+
+@dataclass(frozen=True)
+class Protocol:
+    name: str
+    robots: tuple[str, ...]
+    controllers: tuple[str, ...]
+    train: tuple[ReferenceSpec, ...]
+    test: tuple[ReferenceSpec, ...]
+    train_duration: float
+    test_duration: float
+    #: sensing while tuning: overrides (e.g. sensor.noise_counts=0)
+    train_sensing: tuple[str, ...] = ()
+    #: the test set's sensing levels: each a tuple of overrides
+    test_sensing: tuple[tuple[str, ...], ...] = ((),)
+    trials: int = 250
+    startup_trials: int = 30
+    seed: int = 0
+    objectives: tuple[str, ...] = tuning.OBJECTIVE_COLUMNS
+    max_saturated_fraction: float = 0.01
+    pick: str = "min_cost_J"
+    path: Path = field(default=Path(), compare=False)
+
+    @classmethod
+    def load(cls, path: Path | str) -> Protocol:
+        """A protocol file, checked: known robots, families, pick rule; training and test sets disjoint and
+        the test set using a family the training set does not."""
+        path = Path(path)
+        if not path.is_file() and (PROTOCOL_DIR / f"{path}.yaml").is_file():
+            path = PROTOCOL_DIR / f"{path}.yaml"
+        try:
+            data = yaml.safe_load(path.read_text()) or {}
+        except (OSError, yaml.YAMLError) as exc:
+            raise ConfigError(f"protocol {path} cannot be read: {' '.join(str(exc).split())}") from None
+        where = f"protocol {path.name}"
+        try:
+            train, test = data["train"], data["test"]
+            protocol = cls(
+                name=str(data.get("name", path.stem)), robots=tuple(data.get("robots", tuning.robots())),
+                controllers=tuple(data.get("controllers", tuning.BUILT_INS)),
+                train=tuple(_reference(r, f"{where} train") for r in train["references"]),
+                test=tuple(_reference(r, f"{where} test") for r in test["references"]),
+                train_duration=float(train["duration"]), test_duration=float(test["duration"]),
+                train_sensing=_sensing(train.get("sensing", {})),
+                test_sensing=tuple(_sensing(s) for s in test.get("sensing", [{}])),
+                trials=int(data.get("budget", {}).get("trials", 250)),
+                startup_trials=int(data.get("budget", {}).get("startup_trials", 30)),
+                seed=int(data.get("budget", {}).get("seed", 0)),
+                objectives=tuple(data.get("objectives", tuning.OBJECTIVE_COLUMNS)),
+                max_saturated_fraction=float(data.get("max_saturated_fraction", 0.01)),
+                pick=str(data.get("pick", "min_cost_J")), path=path)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ConfigError(f"{where} is not allowed: expected robots, controllers, budget, train and test with "
+                              f"references, duration and sensing (missing or malformed: {exc})") from None
+        protocol.check()
+        return protocol
+
+    def check(self) -> None:
+        where = f"protocol {self.path.name or self.name}"
+        unknown = [r for r in self.robots if r not in tuning.robots()]
+        if unknown:
+            raise ConfigError(f"{where} robots={unknown} is not allowed: expected names from {tuning.robots()}")
+        shared = sorted({r.label for r in self.train} & {r.label for r in self.test})
+        if shared:
+            raise ConfigError(f"{where} is not allowed: the training and test references must be disjoint, both "
+                              f"hold {shared}")
+        unseen = {r.family for r in self.test} - {r.family for r in self.train}
+        if not unseen:
+            raise ConfigError(f"{where} is not allowed: expected a test family the training set does not use "
+                              f"(training uses {sorted({r.family for r in self.train})})")
+        if self.pick not in PICK_RULES:
+            raise ConfigError(f"{where} pick={self.pick!r} is not allowed: expected one of {PICK_RULES}")
+        if len(self.test) < 2:
+            raise ConfigError(f"{where} is not allowed: expected at least 2 test references (an interval needs two)")
+        self.settings().check()
+
+    def settings(self) -> tuning.Settings:
+        """The tuning engine's settings: the training references (with the training sensing) as the trial's
+        episodes, their objectives averaged."""
+        episodes = tuple(tuple(r.overrides) + self.train_sensing for r in self.train)
+        return tuning.Settings(trials=self.trials, duration=self.train_duration, seed=self.seed,
+                               startup_trials=self.startup_trials, objectives=self.objectives,
+                               max_saturated_fraction=self.max_saturated_fraction, episodes=episodes)
+
+    def quick(self) -> Protocol:
+        """The same protocol, small: for CI (--quick)."""
+        from dataclasses import replace
+
+        return replace(self, trials=min(self.trials, 8), startup_trials=min(self.startup_trials, 4),
+                       train_duration=min(self.train_duration, 1.0), test_duration=min(self.test_duration, 1.0),
+                       test=self.test[:2] + tuple(r for r in self.test[2:] if r.family not in
+                                                  {t.family for t in self.test[:2]})[:1])
+
+
+def _reference(item: Any, where: str) -> ReferenceSpec:
+    if isinstance(item, str):
+        family, _, seed = item.partition(":")
+        item = {"family": family, "seed": int(seed or 0)}
+    if not isinstance(item, Mapping) or item.get("family") not in REFERENCE_FAMILIES:
+        raise ConfigError(f"{where} reference {item!r} is not allowed: expected family one of {REFERENCE_FAMILIES} "
+                          "(and a seed)")
+    return ReferenceSpec(str(item["family"]), int(item.get("seed", 0)))
+
+
+def _sensing(item: Any) -> tuple[str, ...]:
+    if not isinstance(item, Mapping):
+        raise ValueError(f"sensing {item!r} is not a mapping of keys to values")
+    return tuple(f"{k}={v}" for k, v in item.items())
+
+
+def sensing_label(sensing: tuple[str, ...]) -> str:
+    return ",".join(sensing) if sensing else "nominal"
+
+
+# --- evaluation on the test set -----------------------------------------------------------------------
+
+
+def test_metrics(summary: Mapping[str, Any]) -> dict[str, float]:
+    """One test episode's numbers (TEST_METRICS); NaN where the run gave none (diverged)."""
+    def mean(key: str) -> float:
+        values = summary.get(key) or []
+        return float(np.mean(values)) if values and all(v is not None for v in values) else math.nan
+
+    excess = [v for kind in (summary.get("constraint_violation") or {}).values() for v in kind if v is not None]
+    return {"rms_error_mean_deg": mean("rms_error_deg"), "rms_delta_u_mean": mean("rms_delta_u"),
+            "cost_J": float(summary["cost_J"]) if summary.get("cost_J") is not None else math.nan,
+            "max_constraint_excess": float(max(excess)) if excess else math.nan,
+            "step_time_p50_us": float((summary.get("step_time_us") or {}).get("p50", math.nan)),
+            "diverged": bool(summary.get("diverged"))}
+
+
+def evaluate_point(problem: tuning.Problem, params: dict[str, Any], reference: ReferenceSpec,
+                   sensing: tuple[str, ...], duration: float) -> dict[str, float]:
+    """One (parameters, test reference, sensing level) episode, through the CLI's path."""
+    from impc_bench.study.compose import compose_config
+    from impc_bench.study.episode import run_episode
+    from impc_bench.study.plan import resolve_runs
+
+    target = problem.target
+    base = [f"robot={target.robot}", "scenario=1", *target.overrides, f"duration={duration}",
+            f"seed={problem.settings.seed}", "tuning=paper", "output.plots=false", "output.progress=false",
+            *reference.overrides, *sensing]
+    test_problem = tuning.Problem(target, problem.settings, [compose_config(base)], problem.space)
+    (cfg,) = test_problem.configured(params)
+    try:
+        (spec,) = resolve_runs(cfg)
+        return test_metrics(run_episode(cfg, spec).summary)
+    except Exception as exc:  # a failed test episode is a result: no numbers, counted as diverged
+        return {**{m: math.nan for m in TEST_METRICS}, "diverged": True, "error": f"{type(exc).__name__}: {exc}"}
+
+
+def interval(values: np.ndarray) -> tuple[float, float, float]:
+    """Mean and 95 % t-interval of ``values`` (NaN-free), (nan, nan, nan) when empty."""
+    from scipy import stats
+
+    values = np.asarray(values, float)
+    values = values[np.isfinite(values)]
+    if len(values) == 0:
+        return math.nan, math.nan, math.nan
+    mean = float(values.mean())
+    if len(values) < 2:
+        return mean, math.nan, math.nan
+    half = float(stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / math.sqrt(len(values)))
+    return mean, mean - half, mean + half
+
+
+def leaderboard(evaluations: pd.DataFrame, trials: pd.DataFrame) -> pd.DataFrame:
+    """Per robot, controller and sensing level, the pick's test metrics: mean and 95 % interval over the test
+    references, the rank per metric (1 = lowest mean), the train -> test ratio, and its search's counts."""
+    picks = evaluations[evaluations["pick"]]
+    rows = []
+    for (robot, controller, sensing), group in picks.groupby(["robot", "controller", "sensing"], sort=False):
+        search = trials[(trials["robot"] == robot) & (trials["controller"] == controller)
+                        & (trials["source"] == "search")]
+        chosen = search[search["pick"]].iloc[0] if search["pick"].any() else None
+        row: dict[str, Any] = {"robot": robot, "controller": controller, "sensing": sensing,
+                               "test_references": int(group["reference"].nunique()),
+                               "diverged_episodes": int(group["diverged"].sum()), "trials": len(search),
+                               "feasible_trials": int(search["feasible"].sum()),
+                               "front_points": int(search["pareto"].sum())}
+        for metric in TEST_METRICS:
+            mean, lo, hi = interval(group[metric].to_numpy())
+            row.update({f"{metric}_mean": mean, f"{metric}_lo": lo, f"{metric}_hi": hi})
+            train = float(chosen[f"train_{metric}"]) if chosen is not None and f"train_{metric}" in chosen else math.nan
+            row[f"{metric}_train"] = train
+            row[f"{metric}_ratio"] = mean / train if train and np.isfinite(train) and train > 0 else math.nan
+        rows.append(row)
+    table = pd.DataFrame(rows)
+    if table.empty:
+        return table
+    for metric in TEST_METRICS:
+        table[f"{metric}_rank"] = table.groupby(["robot", "sensing"])[f"{metric}_mean"].rank(method="min")
+    return table
+
+
+def dominated_share(front_a: np.ndarray, front_b: np.ndarray) -> tuple[int, int]:
+    """(k, m): k of front_b's m points are dominated by some point of front_a (both objectives minimised)."""
+    if len(front_b) == 0 or len(front_a) == 0:
+        return 0, len(front_b)
+    hits = [bool(np.any(np.all(front_a <= p, axis=1) & np.any(front_a < p, axis=1))) for p in front_b]
+    return sum(hits), len(hits)
+
+
+def verdicts(board: pd.DataFrame, fronts: pd.DataFrame, versus: str = "tdc") -> list[str]:
+    """The protocol's computed verdicts, one line each, per robot and sensing level: IMPC's test front against
+    each other controller's, and IMPC's pick against theirs on test RMS error, J and RMS du (significant:
+    the 95 % intervals do not overlap)."""
+    lines = []
+    names = {"rms_error_mean_deg": "RMS error", "cost_J": "J", "rms_delta_u_mean": "RMS du"}
+    for (robot, sensing), group in board.groupby(["robot", "sensing"], sort=False):
+        imp = group[group["controller"] == "impc"]
+        if imp.empty:
+            continue
+        imp = imp.iloc[0]
+        for _, other in group[group["controller"] != "impc"].iterrows():
+            fa = _test_front(fronts, robot, "impc", sensing)
+            fb = _test_front(fronts, robot, other["controller"], sensing)
+            k, m = dominated_share(fa, fb)
+            parts = [f"{robot}, {sensing}: IMPC's test front dominates {other['controller'].upper()}'s: {k} of {m} "
+                     "points"]
+            for metric, label in names.items():
+                a = (imp[f"{metric}_lo"], imp[f"{metric}_hi"])
+                b = (other[f"{metric}_lo"], other[f"{metric}_hi"])
+                better = imp[f"{metric}_mean"] < other[f"{metric}_mean"]
+                separate = np.isfinite(a + b).all() and (a[1] < b[0] or b[1] < a[0])
+                parts.append(f"pick {'beats' if better else 'loses to'} {other['controller'].upper()}'s on {label} "
+                             f"({imp[f'{metric}_mean']:.4g} vs {other[f'{metric}_mean']:.4g}; "
+                             f"{'significantly' if separate else 'not significantly: the intervals overlap'})")
+            lines.append("; ".join(parts))
+    return lines
+
+
+def _test_front(fronts: pd.DataFrame, robot: str, controller: str, sensing: str) -> np.ndarray:
+    rows = fronts[(fronts["robot"] == robot) & (fronts["controller"] == controller) & (fronts["sensing"] == sensing)]
+    means = rows.groupby("trial")[["rms_error_mean_deg", "rms_delta_u_mean"]].mean()
+    return means.dropna().to_numpy()
