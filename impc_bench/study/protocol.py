@@ -178,6 +178,9 @@ def test_metrics(summary: Mapping[str, Any]) -> dict[str, float]:
             "diverged": bool(summary.get("diverged"))}
 
 
+_COMPOSED: dict[tuple[str, ...], Any] = {}
+
+
 def evaluate_point(problem: tuning.Problem, params: dict[str, Any], reference: ReferenceSpec,
                    sensing: tuple[str, ...], duration: float) -> dict[str, float]:
     """One (parameters, test reference, sensing level) episode, through the CLI's path."""
@@ -186,10 +189,12 @@ def evaluate_point(problem: tuning.Problem, params: dict[str, Any], reference: R
     from impc_bench.study.plan import resolve_runs
 
     target = problem.target
-    base = [f"robot={target.robot}", "scenario=1", *target.overrides, f"duration={duration}",
+    base = (f"robot={target.robot}", "scenario=1", *target.overrides, f"duration={duration}",
             f"seed={problem.settings.seed}", "tuning=paper", "output.plots=false", "output.progress=false",
-            *reference.overrides, *sensing]
-    test_problem = tuning.Problem(target, problem.settings, [compose_config(base)], problem.space)
+            *reference.overrides, *sensing)
+    if base not in _COMPOSED:  # one composition per test episode kind and process, not per point
+        _COMPOSED[base] = compose_config(list(base))
+    test_problem = tuning.Problem(target, problem.settings, [_COMPOSED[base]], problem.space)
     (cfg,) = test_problem.configured(params)
     try:
         (spec,) = resolve_runs(cfg)

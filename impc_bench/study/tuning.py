@@ -112,9 +112,12 @@ class Target:
         """Its name in tables and presets: the built-in's or entry point's name, the class name of an ad hoc plugin."""
         return self.name.rsplit(":", 1)[-1] if self.name.startswith("plugin:") else self.name
 
+    #: a prefix that keeps one protocol's studies apart from another's (and from plain tuning)
+    prefix: str = ""
+
     @property
     def study_name(self) -> str:
-        return f"{self.robot}-{self.label}"
+        return f"{self.prefix}{self.robot}-{self.label}"
 
 
 def controller_class(target: Target) -> type:
@@ -371,3 +374,37 @@ def robots() -> list[str]:
 
 def parse_targets(robot_names: Sequence[str], controllers: Sequence[str]) -> list[Target]:
     return [Target(r, c) for r in robot_names for c in controllers]
+
+
+def run_study(problem: Problem, journal: Path, workers: int = 2, storage_url: str | None = None,
+              fresh: bool = False) -> optuna.Study:
+    """Run (or continue) ``problem``'s study to its budget with ``workers`` forked processes sharing its storage
+    (each samples with seed + its index); returns the study."""
+    import multiprocessing
+
+    if fresh:
+        if storage_url:
+            with contextlib.suppress(KeyError):
+                optuna.delete_study(study_name=problem.target.study_name, storage=storage_url)
+        Path(journal).unlink(missing_ok=True)
+    study = open_study(problem.target, problem.settings, storage_for(storage_url, journal))
+    fail_stale(study)
+    lock = Path(journal).with_suffix(".lock")
+    if workers <= 1:
+        run_worker(problem, study, lock)
+        return study
+
+    def work(index: int) -> None:
+        own = open_study(problem.target, problem.settings, storage_for(storage_url, journal), worker=index)
+        run_worker(problem, own, lock)
+
+    context = multiprocessing.get_context("fork")
+    processes = [context.Process(target=work, args=(i,)) for i in range(workers)]
+    for process in processes:
+        process.start()
+    for process in processes:
+        process.join()
+    if any(p.exitcode for p in processes):
+        raise RuntimeError(f"a worker of {problem.target.study_name} failed (exit codes "
+                           f"{[p.exitcode for p in processes]})")
+    return open_study(problem.target, problem.settings, storage_for(storage_url, journal))

@@ -1,0 +1,124 @@
+"""The benchmark protocol's figure and verdicts (scripts/benchmark.py, results/benchmark/), from its tables only."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from impc_bench.results.plots import save  # noqa: E402
+from impc_bench.study import protocol as proto  # noqa: E402
+
+COLORS = {"impc": "tab:blue", "tdc": "tab:red", "tsmc": "tab:green", "ctc": "tab:purple"}
+METRIC_LABELS = {"rms_error_mean_deg": "RMS error [deg]", "rms_delta_u_mean": "RMS du [N m]", "cost_J": "J (39)",
+                 "max_constraint_excess": "max constraint excess", "step_time_p50_us": "step p50 [us]"}
+
+
+def benchmark_figure(tests: pd.DataFrame, trials: pd.DataFrame, robot: str, path: Path) -> None:
+    """One panel per sensing level: each controller's test-set front (mean over the test references, with the
+    95 % interval of both objectives), its pick as a diamond, its training front faint."""
+    rows = tests[tests["robot"] == robot]
+    levels = list(dict.fromkeys(rows["sensing"]))
+    fig, axes = plt.subplots(1, max(len(levels), 1), figsize=(6.2 * max(len(levels), 1), 4.8), squeeze=False)
+    palette = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for ax, level in zip(axes[0], levels):
+        for i, (controller, group) in enumerate(rows[rows["sensing"] == level].groupby("controller", sort=False)):
+            color = COLORS.get(controller, palette[(i + 4) % len(palette)])
+            stats = []
+            for trial, points in group.groupby("trial"):
+                x = proto.interval(points["rms_error_mean_deg"].to_numpy())
+                y = proto.interval(points["rms_delta_u_mean"].to_numpy())
+                stats.append((trial, *x, *y, bool(points["pick"].any())))
+            frame = pd.DataFrame(stats, columns=["trial", "x", "xlo", "xhi", "y", "ylo", "yhi", "pick"])
+            frame = frame.sort_values("x")
+            xerr = np.vstack([frame["x"] - frame["xlo"], frame["xhi"] - frame["x"]]).clip(min=0)
+            yerr = np.vstack([frame["y"] - frame["ylo"], frame["yhi"] - frame["y"]]).clip(min=0)
+            ax.errorbar(frame["x"], frame["y"], xerr=np.nan_to_num(xerr), yerr=np.nan_to_num(yerr), fmt="o", ms=3,
+                        color=color, alpha=0.55, lw=0.7, label=f"{controller.upper()}: test front ({len(frame)})")
+            pick = frame[frame["pick"]]
+            ax.scatter(pick["x"], pick["y"], marker="D", s=90, color=color, edgecolor="k", zorder=5,
+                       label=f"{controller.upper()} pick")
+            train = trials[(trials["robot"] == robot) & (trials["controller"] == controller)
+                           & trials["pareto"].astype(bool)].sort_values("rms_error_mean_deg")
+            ax.plot(train["rms_error_mean_deg"], train["rms_delta_u_mean"], "--", color=color, lw=0.8, alpha=0.5)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("test RMS error, mean over joints and test references [deg]")
+        ax.set_ylabel("test RMS du [N m]")
+        ax.set_title(f"{robot}, {level}", fontsize=10)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    fig.suptitle(f"Benchmark protocol on {robot}: test-set fronts (bars: 95 % intervals over the test references; "
+                 "dashed: training fronts)", fontsize=10)
+    fig.tight_layout()
+    save(fig, path)
+
+
+def leaderboard_lines(board: pd.DataFrame) -> list[str]:
+    """The leaderboard as a Markdown table: per robot and sensing level, each controller's pick."""
+    lines = ["| robot | sensing | controller | RMS error [deg] | RMS du [N m] | J | max excess | train->test J | "
+             "feasible trials |", "|---|---|---|---|---|---|---|---|---|"]
+    for _, row in board.iterrows():
+        lines.append(f"| {row['robot']} | {row['sensing']} | {row['controller'].upper()} | "
+                     f"{_cell(row, 'rms_error_mean_deg')} | {_cell(row, 'rms_delta_u_mean')} | "
+                     f"{_cell(row, 'cost_J')} | "
+                     f"{row['max_constraint_excess_mean']:.3g} | {row['cost_J_ratio']:.3g} | "
+                     f"{int(row['feasible_trials'])}/{int(row['trials'])} |")
+    return lines
+
+
+def _cell(row: pd.Series, metric: str) -> str:
+    mean, lo, hi = row[f"{metric}_mean"], row[f"{metric}_lo"], row[f"{metric}_hi"]
+    rank = row.get(f"{metric}_rank", np.nan)
+    text = f"{mean:.4g} [{lo:.3g}, {hi:.3g}]" if np.isfinite(lo) else f"{mean:.4g}"
+    return text + (f" (#{int(rank)})" if np.isfinite(rank) else "")
+
+
+def _verdict(imp: pd.Series, metric: str, against: pd.DataFrame) -> str:
+    if against.empty:
+        return "–"
+    best = all(imp[f"{metric}_mean"] < o[f"{metric}_mean"] for _, o in against.iterrows())
+    separate = all(np.isfinite([imp[f"{metric}_hi"], o[f"{metric}_lo"]]).all()
+                   and imp[f"{metric}_hi"] < o[f"{metric}_lo"] for _, o in against.iterrows())
+    if best:
+        return "yes, significantly" if separate else "yes, intervals overlap"
+    return "**no**"
+
+
+def claims(board: pd.DataFrame) -> list[str]:
+    """Per robot and sensing level: do the paper's claims (IMPC: lowest J, smoothest torques, smaller error
+    than TDC) survive on the held-out references? Significant where the 95 % intervals are disjoint."""
+    out = ["| robot | sensing | IMPC has the lowest J | IMPC is the smoothest (RMS du) | IMPC tracks better than TDC |",
+           "|---|---|---|---|---|"]
+    for (robot, sensing), group in board.groupby(["robot", "sensing"], sort=False):
+        if "impc" not in set(group["controller"]):
+            continue
+        imp = group[group["controller"] == "impc"].iloc[0]
+        others = group[group["controller"] != "impc"]
+        out.append(f"| {robot} | {sensing} | {_verdict(imp, 'cost_J', others)} | "
+                   f"{_verdict(imp, 'rms_delta_u_mean', others)} | "
+                   f"{_verdict(imp, 'rms_error_mean_deg', others[others['controller'] == 'tdc'])} |")
+    return out
+
+
+def summary_text(protocol: Any, board: pd.DataFrame, tests: pd.DataFrame, wall_s: float, quick: bool) -> str:
+    """results/benchmark/SUMMARY.md: the protocol, the leaderboard, the claims, the verdict lines."""
+    fronts = tests.groupby(["robot", "controller", "sensing", "trial"], as_index=False).mean(numeric_only=True)
+    train = ", ".join(r.label for r in protocol.train)
+    test = ", ".join(r.label for r in protocol.test)
+    lines = [f"# Benchmark protocol `{protocol.name}`{' (quick)' if quick else ''}", "",
+             f"Tuned on {train} ({protocol.train_duration:g} s each, {proto.sensing_label(protocol.train_sensing)}; "
+             f"{protocol.trials} trials per robot and controller, objectives the mean over the training references); "
+             f"ranked on {test} ({protocol.test_duration:g} s each) under "
+             f"{', '.join(proto.sensing_label(s) for s in protocol.test_sensing)}. Means with 95 % t-intervals over "
+             f"the {len(protocol.test)} test references; (#k) the rank; train->test J the pick's test J over its "
+             f"training J. Wall time {wall_s:.0f} s.", "", *leaderboard_lines(board), "",
+             "Do the paper's claims survive on held-out trajectories and under noise?", "", *claims(board), "",
+             *[f"- {line}" for line in proto.verdicts(board, fronts)], ""]
+    return "\n".join(lines)
