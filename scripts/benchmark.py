@@ -129,6 +129,14 @@ def main(argv: list[str] | None = None) -> int:
     timing.append({"phase": "total", "robot": "all", "controller": "all", "trials": len(trials),
                    "wall_s": round(wall, 1)})
     write_csv(args.results / "timing.csv", pd.DataFrame(timing))
+    import yaml
+
+    write_text(args.results / "protocol.yaml", yaml.safe_dump({  # what these results were made with
+        "name": protocol.name, "quick": args.quick, "file": str(protocol.path.relative_to(ROOT))
+        if protocol.path.is_relative_to(ROOT) else str(protocol.path), "robots": robots, "controllers": controllers,
+        "trials": protocol.trials, "train": [r.label for r in protocol.train], "test": [r.label for r in protocol.test],
+        "train_duration": protocol.train_duration, "test_duration": protocol.test_duration,
+        "test_sensing": [proto.sensing_label(x) for x in protocol.test_sensing]}, sort_keys=False))
     from impc_bench.results.benchmark_figures import benchmark_figure, summary_text
 
     for robot in robots:

@@ -151,6 +151,9 @@ def main() -> int:
         pareto = pd.read_csv(pareto_path)
         for robot, trials in pareto.groupby("robot", sort=False):
             pareto_figure(trials, args.results / f"fig13_pareto_{robot}.png", str(robot))
+    from impc_bench.results.reference_figures import families_figure
+
+    families_figure(ROBOTS, args.results / "fig15_reference_families.png")
     all_runs = collect(args.runs_dir)
     write_csv(args.results / "runs.csv", all_runs)
     from impc_bench.results.robots_figures import robots_figure, robots_table

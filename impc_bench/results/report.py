@@ -325,6 +325,44 @@ def robots_section(add, results: Path) -> None:
     add("")
 
 
+def benchmark_section(add, results: Path) -> None:
+    """The benchmark protocol's verdicts (results/benchmark/, scripts/benchmark.py), per robot: whether IMPC's
+    advantage in J and smoothness survives on held-out trajectories and under noise, with intervals."""
+    import yaml
+
+    folder = results / "benchmark"
+    if not (folder / "leaderboard.csv").is_file() or not (folder / "tests.csv").is_file():
+        return
+    from impc_bench.results.benchmark_figures import claims, leaderboard_lines
+    from impc_bench.study import protocol as proto
+
+    board = pd.read_csv(folder / "leaderboard.csv")
+    tests = pd.read_csv(folder / "tests.csv")
+    fronts = tests.groupby(["robot", "controller", "sensing", "trial"], as_index=False).mean(numeric_only=True)
+    timing = pd.read_csv(folder / "timing.csv") if (folder / "timing.csv").is_file() else None
+    name = "default"
+    meta = folder / "protocol.yaml"
+    if meta.is_file():
+        name = (yaml.safe_load(meta.read_text()) or {}).get("name", name)
+    add(f"## The benchmark protocol: tuned on training trajectories, ranked on held-out ones (`{name}`)\n")
+    add("Every controller tuned on every robot with the same budget on the protocol's training references (the "
+        "objectives' mean over them), then its pick and whole feasible training front re-run on held-out "
+        "references, one family (waypoints) never seen in training, with and without encoder noise "
+        "(`conf/protocol/`, `scripts/benchmark.py`, `results/benchmark/`). Means with 95 % t-intervals over the "
+        "test references; significant where the intervals are disjoint."
+        + (f" Wall time {float(timing[timing['phase'] == 'total']['wall_s'].iloc[0]):.0f} s on this machine."
+           if timing is not None and (timing["phase"] == "total").any() else "") + "\n")
+    for line in leaderboard_lines(board):
+        add(line)
+    add("\nDo the paper's claims survive on held-out trajectories and under noise?\n")
+    for line in claims(board):
+        add(line)
+    add("")
+    for line in proto.verdicts(board, fronts):
+        add(f"- {line}")
+    add("")
+
+
 def write_report(results: Path, runs: dict[str, Run], all_runs: pd.DataFrame, wall_time_s: float, jobs: int,
                  duration: float | None) -> None:
     s = {k: v.summary for k, v in runs.items()}
@@ -415,6 +453,7 @@ def write_report(results: Path, runs: dict[str, Run], all_runs: pd.DataFrame, wa
     tuned_section(add, s, results)
     robustness_section(add, results)
     robots_section(add, results)
+    benchmark_section(add, results)
     add("## Why our numbers differ: diagnostic runs (Scenario 1, 30 s)\n")
     add("Same controllers, same (paper) parameters; only the plant or its sensing changes: Coulomb and viscous "
         "friction switched off (`robot.friction_scale=0`), a 1000x finer encoder "

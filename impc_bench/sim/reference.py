@@ -150,11 +150,12 @@ class MultisineReference:
         grid = np.linspace(0.0, float(ms.base_period), 4001)
         base = cls(np.asarray(cfg.offset, float), np.asarray(cfg.amplitude, float), float(ms.base_period),
                    float(ms.ramp), harmonics, weights, phases, np.ones(n), np.ones(n))
-        norm = np.abs(base._sines(grid)[0]).max(axis=0)
+        norm = np.abs(base._sines(grid)[0]).max(axis=0) * (1.0 + 1e-3)  # + 0.1 %: the peak between grid points
         base = cls(base.offset, base.amplitude, base.period, base.ramp, harmonics, weights, phases, norm, np.ones(n))
         t = np.linspace(0.0, base.ramp + base.period, 8001)
         fastest = np.abs(base.sample(t)[1]).max(axis=0)
-        scale = np.minimum(1.0, _peak_speed(cfg) / np.maximum(fastest, 1e-12))
+        # 0.999: the fastest point between grid points
+        scale = np.minimum(1.0, 0.999 * _peak_speed(cfg) / np.maximum(fastest, 1e-12))
         return cls(base.offset, base.amplitude, base.period, base.ramp, harmonics, weights, phases, norm, scale)
 
     def _sines(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

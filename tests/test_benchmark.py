@@ -1,0 +1,128 @@
+"""Trajectory families and the benchmark protocol: families start at rest, stay in the robot's limits and are
+periodic after their start-up; a protocol file keeps training and test apart; the quick protocol runs end to end."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from conftest import make_cfg
+
+from impc_bench.config import ConfigError
+from impc_bench.sim.reference import ReferenceTable, make_reference
+from impc_bench.study import protocol as proto
+from impc_bench.study.plan import resolve_runs
+
+ROOT = Path(__file__).resolve().parent.parent
+FAMILIES = ("multisine", "waypoints")
+ROBOTS = ("default", "planar2", "panda7")
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_families_start_at_rest_are_periodic_and_fit_the_robot(robot, family):
+    for seed in (0, 3, 7):
+        cfg = make_cfg(f"robot={robot}", f"reference={family}", f"reference.seed={seed}")
+        reference = make_reference(cfg.reference)
+        q, qd, qdd = reference.sample(np.array([0.0]))
+        np.testing.assert_allclose(q[0], cfg.reference.offset, atol=1e-12)
+        np.testing.assert_allclose(qd[0], 0.0, atol=1e-12)
+        start, period = reference.periodic_from, reference.period
+        t = start + np.linspace(0.0, period, 50)
+        for a, b in zip(reference.sample(t), reference.sample(t + period)):
+            np.testing.assert_allclose(a, b, atol=1e-9)
+        # the cosine's range and peak speed (so: inside the robot's limits; resolve_runs checks it with margins)
+        grid = np.linspace(0.0, start + period, 4000)
+        q, qd, _ = reference.sample(grid)
+        amplitude, offset = np.asarray(cfg.reference.amplitude), np.asarray(cfg.reference.offset)
+        low, high = np.minimum(offset, offset + 2 * amplitude), np.maximum(offset, offset + 2 * amplitude)
+        assert (q >= low - 1e-9).all() and (q <= high + 1e-9).all()
+        assert (np.abs(qd) <= np.abs(amplitude) * 2 * np.pi / cfg.reference.period + 1e-6).all()
+        resolve_runs(cfg)  # limits with margins and the torque capability (inverse dynamics) hold
+
+
+def test_derivatives_are_consistent():
+    """qdot and qddot are the time derivatives of q (central differences), also across the ramp and rests."""
+    for family in FAMILIES:
+        reference = make_reference(make_cfg(f"reference={family}", "reference.seed=5").reference)
+        t, h = np.linspace(0.01, 14.0, 700), 1e-5
+        q1, qd, qdd = reference.sample(t)
+        q0, qd0, _ = reference.sample(t - h)
+        q2, qd2, _ = reference.sample(t + h)
+        np.testing.assert_allclose((q2 - q0) / (2 * h), qd, atol=2e-5)
+        np.testing.assert_allclose((qd2 - qd0) / (2 * h), qdd, atol=2e-3)
+
+
+def test_a_long_episode_reads_one_period_of_a_family():
+    reference = make_reference(make_cfg("reference=multisine", "reference.seed=2").reference)
+    ts, steps = 0.001, 40_000
+    full = ReferenceTable.build(reference, ts, steps, 16)
+    short = ReferenceTable.build(reference, ts, steps, 16, periodic_after=1000)
+    assert short.period_steps == 10_000 and len(short.q) < len(full.q) / 3
+    for k in (0, 1, 2499, 2500, 12_499, 12_500, 12_501, 39_999):
+        for j in (0, 15):  # the controller's lookahead reads rows past the index too
+            np.testing.assert_allclose(short.q[short.index(k) + 1 + j], full.q[k + 1 + j], atol=1e-12)
+
+
+def test_a_family_too_fast_for_the_robot_is_refused():
+    with pytest.raises(ConfigError, match="reference=waypoints reference.seed=1 is not allowed"):
+        resolve_runs(make_cfg("reference=waypoints", "reference.seed=1", "reference.period=0.5",
+                              "reference.waypoints.min_move=0.05"))
+
+
+def _protocol(tmp_path: Path, **changes) -> Path:
+    text = (ROOT / "conf" / "protocol" / "paper_arm.yaml").read_text()
+    for old, new in changes.items():
+        text = text.replace(old, new)
+    path = tmp_path / "p.yaml"
+    path.write_text(text)
+    return path
+
+
+def test_protocol_checks_training_and_test_apart(tmp_path):
+    protocol = proto.Protocol.load("default")
+    assert {r.label for r in protocol.train}.isdisjoint({r.label for r in protocol.test})
+    assert len(protocol.settings().episodes) == len(protocol.train)
+    with pytest.raises(ConfigError, match="disjoint"):
+        proto.Protocol.load(_protocol(tmp_path, **{"{family: multisine, seed: 11}": "{family: multisine, seed: 1}"}))
+    with pytest.raises(ConfigError, match="family the training set does not use"):
+        proto.Protocol.load(_protocol(tmp_path, **{"waypoints": "multisine"}))
+    with pytest.raises(ConfigError, match="robots"):
+        proto.Protocol.load(_protocol(tmp_path, **{"robots: [default]": "robots: [nosuch]"}))
+
+
+def test_leaderboard_intervals_and_ranks():
+    tests = pd.DataFrame([{"robot": "r", "controller": c, "trial": 0, "reference": f"x:{i}", "sensing": "s",
+                           "pick": True, "diverged": False, **{m: base + i for m in proto.TEST_METRICS}}
+                          for c, base in (("impc", 1.0), ("tdc", 10.0)) for i in range(4)])
+    trials = pd.DataFrame([{"robot": "r", "controller": c, "source": "search", "trial": 0, "feasible": True,
+                            "pareto": True, "pick": True, **{f"train_{m}": 1.0 for m in proto.TEST_METRICS}}
+                           for c in ("impc", "tdc")])
+    board = proto.leaderboard(tests, trials).set_index("controller")
+    assert board.loc["impc", "cost_J_mean"] == pytest.approx(2.5)
+    half = 3.182446 * np.std([1, 2, 3, 4], ddof=1) / 2  # t(0.975, 3)
+    assert board.loc["impc", "cost_J_hi"] - 2.5 == pytest.approx(half, rel=1e-5)
+    assert board.loc["impc", "cost_J_rank"] == 1 and board.loc["tdc", "cost_J_rank"] == 2
+    assert board.loc["tdc", "cost_J_ratio"] == pytest.approx(11.5)
+    assert proto.dominated_share(np.array([[1.0, 1.0]]), np.array([[2.0, 2.0], [0.5, 3.0]])) == (1, 2)
+
+
+def test_quick_protocol_runs_end_to_end(tmp_path):
+    proc = subprocess.run([sys.executable, "scripts/benchmark.py", "--quick", "--results", str(tmp_path),
+                           "--runs-dir", str(tmp_path / "runs"), "--fresh"], cwd=ROOT, capture_output=True,
+                          text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    board = pd.read_csv(tmp_path / "leaderboard.csv")
+    assert set(board["robot"]) <= set(ROBOTS) and "impc" in set(board["controller"])
+    assert {"cost_J_mean", "cost_J_lo", "cost_J_hi", "cost_J_rank", "cost_J_ratio", "feasible_trials"} <= set(
+        board.columns)
+    assert set(board["sensing"]) == {"sensor.noise_counts=0", "sensor.noise_counts=1"}
+    fronts = pd.read_csv(tmp_path / "fronts.csv")
+    assert {"robot", "controller", "trial", "train_cost_J", "pareto", "pick"} <= set(fronts.columns)
+    for robot in ROBOTS:
+        assert (tmp_path / f"fig_benchmark_{robot}.png").stat().st_size > 10_000
+    assert "Do the paper's claims survive" in (tmp_path / "SUMMARY.md").read_text()
