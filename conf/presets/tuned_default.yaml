@@ -1,27 +1,26 @@
 # @package _global_
-# Tuned presets: one per controller, found by scripts/tune.py (README, 'Tuning'); select with tuning=tuned.
-# Found on 2026-12-14 at commit 356d910e50; Optuna 2.10.1 multi-objective TPE (conf/search/common.yaml), seed 0.
-# Trials per controller: {'impc': 250, 'tdc': 250, 'tsmc': 250}; episode: Scenario 1, 10 s.
-# Objectives (both minimised): mean RMS tracking error [deg], mean RMS torque increment [N m]; a trial
-# failed on divergence or with the torque at the hardware limit on more than 1 % of steps.
-# Pick: on each controller's Pareto front, the trial with the lowest J of eq. (39) (metric.*, fixed).
-# tdc: trial 146, RMS error 0.04078 deg, RMS du 0.0984 N m, J 0.164
-# tsmc: trial 217, RMS error 0.02453 deg, RMS du 0.1056 N m, J 0.1893
-# impc: trial 74, RMS error 0.08262 deg, RMS du 0.02714 N m, J 0.04633
+# Tuned presets of robot=default: found by scripts/tune.py (docs/tuning.md); selected by tuning=tuned.
+# Found on 2026-12-15 at commit 552a880096; Optuna 5.1.0 TPE (multi-objective, multivariate, Trial.set_constraint; 30 startup trials), seed 0 (worker i: seed + i).
+# Budget per controller: 250 trials; episode: Scenario 1, 10 s; trials {'impc': 250, 'tdc': 250, 'tsmc': 250}, feasible {'impc': 250, 'tdc': 224, 'tsmc': 189}.
+# Objectives (both minimised): rms_error_mean_deg, rms_delta_u_mean. Constraint: no divergence or run error, torque at the hardware limit on at most 1% of steps.
+# Pick: on each controller's feasible Pareto front, the trial with the lowest J of eq. (39) (metric.*).
+# tdc: trial 222, RMS error 0.03438 deg, RMS du 0.08077 N m, J 0.1184
+# tsmc: trial 236, RMS error 0.02694 deg, RMS du 0.0918 N m, J 0.1375
+# impc: trial 136, RMS error 0.03703 deg, RMS du 0.03217 N m, J 0.0319
 impc:
-  gbar: [98.64356426864389, 67.99901207000097, 58.83886030204961]
-  q_weights: [4769.410559479238, 0.3335099042884386, 50.0, 1.0]
-  r_weights: [60.02101912657409, 27.45059223132423, 171.8187942882803]
+  gbar: [152.76266390122132, 257.83010864110247, 211.45966314589745]
+  q_weights: [23081.35564832841, 4.10346151838102]
+  r_weights: [34.13829945881936, 198.77581994620877, 372.47614704104916]
 preset: tuned
 tdc:
-  gbar: [276.5428955974595, 274.01210619643825, 197.96979220357483]
-  omega_n: 32.884639330852785
-  zeta: 0.8104834763227393
+  gbar: [291.9066301718547, 293.65558200007837, 280.0446395917426]
+  omega_n: 45.948013566348884
+  zeta: 0.4284513110873306
 tsmc:
-  alpha: 0.4738271266394434
-  epsilon: [0.14012211490236415, 0.0012807231185842196, 0.06605998636787956]
-  gbar: [284.2538223866499, 253.11729631252496, 189.79427461622606]
-  law: inverse_decay
-  omega_n: 19.064675654896615
-  phi: 618.4281683179175
-  zeta: 1.7132303063277365
+  alpha: 8651.088585223948
+  epsilon: [0.0025093459161366, 0.006301488065227166, 0.0030760094842810183]
+  gbar: [274.92257811286225, 272.374413088768, 292.379114311459]
+  law: constant_decay
+  omega_n: 11.531385765129697
+  phi: 2697.3176659474516
+  zeta: 0.6045673705838661
