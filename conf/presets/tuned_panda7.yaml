@@ -1,6 +1,6 @@
 # @package _global_
 # Tuned presets of robot=panda7: found by scripts/tune.py (docs/tuning.md); selected by tuning=tuned.
-# Found on 2026-12-15 at commit 552a880096; Optuna 5.1.0 TPE (multi-objective, multivariate, Trial.set_constraint; 30 startup trials), seed 0 (worker i: seed + i).
+# Found on 2026-12-15 at commit 552a880096 (trials; presets written from the same studies after a fix of the preset writer); Optuna 5.1.0 TPE (multi-objective, multivariate, Trial.set_constraint; 30 startup trials), seed 0 (worker i: seed + i).
 # Budget per controller: 250 trials; episode: Scenario 1, 10 s; trials {'impc': 250, 'tdc': 250, 'tsmc': 250}, feasible {'impc': 222, 'tdc': 215, 'tsmc': 182}.
 # Objectives (both minimised): rms_error_mean_deg, rms_delta_u_mean. Constraint: no divergence or run error, torque at the hardware limit on at most 1% of steps.
 # Pick: on each controller's feasible Pareto front, the trial with the lowest J of eq. (39) (metric.*).
@@ -10,7 +10,7 @@
 impc:
   gbar: [77.65033062626495, 3.3317494478113345, 89.66240781491717, 54.910329802151054,
     216.07040969256838, 58.82568917658796, 218.65462908653856]
-  q_weights: [85.78898376866185, 2.4959263705682466]
+  q_weights: [85.78898376866185, 2.4959263705682466, 50.0, 1.0]
   r_weights: [23.69263659283181, 1.6079319972651849, 15.137534594446045, 27.38665291993319,
     0.423029028846082, 102.78378594929, 101.31359001746263]
 preset: tuned

@@ -320,11 +320,15 @@ def pick(trials: pd.DataFrame) -> pd.Series:
 
 
 def preset_section(problem: Problem, row: pd.Series) -> dict[str, Any]:
-    """The parameters a trial set, as whole fields of the controller's section (per-joint lists whole)."""
+    """The parameters a trial set, as whole fields of the controller's section: a per-joint list or a
+    weight list whole (the robot's own values where the search did not set an element)."""
     prefix = f"{PARAM_PREFIX}{problem.target.section}."
     values = {c[len(prefix):]: (v.item() if hasattr(v, "item") else v) for c, v in row.items()
               if c.startswith(prefix) and not (isinstance(v, float) and np.isnan(v))}
-    return assemble(values)
+    section = OmegaConf.select(problem.configured(values)[0], problem.target.section)
+    fields = dict.fromkeys(key.split(".")[0] for key in values)
+    return {name: OmegaConf.to_container(section[name]) if OmegaConf.is_config(section[name]) else section[name]
+            for name in fields}
 
 
 def preset_path(robot: str, directory: Path = PRESET_DIR) -> Path:
