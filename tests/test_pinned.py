@@ -443,3 +443,37 @@ def test_periodic_table_index_scalar_and_array():
         for name in ("q", "qd", "qdd"):
             np.testing.assert_allclose(getattr(short, name)[o + short.index(k)], getattr(full, name)[o + k],
                                        rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("scenario", ["1", "3"])
+def test_split_qp_equals_the_single_qp_step_by_step(scenario):
+    """The per-joint QPs of split_joints reproduce the single QP's torques and slack flags (a short replay
+    through the split path's batched buffers: lower bounds, the unconstrained shortcut, the joint index map)."""
+    from impc_bench.controllers.impc import SPLIT_FROM_HORIZON, SPLIT_UP_TO_JOINTS, splits_joints
+    from impc_bench.study.episode import run_episode
+    from impc_bench.study.plan import resolve_runs
+
+    assert splits_joints(None, SPLIT_FROM_HORIZON) and not splits_joints(None, SPLIT_FROM_HORIZON - 1)
+    assert splits_joints(None, 8, SPLIT_UP_TO_JOINTS + 1) and not splits_joints(None, 8, SPLIT_UP_TO_JOINTS)
+    cfg = make_cfg(f"scenario='{scenario}'", "controller=impc", f"duration={1.2 if scenario == '1' else 2.5}", "horizon=8",
+                   "impc.tolerance=1e-10")
+    spec = resolve_runs(cfg)[0]
+    s = run_episode(cfg, spec).signals
+    table = ReferenceTable.build(CosineReference.from_config(cfg.reference), spec.ts, len(s["q_meas"]), 10)
+    whole = build_controller(cfg, spec)
+    cfg.impc.split_joints = True
+    split = build_controller(cfg, spec)
+    assert len(split.blocks) == 3 and len(whole.blocks) == 1
+    for ctrl in (whole, split):
+        ctrl.reset(table, np.zeros(3))
+    worst, slack = 0.0, 0
+    for k in range(len(s["q_meas"])):
+        u_prev = s["torque"][k - 1] if k else np.zeros(3)
+        a = whole.step(k, s["q_meas"][k], s["qd_meas"][k], u_prev).copy()
+        b = split.step(k, s["q_meas"][k], s["qd_meas"][k], u_prev)
+        worst = max(worst, float(np.abs(a - b).max()))
+        assert whole.slack_used == split.slack_used and whole.status == split.status
+        slack += whole.slack_used
+    assert worst < 1e-6
+    if scenario == "3":
+        assert slack > 0
