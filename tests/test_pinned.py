@@ -455,7 +455,8 @@ def test_split_qp_equals_the_single_qp_step_by_step(scenario):
 
     assert splits_joints(None, SPLIT_FROM_HORIZON) and not splits_joints(None, SPLIT_FROM_HORIZON - 1)
     assert splits_joints(None, 8, SPLIT_UP_TO_JOINTS + 1) and not splits_joints(None, 8, SPLIT_UP_TO_JOINTS)
-    cfg = make_cfg(f"scenario='{scenario}'", "controller=impc", f"duration={1.2 if scenario == '1' else 2.5}", "horizon=8",
+    duration = 1.2 if scenario == "1" else 2.5  # Scenario 3: until joint 3 meets its bound
+    cfg = make_cfg(f"scenario='{scenario}'", "controller=impc", f"duration={duration}", "horizon=8",
                    "impc.tolerance=1e-10")
     spec = resolve_runs(cfg)[0]
     s = run_episode(cfg, spec).signals
