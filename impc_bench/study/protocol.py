@@ -267,21 +267,26 @@ def verdicts(board: pd.DataFrame, fronts: pd.DataFrame, versus: str = "tdc") -> 
             continue
         imp = imp.iloc[0]
         for _, other in group[group["controller"] != "impc"].iterrows():
+            name = _display(other["controller"])
             fa = _test_front(fronts, robot, "impc", sensing)
             fb = _test_front(fronts, robot, other["controller"], sensing)
             k, m = dominated_share(fa, fb)
-            parts = [f"{robot}, {sensing}: IMPC's test front dominates {other['controller'].upper()}'s: {k} of {m} "
-                     "points"]
+            parts = [f"{robot}, {sensing}: IMPC's test front dominates {name}'s: {k} of {m} points"]
             for metric, label in names.items():
                 a = (imp[f"{metric}_lo"], imp[f"{metric}_hi"])
                 b = (other[f"{metric}_lo"], other[f"{metric}_hi"])
                 better = imp[f"{metric}_mean"] < other[f"{metric}_mean"]
                 separate = np.isfinite(a + b).all() and (a[1] < b[0] or b[1] < a[0])
-                parts.append(f"pick {'beats' if better else 'loses to'} {other['controller'].upper()}'s on {label} "
+                parts.append(f"pick {'beats' if better else 'loses to'} {name}'s on {label} "
                              f"({imp[f'{metric}_mean']:.4g} vs {other[f'{metric}_mean']:.4g}; "
                              f"{'significantly' if separate else 'not significantly: the intervals overlap'})")
             lines.append("; ".join(parts))
     return lines
+
+
+def _display(controller: str) -> str:
+    """A controller's name in verdicts: a built-in's in capitals (TDC), a plugin's as its class is named."""
+    return controller.upper() if controller in (*tuning.BUILT_INS, "ctc") else controller
 
 
 def _test_front(fronts: pd.DataFrame, robot: str, controller: str, sensing: str) -> np.ndarray:
