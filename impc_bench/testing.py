@@ -110,9 +110,12 @@ def check_controller(controller: type[Controller] | Controller, params: Mapping[
                        raise_on_problem)
 
     def build() -> Controller:
-        from impc_bench.sim.robot import joint_count
+        from impc_bench.controllers.base import PlantVariations
+        from impc_bench.controllers.registry import construct
+        from impc_bench.sim.robot import Robot
 
-        return cls(_params(cls, params, cfg), spec.ts, spec.horizon, spec.limits, joint_count(cfg.robot.model_path))
+        robot = spec.robot if spec.robot is not None else Robot.from_config(cfg.robot)
+        return construct(cls, _params(cls, params, cfg), spec, robot.n_joints, robot, PlantVariations(cfg.robot))
 
     try:
         instance = first if first is not None else build()

@@ -14,14 +14,17 @@ from impc_bench.config.checks import (
     require,
 )
 from impc_bench.config.schema import (
+    CTC_MODELS,
     DEFAULT_MODEL,
     DISTURBANCE_KINDS,
     LIMIT_KINDS,
     MAX_HORIZON,
     REFERENCE_FAMILIES,
+    SENSOR_ESTIMATORS,
     TSMC_LAWS,
     Config,
     ConfigError,
+    CTCConfig,
     DerivedScenarioConfig,
     DisturbanceConfig,
     IMPCConfig,
@@ -44,7 +47,7 @@ from impc_bench.config.schema import (
     WaypointsConfig,
 )
 
-__all__ = ["Config", "ConfigError", "DEFAULT_MODEL", "DISTURBANCE_KINDS", "DerivedScenarioConfig",
+__all__ = ["CTCConfig", "CTC_MODELS", "SENSOR_ESTIMATORS", "Config", "ConfigError", "DEFAULT_MODEL", "DISTURBANCE_KINDS", "DerivedScenarioConfig",
            "DisturbanceConfig", "IMPCConfig", "JointLimits", "LIMIT_KINDS", "LimitsConfig", "MAX_HORIZON",
            "MetricConfig", "MultisineConfig", "OutputConfig", "PlantConfig", "PluginConfig", "REFERENCE_FAMILIES",
            "ReferenceConfig", "RobotConfig", "RobotLimitsConfig", "RunSpec", "ScenarioConfig", "SensorConfig",

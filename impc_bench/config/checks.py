@@ -12,7 +12,9 @@ from typing import Any
 from impc_bench.config.schema import (
     DISTURBANCE_KINDS,
     LIMIT_KINDS,
+    CTC_MODELS,
     REFERENCE_FAMILIES,
+    SENSOR_ESTIMATORS,
     TSMC_LAWS,
     ConfigError,
     JointLimits,
@@ -135,7 +137,17 @@ def check_settings(cfg: Any, n: int) -> None:
              "a number >= 0 (Hz; 0 = off, the plain backward difference)", cfg.sensor.velocity_filter_hz)
     for name in ("tdc", "tsmc", "impc"):
         _check_gbar(name, getattr(cfg, name).gbar)
-    for name in ("tdc", "tsmc"):
+    sensor = cfg.sensor
+    require(sensor.estimator in SENSOR_ESTIMATORS, "sensor.estimator", f"one of {SENSOR_ESTIMATORS}", sensor.estimator)
+    require(sensor.estimator != "lowpass" or sensor.velocity_filter_hz > 0, "sensor.velocity_filter_hz",
+            "a cut-off > 0 Hz with sensor.estimator=lowpass", sensor.velocity_filter_hz)
+    require(sensor.estimator != "kalman" or sensor.velocity_filter_hz == 0, "sensor.velocity_filter_hz",
+            "0 with sensor.estimator=kalman (the filter replaces the low-pass)", sensor.velocity_filter_hz)
+    require(sensor.kalman_jerk > 0, "sensor.kalman_jerk", "a number > 0 (rad s^-3 Hz^-1/2)", sensor.kalman_jerk)
+    coulomb = ("velocity", "reference", "none")
+    require(cfg.ctc.coulomb in coulomb, "ctc.coulomb", f"one of {coulomb}", cfg.ctc.coulomb)
+    require(cfg.ctc.model in CTC_MODELS, "ctc.model", f"one of {CTC_MODELS}", cfg.ctc.model)
+    for name in ("tdc", "tsmc", "ctc"):
         params = getattr(cfg, name)
         require(params.omega_n > 0, f"{name}.omega_n", "a number > 0 (rad/s)", params.omega_n)
         require(params.zeta > 0, f"{name}.zeta", "a number > 0", params.zeta)

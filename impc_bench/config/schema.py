@@ -13,6 +13,9 @@ from typing import Any, Optional
 # a name in the package's models/ folder (sim.robot.model_file resolves it): no machine path in summaries
 DEFAULT_MODEL = "arm3dof.xml"
 MAX_HORIZON = 200
+SENSOR_ESTIMATORS = ("difference", "lowpass", "kalman")
+CTC_MODELS = ("nominal", "plant")
+KALMAN_JERK = 100.0  # sensor.kalman_jerk default, rad s^-3 Hz^-1/2 (docs/controllers.md: how it was chosen)
 
 
 class ConfigError(ValueError):
@@ -167,6 +170,14 @@ class SensorConfig:
     # Additive Gaussian encoder noise: standard deviation in counts, added before the rounding to
     # counts (drawn from the episode's seeded generator). 0 = off.
     noise_counts: float = 0.0
+    # What every controller receives (impc_bench/sim/estimator.py, docs/controllers.md): one of
+    # SENSOR_ESTIMATORS. difference: the encoder and its backward difference (low-passed when
+    # velocity_filter_hz > 0, as before); lowpass: the same with velocity_filter_hz required > 0;
+    # kalman: a steady-state Kalman filter per joint (constant-acceleration model) gives q, qdot.
+    estimator: str = "difference"
+    # kalman: the white jerk's spectral density j [rad s^-3 Hz^-1/2] (the process noise); see
+    # docs/controllers.md for how it was chosen
+    kalman_jerk: float = KALMAN_JERK
 
 
 @dataclass
@@ -213,6 +224,23 @@ class TDCConfig:
     kp: Optional[float] = None
     kd: Optional[float] = None
     gbar: list[float] = field(default_factory=lambda: [14.0, 32.0, 80.0])
+
+
+@dataclass
+class CTCConfig:
+    """Computed-torque control from the controller's own MuJoCo model (controllers/ctc.py): the error
+    dynamics as TDC's (kP = omega_n^2, kD = 2 zeta omega_n unless ``kp`` / ``kd`` are set). ``model``:
+    ``nominal`` (the unperturbed robot file) or ``plant`` (the same robot.* variations as the plant: the
+    oracle); one of CTC_MODELS."""
+
+    omega_n: float = 8.0  # rad/s, TDC's paper value (Section V-A)
+    zeta: float = 1.0
+    kp: Optional[float] = None
+    kd: Optional[float] = None
+    model: str = "nominal"
+    # Coulomb friction in h_hat: f_c sign(qdot_ref) (reference, default: sign(qdot) of the received velocity
+    # sticks and slips, 3.5 deg RMS on joint 2 vs 0.048 in 5 s of Scenario 1), f_c sign(qdot) (velocity) or none
+    coulomb: str = "reference"
 
 
 TSMC_LAWS = ("constant_decay", "inverse_decay")
@@ -316,6 +344,7 @@ class Config:
     metric: MetricConfig = field(default_factory=MetricConfig)
     tdc: TDCConfig = field(default_factory=TDCConfig)
     tsmc: TSMCConfig = field(default_factory=TSMCConfig)
+    ctc: CTCConfig = field(default_factory=CTCConfig)
     impc: IMPCConfig = field(default_factory=IMPCConfig)
     plugin: PluginConfig = field(default_factory=PluginConfig)
     output: OutputConfig = field(default_factory=OutputConfig)

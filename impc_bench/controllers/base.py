@@ -8,6 +8,7 @@ reference table, and returns the torque to hold over the next period.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -16,11 +17,22 @@ from impc_bench.config import LimitsConfig
 from impc_bench.sim.reference import ReferenceTable
 from impc_bench.sim.status import STATUS_FALLBACK, STATUS_OK
 
-__all__ = ["Controller", "TimeDelayBase", "error_gains", "STATUS_OK", "STATUS_FALLBACK"]
+__all__ = ["Controller", "PlantVariations", "TimeDelayBase", "error_gains", "STATUS_OK", "STATUS_FALLBACK"]
+
+
+@dataclass(frozen=True)
+class PlantVariations:
+    """(For a controller with ``wants_robot``.) What the plant changed on the robot: the ``robot`` settings and robot.randomize's drawn factors."""
+
+    settings: Any  # payload_mass, mass_scale, friction_scale (the robot section)
+    randomized: dict[str, Any] | None = None  # the plant's ``randomized`` (None: robot.randomize off)
 
 
 class Controller(ABC):
     name: ClassVar[str]
+    #: True: the constructor also takes ``robot=`` (the run's sim.robot.Robot, its nominal model) and
+    #: ``plant_variations=`` (PlantVariations); docs/controllers.md
+    wants_robot: ClassVar[bool] = False
     #: how many reference samples beyond the current step the controller reads
     lookahead: int = 1
 

@@ -1,7 +1,7 @@
 """Controller registry: one module per controller behind the ``Controller`` interface.
 
 Three sources, one lookup (``controller_class``):
-- the built-ins (``CONTROLLERS``: impc, tdc, tsmc);
+- the built-ins (``CONTROLLERS``: impc, tdc, tsmc, ctc);
 - installed packages that declare an entry point in the group ``impc_bench.controllers``
   (``name = "my_pkg.module:MyController"``): ``controller=name``, parameters under ``name.*``;
 - ad hoc, ``controller=plugin plugin.cls=my_module:MyController plugin.params.kp=100``: any class on
@@ -19,13 +19,14 @@ from importlib import metadata
 from typing import Any
 
 from impc_bench.config import ConfigError, RunSpec
-from impc_bench.controllers.base import Controller
+from impc_bench.controllers.base import Controller, PlantVariations
+from impc_bench.controllers.ctc import CTC
 from impc_bench.controllers.impc import IMPC
 from impc_bench.controllers.tdc import TDC
 from impc_bench.controllers.tsmc import TSMC
 from impc_bench.sim.robot import Robot
 
-CONTROLLERS: dict[str, type[Controller]] = {cls.name: cls for cls in (IMPC, TDC, TSMC)}
+CONTROLLERS: dict[str, type[Controller]] = {cls.name: cls for cls in (IMPC, TDC, TSMC, CTC)}
 ENTRY_POINT_GROUP = "impc_bench.controllers"
 PLUGIN = "plugin"  # the ad hoc controller's name: its class from plugin.cls (or register_class)
 _REGISTERED: dict[str, type[Controller]] = {}  # "module:qualname" -> class, for classes handed over as objects
@@ -94,10 +95,24 @@ def controller_params(cfg: Any, name: str) -> Any:
     return cfg.plugin.params if name == PLUGIN else getattr(cfg, name)
 
 
-def build_controller(cfg: Any, spec: RunSpec, n_joints: int | None = None) -> Controller:
+def construct(cls: type[Controller], params: Any, spec: RunSpec, n_joints: int, robot: Robot | None = None,
+              variations: PlantVariations | None = None) -> Controller:
+    """``cls(params, ts, horizon, limits, n_joints)``, the 5-argument contract; a class with ``wants_robot``
+    also gets ``robot=`` (the run's Robot) and ``plant_variations=`` (docs/controllers.md)."""
+    if getattr(cls, "wants_robot", False):
+        return cls(params, spec.ts, spec.horizon, spec.limits, n_joints, robot=robot, plant_variations=variations)
+    return cls(params, spec.ts, spec.horizon, spec.limits, n_joints)
+
+
+def build_controller(cfg: Any, spec: RunSpec, n_joints: int | None = None,
+                     randomized: dict[str, Any] | None = None) -> Controller:
     """The controller of ``spec``, with its parameters from the top-level key of its name
-    (n_joints: the joint count of the run's robot unless given)."""
+    (n_joints: the joint count of the run's robot unless given; ``randomized``: the plant's drawn
+    robot.randomize factors, for a controller with ``wants_robot``)."""
     cls = controller_class(spec.controller, cfg)
-    if n_joints is None:
-        n_joints = (spec.robot if spec.robot is not None else Robot.load(str(cfg.robot.model_path))).n_joints
-    return cls(controller_params(cfg, spec.controller), spec.ts, spec.horizon, spec.limits, n_joints)
+    robot = None
+    if n_joints is None or getattr(cls, "wants_robot", False):
+        robot = spec.robot if spec.robot is not None else Robot.from_config(cfg.robot)
+        n_joints = robot.n_joints if n_joints is None else n_joints
+    return construct(cls, controller_params(cfg, spec.controller), spec, n_joints, robot,
+                     PlantVariations(cfg.robot, randomized))

@@ -161,7 +161,7 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
     wrap = begin + (period or 0)
     q0 = table.q[ReferenceTable.OFFSET].copy()
     plant.reset(q0)
-    guarded(lambda: controller.reset(table, plant.q_meas.copy()), "reset")
+    guarded(lambda: controller.reset(table, plant.q_seen.copy()), "reset")
 
     rec = {name: np.zeros((size, n)) for name in VECTOR_SIGNALS}
     off = ReferenceTable.OFFSET
@@ -188,7 +188,8 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
     # disturbance.*: (step, external torque) events, applied by the plant from that step on
     events = disturbance_events(cfg.disturbance, ts, n)
     next_event = events[0][0] if events else -1
-    q_now, qd_now, q_sim, qd_sim = plant.q_meas, plant.qd_meas, plant.q_true, plant.qd_true
+    # q_now, qd_now: what the controller receives (sensor.estimator); q_enc: the encoder (recorded as q_meas)
+    q_now, qd_now, q_enc, q_sim, qd_sim = plant.q_seen, plant.qd_meas, plant.q_meas, plant.q_true, plant.qd_true
     minimum, maximum, isfinite = np.minimum, np.maximum, math.isfinite
     ndarray, float64, shape = np.ndarray, np.float64, (n,)
     wall_start = time.perf_counter()
@@ -204,7 +205,7 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
                 measure()  # refreshes q_now, qd_now in place (q_sim, qd_sim are MjData views)
                 q_true[i] = q_sim
                 qd_true[i] = qd_sim
-                q_meas[i] = q_now
+                q_meas[i] = q_enc
                 qd_meas[i] = qd_now
                 t0 = clock()
                 # the controller reads the reference table at k (or, periodic, at k's phase):

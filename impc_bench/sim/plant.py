@@ -15,8 +15,11 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from impc_bench.config import ConfigError, per_joint
+from impc_bench.config import SENSOR_ESTIMATORS, ConfigError, per_joint
+from impc_bench.sim.estimator import KalmanEstimator
 from impc_bench.sim.robot import Robot
+
+ESTIMATORS = SENSOR_ESTIMATORS  # sensor.estimator (sim/estimator.py, docs/controllers.md)
 
 
 def apply_variations(model: mujoco.MjModel, payload_mass: float, mass_scale: float,
@@ -58,6 +61,18 @@ def randomize(model: mujoco.MjModel, spread: float, rng: np.random.Generator) ->
     mass = rng.uniform(1 - spread, 1 + spread, len(links))
     damping = rng.uniform(1 - spread, 1 + spread, n)
     coulomb = rng.uniform(1 - spread, 1 + spread, n)
+    return apply_randomized(model, {"link_mass_factor": mass, "damping_factor": damping,
+                                    "frictionloss_factor": coulomb})
+
+
+def apply_randomized(model: mujoco.MjModel, factors: dict[str, Any]) -> dict[str, list[float]]:
+    """Apply robot.randomize's drawn factors (``randomize``'s keys ``*_factor``) to ``model`` in place; returns
+    the factors and the resulting values. ``randomize`` uses it, and so does a controller's model that copies
+    the plant (ctc.model=plant: the plant's ``randomized``)."""
+    payload = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "payload")
+    links = [b for b in range(1, model.nbody) if b != payload]
+    mass, damping, coulomb = (np.asarray(factors[k], float) for k in
+                              ("link_mass_factor", "damping_factor", "frictionloss_factor"))
     model.body_mass[links] *= mass
     model.body_inertia[links] *= mass[:, None]
     model.dof_damping[:] *= damping
@@ -65,6 +80,31 @@ def randomize(model: mujoco.MjModel, spread: float, rng: np.random.Generator) ->
     return {"link_mass_factor": mass.tolist(), "damping_factor": damping.tolist(),
             "frictionloss_factor": coulomb.tolist(), "link_mass": model.body_mass[links].tolist(),
             "damping": model.dof_damping.tolist(), "frictionloss": model.dof_frictionloss.tolist()}
+
+
+def varied_model(robot: Robot, variations: Any, randomized: dict[str, Any] | None = None) -> mujoco.MjModel:
+    """A copy of the robot's nominal model with the plant's robot.* variations (payload_mass, mass_scale,
+    friction_scale; ``variations``: the ``robot`` settings) and, if given, robot.randomize's drawn factors
+    (the plant's ``randomized``) applied: the model of the simulated arm, for a controller that is to know it."""
+    model = robot.model_copy()
+    apply_variations(model, variations.payload_mass, variations.mass_scale, variations.friction_scale)
+    if randomized is not None:
+        apply_randomized(model, randomized)
+    return model
+
+
+def estimator_name(sensor: Any) -> str:
+    """sensor.estimator, with today's switch kept: ``difference`` with sensor.velocity_filter_hz > 0 is the
+    low-pass (the cut-off alone switched it on before sensor.estimator existed)."""
+    name = str(getattr(sensor, "estimator", "difference"))
+    if name not in ESTIMATORS:
+        raise ConfigError(f"sensor.estimator={name!r} is not allowed: expected one of {ESTIMATORS}")
+    if name == "difference" and float(sensor.velocity_filter_hz) > 0.0:
+        return "lowpass"
+    if name == "lowpass" and float(sensor.velocity_filter_hz) <= 0.0:
+        raise ConfigError("sensor.estimator='lowpass' is not allowed with sensor.velocity_filter_hz=0: expected a "
+                          "cut-off > 0 Hz (or sensor.estimator=difference)")
+    return name
 
 
 class ArmPlant:
@@ -120,6 +160,16 @@ class ArmPlant:
         self._filter_pole = math.exp(-2.0 * math.pi * cutoff * ts) if self.velocity_filter else 0.0
         self._filter_state = np.zeros(n)
         self._raw_velocity = np.zeros(n)
+        # sensor.estimator: what the controllers receive. difference / lowpass: q_seen is q_meas (the encoder)
+        # and qd_meas the (filtered) backward difference; kalman: the filter's q-hat and qdot-hat
+        # (sim/estimator.py), its qddot-hat in qdd_estimate (None otherwise)
+        self.estimator_name = estimator_name(sensor)
+        self.kalman: KalmanEstimator | None = None
+        self.q_seen = self.q_meas
+        self.qdd_estimate: np.ndarray | None = None
+        if self.estimator_name == "kalman":
+            self.kalman = KalmanEstimator(ts, float(sensor.kalman_jerk), self.resolution, float(sensor.noise_counts))
+            self.q_seen, self.qdd_estimate = self.kalman.q, self.kalman.qdd
         # sensor.noise_counts: Gaussian noise in counts, added before rounding to counts
         self.noise_counts = float(sensor.noise_counts)
         self._rng = rng
@@ -160,6 +210,8 @@ class ArmPlant:
         self._q_meas_prev[:] = self.q_meas  # at rest before t = 0
         self.qd_meas[:] = 0.0
         self._filter_state[:] = 0.0
+        if self.kalman is not None:
+            self.kalman.reset(self.q_meas)
 
     def holding_torque(self) -> np.ndarray:
         """The actuator commands that hold the arm at rest where it is: its gravity load (MuJoCo's
@@ -179,9 +231,14 @@ class ArmPlant:
 
     def measure(self) -> None:
         """Refresh ``q_meas`` (quantised) and ``qd_meas`` (backward difference over ts, low-passed
-        when sensor.velocity_filter_hz > 0)."""
+        when sensor.velocity_filter_hz > 0; sensor.estimator=kalman: the filter's velocity, and ``q_seen``
+        its position)."""
         self._q_meas_prev[:] = self.q_meas
         self._read_encoders()
+        if self.kalman is not None:
+            self.kalman.update(self.q_meas)
+            self.qd_meas[:] = self.kalman.qd
+            return
         np.subtract(self.q_meas, self._q_meas_prev, out=self.qd_meas)
         np.multiply(self.qd_meas, self._inv_ts_vector, out=self.qd_meas)
         if self.velocity_filter:

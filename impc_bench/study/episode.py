@@ -25,5 +25,5 @@ def run_episode(cfg: Any, spec: RunSpec, progress: Callable[[int], None] | None 
     robot = spec.robot if spec.robot is not None else Robot.from_config(cfg.robot)
     plant = ArmPlant(robot, cfg.robot, cfg.sensor, cfg.plant, spec.ts, rng)
     if controller is None:
-        controller = guarded(lambda: build_controller(cfg, spec, plant.n_joints), "its construction")
+        controller = guarded(lambda: build_controller(cfg, spec, plant.n_joints, plant.randomized), "its construction")
     return simulate_episode(cfg, spec, plant, controller, progress=progress, sink=sink)
