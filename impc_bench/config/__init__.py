@@ -47,7 +47,8 @@ from impc_bench.config.schema import (
     WaypointsConfig,
 )
 
-__all__ = ["CTCConfig", "CTC_MODELS", "SENSOR_ESTIMATORS", "Config", "ConfigError", "DEFAULT_MODEL", "DISTURBANCE_KINDS", "DerivedScenarioConfig",
+__all__ = ["CTCConfig", "CTC_MODELS", "SENSOR_ESTIMATORS", "Config",
+           "ConfigError", "DEFAULT_MODEL", "DISTURBANCE_KINDS", "DerivedScenarioConfig",
            "DisturbanceConfig", "IMPCConfig", "JointLimits", "LIMIT_KINDS", "LimitsConfig", "MAX_HORIZON",
            "MetricConfig", "MultisineConfig", "OutputConfig", "PlantConfig", "PluginConfig", "REFERENCE_FAMILIES",
            "ReferenceConfig", "RobotConfig", "RobotLimitsConfig", "RunSpec", "ScenarioConfig", "SensorConfig",

@@ -10,9 +10,9 @@ import math
 from typing import Any
 
 from impc_bench.config.schema import (
+    CTC_MODELS,
     DISTURBANCE_KINDS,
     LIMIT_KINDS,
-    CTC_MODELS,
     REFERENCE_FAMILIES,
     SENSOR_ESTIMATORS,
     TSMC_LAWS,

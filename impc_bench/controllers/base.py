@@ -22,7 +22,8 @@ __all__ = ["Controller", "PlantVariations", "TimeDelayBase", "error_gains", "STA
 
 @dataclass(frozen=True)
 class PlantVariations:
-    """(For a controller with ``wants_robot``.) What the plant changed on the robot: the ``robot`` settings and robot.randomize's drawn factors."""
+    """(For a controller with ``wants_robot``.) What the plant changed on the robot: the ``robot``
+    settings and robot.randomize's drawn factors."""
 
     settings: Any  # payload_mass, mass_scale, friction_scale (the robot section)
     randomized: dict[str, Any] | None = None  # the plant's ``randomized`` (None: robot.randomize off)

@@ -13,7 +13,8 @@ Coulomb friction (MuJoCo's ``frictionloss`` f_c, a constraint force bounded by f
 f_c sign(v) with v = ``ctc.coulomb``: ``reference`` (default, v = qdot_ref: the common friction
 feed-forward, blind to velocity noise), ``velocity`` (v = the received qdot: h_hat(q, qdot) as written;
 with sign(0) = 0 at the quantised velocity's zero the arm sticks and slips: 3.5 deg RMS on joint 2 of
-5 s of Scenario 1 against 0.048 deg with ``reference``) or ``none`` (no Coulomb term: 19-27 deg). robot.friction_scale=0 removes it from the plant in the oracle test. The plant's actuators
+5 s of Scenario 1 against 0.048 deg with ``reference``) or ``none`` (no Coulomb term: 19-27 deg).
+robot.friction_scale=0 removes it from the plant in the oracle test. The plant's actuators
 drive the joints through ``gear``: the returned motor torque is tau_joint / gear (sim/plant.py
 ``holding_torque`` does the same). Unconstrained, like TDC: only the hardware limit bounds it.
 
@@ -36,7 +37,6 @@ from impc_bench.controllers.base import Controller, PlantVariations, error_gains
 from impc_bench.sim.plant import varied_model
 from impc_bench.sim.reference import ReferenceTable
 from impc_bench.sim.robot import Robot
-
 
 COULOMB_MODES = ("velocity", "reference", "none")
 
