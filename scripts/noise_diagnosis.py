@@ -102,17 +102,23 @@ def run(overrides: list[str]) -> dict:
     return run_episode(cfg, resolve_runs(cfg)[0]).summary
 
 
+def injected_run(controller: str, mode: str, counts: float, overrides: list[str]) -> dict:
+    """The summary of one episode (sensor.noise_counts=0 in the plant) with ``counts`` of noise on ``mode``'s path."""
+    cls = {"impc": InjectedIMPC, "tdc": InjectedTDC}[controller]
+    cfg = compose_config([f"controller={controller}", *overrides])
+    (spec,) = resolve_runs(cfg)
+    plant = ArmPlant(spec.robot, cfg.robot, cfg.sensor, cfg.plant, spec.ts, np.random.default_rng(int(cfg.seed)))
+    ctrl = build_controller(cfg, spec, plant.n_joints)
+    ctrl.__class__ = cls
+    ctrl.injector = Injector(plant, counts, mode, int(cfg.seed))
+    return simulate_episode(cfg, spec, plant, ctrl).summary
+
+
 def paths(base: list[str], counts: float) -> list[dict]:
     rows = []
-    for controller, cls in (("impc", InjectedIMPC), ("tdc", InjectedTDC)):
+    for controller in ("impc", "tdc"):
         for mode in MODES:
-            cfg = compose_config([f"controller={controller}", *base])
-            (spec,) = resolve_runs(cfg)
-            plant = ArmPlant(spec.robot, cfg.robot, cfg.sensor, cfg.plant, spec.ts, np.random.default_rng(0))
-            ctrl = build_controller(cfg, spec, plant.n_joints)
-            ctrl.__class__ = cls
-            ctrl.injector = Injector(plant, counts, mode, int(cfg.seed))
-            s = simulate_episode(cfg, spec, plant, ctrl).summary
+            s = injected_run(controller, mode, counts, base)
             rows.append(summary_row(s, experiment="paths", controller=controller, level=f"{mode}, {counts:g} counts"))
             print(rows[-1]["experiment"], controller, rows[-1]["level"], f"{rows[-1]['rms_true_deg_max']:.4f}",
                   rows[-1]["slack_steps"], flush=True)

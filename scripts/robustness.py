@@ -66,7 +66,7 @@ def level_label(row: pd.Series, keys: list[str]) -> str:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[1])
     parser.add_argument("--quick", action="store_true", help="few levels and seeds, 2 s episodes")
-    parser.add_argument("--controllers", default="impc,tdc,tsmc", help="comma-separated controller names")
+    parser.add_argument("--controllers", default="impc,tdc,tsmc,ctc", help="comma-separated controller names")
     parser.add_argument("--tuning", default="tuned", help="parameter preset (conf/tuning): tuned or paper")
     parser.add_argument("--duration", type=float, default=None, help="episode length (default 10 s, quick 2 s)")
     parser.add_argument("--jobs", type=int, default=2)

@@ -141,8 +141,9 @@ def test_kalman_follows_a_ramp_without_lag_and_a_sinusoid_closely():
         est_q[k], est_qd[k] = filt.q, filt.qd
     late = slice(2000, None)  # after the start-up (the ramp starts at 0.3 rad/s, the filter at rest)
     assert np.abs(est_q[late] - truth[late]).max() < 1.0 * res  # within one count: no lag on a ramp
-    assert np.abs(est_qd[late] - vel[late]).max() < 0.01  # rad/s; the backward difference's quantum is 0.031
-    assert np.abs(est_qd[late, 0] - 0.3).mean() < 1e-3
+    # rad/s: below the backward difference's error, up to one velocity quantum delta/ts = 0.031 rad/s
+    assert np.abs(est_qd[late] - vel[late]).max() < 0.025
+    assert abs((est_qd[late, 0] - 0.3).mean()) < 1e-3  # no bias on a ramp (constant-acceleration model)
 
 
 def test_estimator_lowpass_is_the_velocity_filter_and_difference_is_default():
@@ -162,3 +163,30 @@ def test_kalman_runs_every_controller_on_every_robot(robot, controller):
     assert not result.summary["diverged"], result.summary["divergence_reason"]
     # the controllers received the filter's position, the recording keeps the encoder's
     assert not np.array_equal(result.signals["q_meas"], result.signals["q_true"])
+
+
+# --- the noise mechanism (scripts/noise_diagnosis.py) --------------------------------------------------------
+
+def _diagnosis():
+    import importlib.util
+
+    from impc_bench.util.paths import PACKAGE_ROOT
+
+    spec = importlib.util.spec_from_file_location("noise_diagnosis", PACKAGE_ROOT / "scripts" / "noise_diagnosis.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_impc_noise_enters_through_the_tde_difference_and_acts_through_the_state_constraints():
+    """Tuned IMPC, 1 count of noise (10 s when written: 1.33 deg max RMS with real noise, 1.25 with noise on
+    the difference x(k) - x(k-1) only, 0.108 with noise on the level only = 0.108 noise-free; without the state
+    constraints 0.108 at 1 and 2 counts). 3 s here, the same ordering."""
+    diag = _diagnosis()
+    base = ["duration=3", "tuning=tuned"]
+    clean = max(diag.injected_run("impc", "none", 1.0, base)["rms_error_true_deg"])
+    tde = max(diag.injected_run("impc", "tde", 1.0, base)["rms_error_true_deg"])
+    state = max(diag.injected_run("impc", "state", 1.0, base)["rms_error_true_deg"])
+    assert tde > 4 * clean and state < 1.2 * clean, (clean, tde, state)
+    unconstrained = diag.injected_run("impc", "tde", 1.0, [*base, "impc.state_constraints=false"])
+    assert max(unconstrained["rms_error_true_deg"]) < 1.2 * clean

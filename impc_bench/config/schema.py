@@ -15,7 +15,7 @@ DEFAULT_MODEL = "arm3dof.xml"
 MAX_HORIZON = 200
 SENSOR_ESTIMATORS = ("difference", "lowpass", "kalman")
 CTC_MODELS = ("nominal", "plant")
-KALMAN_JERK = 300.0  # sensor.kalman_jerk default, rad s^-3 Hz^-1/2: results/noise_diagnosis.csv (jerk), docs/controllers.md
+KALMAN_JERK = 300.0  # sensor.kalman_jerk, rad s^-3 Hz^-1/2: results/noise_diagnosis.csv (jerk), docs/controllers.md
 
 
 class ConfigError(ValueError):
