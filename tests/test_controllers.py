@@ -58,7 +58,7 @@ def test_tsmc_gain_rises_outside_and_decays_inside_band(cfg):
 
 
 def test_registry_lists_all_controllers():
-    assert set(CONTROLLERS) == {"impc", "tdc", "tsmc"}
+    assert set(CONTROLLERS) == {"impc", "tdc", "tsmc", "ctc"}
 
 
 def test_tdc_tracks_reachable_reference_on_the_arm():
