@@ -4,7 +4,8 @@
     python scripts/noise_diagnosis.py                 # -> results/noise_diagnosis.csv, results/estimator_noise.csv
     python scripts/noise_diagnosis.py --only paths    # one experiment: paths, gbar, constraints, jerk, estimator
 
-Scenario 1, 10 s, tuned presets (tuning=tuned), noise in counts (sensor.noise_counts). Experiments:
+Scenario 1, 10 s, at the presets where the collapse was measured (``DIAGNOSED``: the earlier tuned presets),
+noise in counts (sensor.noise_counts). Experiments:
 - paths: the noise injected on one path of the controller only, with noise_counts=0 in the plant and the
   noisy encoder reading formed here from the true joint angle (round(q/delta + noise) delta, as the plant
   does). Writing c = the noise-free quantised state (q, qdot) and m = the noisy one, a step receives
@@ -90,6 +91,17 @@ class InjectedTDC(TDC):
         return super().step(k, x[:n].copy(), x[n:].copy(), u_prev)
 
 
+#: the parameters the collapse was measured at (the paper arm's tuned presets of the Optuna-2.10 search,
+#: conf/tuning/tuned.yaml before issue 20's retuning; IMPC gbar 59-99, Q_q 4769, Q_qd 0.33): pinned, so the
+#: diagnosis does not move when the presets are retuned. The retuned presets (tuning=tuned, gbar 150-260)
+#: degrade far less: the mechanism needs a small gbar (see the gbar sweep below).
+DIAGNOSED = ["impc.gbar=[98.64356426864389,67.99901207000097,58.83886030204961]",
+             "impc.q_weights=[4769.410559479238,0.3335099042884386,50.0,1.0]",
+             "impc.r_weights=[60.02101912657409,27.45059223132423,171.8187942882803]",
+             "tdc.gbar=[276.5428955974595,274.01210619643825,197.96979220357483]",
+             "tdc.omega_n=32.884639330852785", "tdc.zeta=0.8104834763227393"]
+
+
 def summary_row(s: dict, **keys) -> dict:
     rms = s["rms_error_true_deg"]
     return {**keys, **{f"rms_true_deg_{j + 1}": v for j, v in enumerate(rms)}, "rms_true_deg_max": max(rms),
@@ -153,7 +165,7 @@ def main() -> int:
     parser.add_argument("--only", default=None)
     parser.add_argument("--results", type=Path, default=ROOT / "results")
     args = parser.parse_args()
-    base = [f"duration={args.duration}", "tuning=tuned"]
+    base = [f"duration={args.duration}", *DIAGNOSED]
     rows: list[dict] = []
     todo = args.only.split(",") if args.only else ["paths", "gbar", "constraints", "jerk", "estimator"]
 

@@ -183,7 +183,7 @@ def test_impc_noise_enters_through_the_tde_difference_and_acts_through_the_state
     the difference x(k) - x(k-1) only, 0.108 with noise on the level only = 0.108 noise-free; without the state
     constraints 0.108 at 1 and 2 counts). 3 s here, the same ordering."""
     diag = _diagnosis()
-    base = ["duration=3", "tuning=tuned"]
+    base = ["duration=3", *diag.DIAGNOSED]
     clean = max(diag.injected_run("impc", "none", 1.0, base)["rms_error_true_deg"])
     tde = max(diag.injected_run("impc", "tde", 1.0, base)["rms_error_true_deg"])
     state = max(diag.injected_run("impc", "state", 1.0, base)["rms_error_true_deg"])
