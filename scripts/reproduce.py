@@ -51,7 +51,7 @@ def tuning_table(runs: dict, duration: float | None) -> pd.DataFrame:
     """results/tuning.csv: per controller and preset (paper, tuned) the parameters and Scenario-1 scores."""
     rows = []
     for preset, prefix in (("paper", "s1_"), ("tuned", "s1_tuned_")):
-        for controller in ("tdc", "tsmc", "impc"):
+        for controller in ("tdc", "tsmc", "impc", "ctc"):
             run = runs.get(prefix + controller)
             if run is None:
                 continue
@@ -85,8 +85,8 @@ def main() -> int:
     rc = 0
     n_main = sum(EPISODES.values())
     n_diag = 12 + 3 * len(FILTER_HZ)
-    print(f"reproduce: {n_main} paper episodes + 3 at the tuned presets + {n_diag} diagnostic episodes + "
-          f"{10 * len(ROBOTS)} robot episodes, {args.jobs} jobs, runs in {args.runs_dir}")
+    print(f"reproduce: {n_main} paper episodes + 4 at the tuned presets + 1 CTC + {n_diag} diagnostic episodes + "
+          f"{12 * len(ROBOTS)} robot episodes, {args.jobs} jobs, runs in {args.runs_dir}")
     if args.retune:
         print("0/5 retuning: scripts/tune.py (every robot, every built-in, fresh studies) and scripts/tune_gbar.py")
         for cmd in ([sys.executable, str(ROOT / "scripts" / "tune.py"), "--fresh", "--results", str(args.results)],
@@ -99,10 +99,15 @@ def main() -> int:
     rc |= rc_main
     print("2/5 Scenario 1 at the tuned presets (tuning=tuned, conf/presets/tuned_default.yaml)")
     rc_tuned, executed_tuned = sweep(args.runs_dir / "tuned", "${controllers.0}",
-                                     ["scenario='1'", "tuning=tuned", "controller=impc,tdc,tsmc"], args.jobs,
-                                     args.redo, args.duration, 3, log_name="tuned")
+                                     ["scenario='1'", "tuning=tuned", "controller=impc,tdc,tsmc,ctc"], args.jobs,
+                                     args.redo, args.duration, 4, log_name="tuned")
     rc |= rc_tuned
     executed += executed_tuned
+    print("   Scenario 1, computed torque with the nominal model (controller=ctc; not the paper's)")
+    rc_ctc, executed_ctc = sweep(args.runs_dir, "ctc", ["scenario='1'", "controller=ctc"], args.jobs, args.redo,
+                                 args.duration, 1, log_name="ctc")
+    rc |= rc_ctc
+    executed += executed_ctc
     print("3/5 diagnostics (Scenario 1: friction off, fine encoder, velocity low-pass)")
     rc_diagnostics, executed_diagnostics = sweep(
         args.runs_dir / "diagnostics", "fs${robot.friction_scale}_enc${sensor.encoder_counts_per_rev}",
@@ -119,8 +124,8 @@ def main() -> int:
     robots_dir = args.runs_dir / "robots"
     robot_subdir = "${hydra:runtime.choices.robot}/s${scenario.name}/${controllers.0}"
     for overrides, count, name, subdir in (
-            (["scenario='1'", "controller=impc,tdc,tsmc"], 3, "robots_s1", robot_subdir),
-            (["scenario='1'", "controller=impc,tdc,tsmc", "tuning=tuned"], 3, "robots_s1_tuned",
+            (["scenario='1'", "controller=impc,tdc,tsmc,ctc"], 4, "robots_s1", robot_subdir),
+            (["scenario='1'", "controller=impc,tdc,tsmc,ctc", "tuning=tuned"], 4, "robots_s1_tuned",
              "${hydra:runtime.choices.robot}/s1_tuned/${controllers.0}"),
             (["scenario='2','3','4','5'", "controller=impc"], 4, "robots_s2-5", robot_subdir)):
         rc_robots, executed_robots = sweep(robots_dir, subdir, ["robot=" + ",".join(ROBOTS), *overrides],

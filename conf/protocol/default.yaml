@@ -2,7 +2,7 @@
 # tune every controller on every robot on the training references, rank the picks on held-out ones.
 name: default
 robots: [default, planar2, panda7]
-controllers: [impc, tdc, tsmc]
+controllers: [impc, tdc, tsmc, ctc]   # ctc: computed torque with the nominal model (not the paper's)
 budget:
   trials: 250            # per robot and controller, the same for all
   startup_trials: 30

@@ -1,7 +1,7 @@
 # The default protocol on the paper's arm only (scripts/benchmark.py --protocol paper_arm).
 name: paper_arm
 robots: [default]
-controllers: [impc, tdc, tsmc]
+controllers: [impc, tdc, tsmc, ctc]
 budget: {trials: 250, startup_trials: 30, seed: 0}
 objectives: [rms_error_mean_deg, rms_delta_u_mean]
 max_saturated_fraction: 0.01

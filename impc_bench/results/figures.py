@@ -185,7 +185,9 @@ def build_figures(root: Path, out: Path) -> dict[str, Run]:
         **{f"ts_{t}": f"scenario_ts_sweep/ts{t}/impc" for t in ("0.001", "0.005", "0.01", "0.02")},
     }.items():
         r[key] = load_run(root / folder)
-    for controller in ("impc", "tdc", "tsmc"):  # Scenario 1 at the tuned presets (tuning=tuned)
+    if (root / "ctc" / "summary.json").is_file():  # the computed-torque reference (not the paper's)
+        r["s1_ctc"] = load_run(root / "ctc")
+    for controller in ("impc", "tdc", "tsmc", "ctc"):  # Scenario 1 at the tuned presets (tuning=tuned)
         if (root / "tuned" / controller / "summary.json").is_file():
             r[f"s1_tuned_{controller}"] = load_run(root / "tuned" / controller)
     if (root / "timing" / "summary.json").is_file():
@@ -259,6 +261,9 @@ def table2(runs: dict[str, Run]) -> pd.DataFrame:
             ours = s["cost_J"] if i == 3 else 100.0 * s["rms_error_deg"][i]
             row[name.upper()] = round(ours, 4)
             row[f"{name.upper()}_paper"] = PAPER_TABLE2[name][i]
+        if "s1_ctc" in runs:  # computed torque with the nominal model: not in the paper (no paper column)
+            s = runs["s1_ctc"].summary
+            row["CTC_not_in_paper"] = round(s["cost_J"] if i == 3 else 100.0 * s["rms_error_deg"][i], 4)
         rows.append(row)
     return pd.DataFrame(rows)
 

@@ -15,7 +15,7 @@ import pandas as pd  # noqa: E402
 
 from impc_bench.util.files import atomic_write  # noqa: E402
 
-COLORS = {"impc": "tab:blue", "tdc": "tab:red", "tsmc": "tab:green"}
+COLORS = {"impc": "tab:blue", "tdc": "tab:red", "tsmc": "tab:green", "ctc": "tab:purple"}
 
 
 def joint_count(frame: pd.DataFrame) -> int:

@@ -325,6 +325,73 @@ def robots_section(add, results: Path) -> None:
     add("")
 
 
+def model_and_sensing_section(add, results: Path) -> None:
+    """Computed torque against the model-free controllers under model error (results/ctc.csv), the path encoder
+    noise takes into IMPC (results/noise_diagnosis.csv) and the shared estimator (results/estimator_noise.csv)."""
+    path = results / "ctc.csv"
+    if not path.is_file():
+        return
+    table = pd.read_csv(path)
+    add("## What knowing the model and the sensing cost\n")
+    add("Scenario 1, 30 s, paper presets (`python scripts/ctc_reference.py`, `results/ctc.csv`): computed torque "
+        "with the controller's own nominal model (`ctc.model=nominal`) beside TDC and IMPC, on the nominal plant and "
+        "on plants the model does not know; the oracle has the plant's own model (`ctc.model=plant`), no friction "
+        "and a 2e6-count encoder.\n")
+    add("| plant | controller | RMS error per joint [1e-2 deg] | RMS du mean [N m] | J | diverged |")
+    add("|---|---|---|---|---|---|")
+    for _, row in table.iterrows():
+        errors = row[[c for c in table.columns if c.startswith("rms_error_deg_")]].to_numpy(float)
+        add(f"| {row['case']} | {row['controller'].upper()} | {_fmt(errors, 100)} | {row['rms_delta_u_mean']:.4f} | "
+            f"{row['cost_J']:.4g} | {bool(row['diverged'])} |")
+    def pick(case: str, controller: str) -> pd.Series | None:
+        hit = table[(table["case"] == case) & (table["controller"] == controller)]
+        return hit.iloc[0] if len(hit) else None
+    nominal = {c: pick("nominal plant", c) for c in ("ctc", "tdc", "impc")}
+    if all(v is not None for v in nominal.values()):
+        errors = [c for c in table.columns if c.startswith("rms_error_deg_")]
+        perturbed = table[(table["case"] != "nominal plant") & ~table["case"].str.startswith("oracle")]
+        growth = {c: perturbed[perturbed["controller"] == c][errors].to_numpy(float).max()
+                  / nominal[c][errors].to_numpy(float).max() for c in ("ctc", "tdc", "impc")}
+        add(f"\nOn the plant it models, CTC's J is {nominal['ctc']['cost_J']:.3g} "
+            f"(IMPC {nominal['impc']['cost_J']:.3g}, TDC {nominal['tdc']['cost_J']:.3g}). On the plants it does not "
+            "know, its largest joint error grows "
+            f"{growth['ctc']:.0f}-fold, TDC's {growth['tdc']:.1f}-fold and IMPC's {growth['impc']:.1f}-fold: the "
+            "time-delay estimate is what buys robustness to model error.\n")
+    diag = results / "noise_diagnosis.csv"
+    if diag.is_file():
+        frame = pd.read_csv(diag)
+        add("**Why IMPC collapsed under encoder noise** (`python scripts/noise_diagnosis.py`, "
+            "`results/noise_diagnosis.csv`; 10 s Scenario 1 at the presets where the collapse was measured, the "
+            "earlier Optuna-2.10 tuned presets, IMPC gbar 59-99): noise injected on one path at a time; max-joint "
+            "true RMS error [deg]:\n")
+        add("| experiment | controller | level | max RMS error [deg] | slack steps | J |")
+        add("|---|---|---|---|---|---|")
+        for _, row in frame.iterrows():
+            add(f"| {row['experiment']} | {str(row['controller']).upper()} | {row['level']} | "
+                f"{row['rms_true_deg_max']:.4g} | {int(row['slack_steps'])} | {row['cost_J']:.4g} |")
+        add("\nThe noise enters IMPC through its built-in time-delay estimate, the difference x(k) - x(k-1) of the "
+            "measured state (noise on it alone reproduces the collapse, noise on the state level alone changes "
+            "nothing), and does its damage only through the soft state constraints (switched off, the error stays "
+            "at its noise-free value); a small gbar amplifies it (the gbar sweep). `tests/test_ctc_estimator.py` pins "
+            "it. The benchmark section below scores the retuned presets under 1 count of noise.\n")
+    est = results / "estimator_noise.csv"
+    if est.is_file():
+        frame = pd.read_csv(est)
+        add("**A state estimator shared by every controller** (`sensor.estimator=kalman`: a steady-state Kalman filter "
+            "per joint on a constant-acceleration model, gain from `scipy.linalg.solve_discrete_are`; "
+            "`results/estimator_noise.csv`, 3 seeds, 95 % intervals): J by encoder noise [counts]:\n")
+        levels = sorted(frame["noise_counts"].unique())
+        add("| controller | estimator | " + " | ".join(f"J at {lv:g}" for lv in levels) + " |")
+        add("|---|---|" + "---|" * len(levels))
+        for (controller, estimator), group in frame.groupby(["controller", "estimator"], sort=False):
+            cells = []
+            for lv in levels:
+                hit = group[group["noise_counts"] == lv]
+                cells.append(f"{hit['cost_J'].iloc[0]:.3g}" if len(hit) else "–")
+            add(f"| {controller.upper()} | {estimator} | " + " | ".join(cells) + " |")
+        add("")
+
+
 def benchmark_section(add, results: Path) -> None:
     """The benchmark protocol's verdicts (results/benchmark/, scripts/benchmark.py), per robot: whether IMPC's
     advantage in J and smoothness survives on held-out trajectories and under noise, with intervals."""
@@ -385,19 +452,26 @@ def write_report(results: Path, runs: dict[str, Run], all_runs: pd.DataFrame, wa
         "MuJoCo model (`models/arm3dof.xml`) chosen to be physically plausible, not the paper's hardware: "
         "agreement is expected in kind, not in digits.\n")
 
+    ctc = s.get("s1_ctc")
+    extra = " CTC (not in the paper) |" if ctc else ""
     add("## Table II and the cost J (Scenario 1)\n")
-    add("| quantity | TDC ours | TDC paper | TSMC ours | TSMC paper | IMPC ours | IMPC paper |")
-    add("|---|---|---|---|---|---|---|")
+    add("| quantity | TDC ours | TDC paper | TSMC ours | TSMC paper | IMPC ours | IMPC paper |" + extra)
+    add("|---|---|---|---|---|---|---|" + ("---|" if ctc else ""))
     for i, q in enumerate(["RMS error joint 1 [1e-2 deg]", "RMS error joint 2 [1e-2 deg]",
                            "RMS error joint 3 [1e-2 deg]"]):
         add(f"| {q} | {rms['tdc'][i]:.2f} | {PAPER_TABLE2['tdc'][i]} | {rms['tsmc'][i]:.2f} | "
-            f"{PAPER_TABLE2['tsmc'][i]} | {rms['impc'][i]:.2f} | {PAPER_TABLE2['impc'][i]} |")
+            f"{PAPER_TABLE2['tsmc'][i]} | {rms['impc'][i]:.2f} | {PAPER_TABLE2['impc'][i]} |"
+            + (f" {100 * ctc['rms_error_deg'][i]:.2f} |" if ctc else ""))
     add(f"| J, eq. (39) | {tdc['cost_J']:.3f} | 16.2475 | {tsmc['cost_J']:.3f} | 16.1185 | {imp['cost_J']:.3f} "
-        "| 3.3716 |")
+        "| 3.3716 |" + (f" {ctc['cost_J']:.3f} |" if ctc else ""))
     add(f"| RMS of du per joint [N m] | {_fmt(dU['tdc'], digits=3)} | – | {_fmt(dU['tsmc'], digits=3)} | – | "
-        f"{_fmt(dU['impc'], digits=3)} | – |")
+        f"{_fmt(dU['impc'], digits=3)} | – |" + (f" {_fmt(ctc['rms_delta_u'], digits=3)} |" if ctc else ""))
     add(f"| max abs torque per joint [N m] | {_fmt(tdc['max_abs_torque'])} | – | {_fmt(tsmc['max_abs_torque'])} "
-        f"| – | {_fmt(imp['max_abs_torque'])} | – |\n")
+        f"| – | {_fmt(imp['max_abs_torque'])} | – |" + (f" {_fmt(ctc['max_abs_torque'])} |" if ctc else "") + "\n")
+    if ctc:
+        add("CTC is the computed-torque reference the paper does not have (`controller=ctc`: tau = M(q)(qdd_ref + "
+            "kD edot + kP e) + h(q, qdot) from its own nominal MuJoCo model of the arm, TDC's gains): what knowing "
+            "the model buys (section \"What knowing the model and the sensing cost\" below).\n")
 
     add("## The paper's claims, checked\n")
     add("| claim (paper) | ours | verdict |")
@@ -453,6 +527,7 @@ def write_report(results: Path, runs: dict[str, Run], all_runs: pd.DataFrame, wa
     tuned_section(add, s, results)
     robustness_section(add, results)
     robots_section(add, results)
+    model_and_sensing_section(add, results)
     benchmark_section(add, results)
     add("## Why our numbers differ: diagnostic runs (Scenario 1, 30 s)\n")
     add("Same controllers, same (paper) parameters; only the plant or its sensing changes: Coulomb and viscous "

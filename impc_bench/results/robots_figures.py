@@ -24,7 +24,7 @@ from impc_bench.study.aggregate import joint_columns  # noqa: E402
 ROBOTS_DIR = "robots"  # below the reproduce runs folder: robots/<conf name>/s<scenario>/<controller>
 PER_JOINT = ("rms_error_deg", "rms_delta_u", "max_abs_torque", "limit_torque", "violation_position",
              "violation_velocity", "violation_torque")
-CONTROLLER_ORDER = ("impc", "tdc", "tsmc")
+CONTROLLER_ORDER = ("impc", "tdc", "tsmc", "ctc")
 
 
 def robots_table(all_runs: pd.DataFrame) -> pd.DataFrame:

@@ -41,7 +41,7 @@ from impc_bench.study.search_space import SEARCH_DIR, Parameter, assemble, searc
 from impc_bench.util.files import write_text
 from impc_bench.util.paths import PACKAGE_ROOT
 
-BUILT_INS = ("tdc", "tsmc", "impc")
+BUILT_INS = ("tdc", "tsmc", "impc", "ctc")
 OBJECTIVE_COLUMNS = ("rms_error_mean_deg", "rms_delta_u_mean")
 PARAM_PREFIX = "param."
 PRESET_DIR = PACKAGE_ROOT / "conf" / "presets"
