@@ -158,7 +158,12 @@ def main(argv: list[str] | None = None) -> int:
     all_trials["sampler_seed"] = settings.seed
     all_trials["optuna"] = metadata.version("optuna")
     write_csv(args.results / "pareto.csv", all_trials)
-    write_csv(args.results / "tuning_cost.csv", pd.DataFrame(costs))
+    if not args.collect_only:  # what this run cost, beside the rows of studies run before (kept)
+        cost_path = args.results / "tuning_cost.csv"
+        old = pd.read_csv(cost_path) if cost_path.is_file() else pd.DataFrame(columns=["robot", "controller"])
+        new = pd.DataFrame(costs)
+        keep = old[~old.set_index(["robot", "controller"]).index.isin(new.set_index(["robot", "controller"]).index)]
+        write_csv(cost_path, pd.concat([keep, new], ignore_index=True))
     write_presets(args, settings, picks, all_trials, prov)
     from impc_bench.results.figures import pareto_figure
 
