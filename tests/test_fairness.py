@@ -187,8 +187,8 @@ def test_tiny_tuning_run_writes_well_formed_files(tmp_path):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     table = pd.read_csv(tmp_path / "pareto.csv")
     trials = table[table["source"] == "search"]
-    assert trials.groupby("controller").size().to_dict() == {"impc": 4, "tdc": 4, "tsmc": 4}
-    assert set(table.loc[table["source"] == "paper", "controller"]) == {"impc", "tdc", "tsmc"}
+    assert trials.groupby("controller").size().to_dict() == {"impc": 4, "tdc": 4, "tsmc": 4, "ctc": 4}
+    assert set(table.loc[table["source"] == "paper", "controller"]) == {"impc", "tdc", "tsmc", "ctc"}
     assert {"robot", "trial", "rms_error_mean_deg", "rms_delta_u_mean", "cost_J", "rejected", "feasible", "pareto",
             "sampler", "sampler_seed", "param.tdc.omega_n", "param.tsmc.law", "param.impc.q_weights.0"} <= set(
         table.columns)
@@ -201,12 +201,12 @@ def test_tiny_tuning_run_writes_well_formed_files(tmp_path):
     preset_file = tmp_path / "tuned_default.yaml"
     if preset_file.is_file():
         preset = yaml.safe_load(preset_file.read_text())
-        assert set(preset) <= {"tdc", "tsmc", "impc", "preset"} and preset["preset"] == "tuned"
+        assert set(preset) <= {"tdc", "tsmc", "impc", "ctc", "preset"} and preset["preset"] == "tuned"
         assert preset_file.read_text().startswith("# @package _global_") and "Budget per controller" in \
             preset_file.read_text()
     assert (tmp_path / "fig13_pareto_default.png").stat().st_size > 10_000
     cost = pd.read_csv(tmp_path / "tuning_cost.csv")
-    assert set(cost["controller"]) == {"impc", "tdc", "tsmc"} and (cost["trials_per_s"] > 0).all()
+    assert set(cost["controller"]) == {"impc", "tdc", "tsmc", "ctc"} and (cost["trials_per_s"] > 0).all()
 
 
 def test_committed_presets_compose():
@@ -223,5 +223,6 @@ def test_committed_presets_compose():
             assert OmegaConf.to_container(tuned[name]) != OmegaConf.to_container(paper[name]), (robot, name)
             # the tuned preset names only real keys, with the robot's joint count
             assert set(OmegaConf.to_container(tuned[name])) == set(OmegaConf.to_container(paper[name]))
-            assert len(tuned[name].gbar) == len(paper[name].gbar)
+            if "gbar" in paper[name]:  # per-joint lists keep the robot's joint count
+                assert len(tuned[name].gbar) == len(paper[name].gbar)
         resolve_runs(tuned)  # and valid values

@@ -1,12 +1,14 @@
 # @package _global_
 # Tuned presets of robot=panda7: found by scripts/tune.py (docs/tuning.md); selected by tuning=tuned.
-# Found on 2026-12-15 at commit 552a880096 (trials; presets written from the same studies after a fix of the preset writer); Optuna 5.1.0 TPE (multi-objective, multivariate, Trial.set_constraint; 30 startup trials), seed 0 (worker i: seed + i).
-# Budget per controller: 250 trials; episode: Scenario 1, 10 s; trials {'impc': 250, 'tdc': 250, 'tsmc': 250}, feasible {'impc': 222, 'tdc': 215, 'tsmc': 182}.
+# Found on 2026-12-15 at commit 552a880096 (tdc, tsmc, impc trials) and 0846f904b2 (ctc trials); presets written from those studies by --collect-only; Optuna 5.1.0 TPE (multi-objective, multivariate, Trial.set_constraint; 30 startup trials), seed 0 (worker i: seed + i).
+# Budget per controller: 250 trials; episode: Scenario 1, 10 s; trials {'ctc': 250, 'impc': 250, 'tdc': 250, 'tsmc': 250}, feasible {'ctc': 250, 'impc': 222, 'tdc': 215, 'tsmc': 182}.
 # Objectives (both minimised): rms_error_mean_deg, rms_delta_u_mean. Constraint: no divergence or run error, torque at the hardware limit on at most 1% of steps.
 # Pick: on each controller's feasible Pareto front, the trial with the lowest J of eq. (39) (metric.*).
 # tdc: trial 239, RMS error 0.02249 deg, RMS du 0.1084 N m, J 0.5444
 # tsmc: trial 190, RMS error 0.007747 deg, RMS du 0.2237 N m, J 2.029
 # impc: trial 183, RMS error 0.1646 deg, RMS du 0.052 N m, J 0.2636
+# ctc: trial 219, RMS error 0.07147 deg, RMS du 0.04605 N m, J 0.2022
+ctc: {omega_n: 2.078248212704288, zeta: 0.40389952570038523}
 impc:
   gbar: [77.65033062626495, 3.3317494478113345, 89.66240781491717, 54.910329802151054,
     216.07040969256838, 58.82568917658796, 218.65462908653856]
