@@ -94,16 +94,19 @@ def _verdict(imp: pd.Series, metric: str, against: pd.DataFrame) -> str:
 def claims(board: pd.DataFrame) -> list[str]:
     """Per robot and sensing level: do the paper's claims (IMPC: lowest J, smoothest torques, smaller error
     than TDC) survive on the held-out references? Significant where the 95 % intervals are disjoint."""
-    out = ["| robot | sensing | IMPC has the lowest J | IMPC is the smoothest (RMS du) | IMPC tracks better than TDC |",
-           "|---|---|---|---|---|"]
+    out = ["| robot | sensing | IMPC has the lowest J (vs TDC, TSMC) | IMPC is the smoothest (RMS du; vs TDC, TSMC) | "
+           "IMPC tracks better than TDC | and against CTC (model-based, not the paper's): lower J / smoother |",
+           "|---|---|---|---|---|---|"]
     for (robot, sensing), group in board.groupby(["robot", "sensing"], sort=False):
         if "impc" not in set(group["controller"]):
             continue
         imp = group[group["controller"] == "impc"].iloc[0]
-        others = group[group["controller"] != "impc"]
-        out.append(f"| {robot} | {sensing} | {_verdict(imp, 'cost_J', others)} | "
-                   f"{_verdict(imp, 'rms_delta_u_mean', others)} | "
-                   f"{_verdict(imp, 'rms_error_mean_deg', others[others['controller'] == 'tdc'])} |")
+        paper = group[group["controller"].isin(["tdc", "tsmc"])]  # the paper's claims are against its baselines
+        ctc = group[group["controller"] == "ctc"]
+        out.append(f"| {robot} | {sensing} | {_verdict(imp, 'cost_J', paper)} | "
+                   f"{_verdict(imp, 'rms_delta_u_mean', paper)} | "
+                   f"{_verdict(imp, 'rms_error_mean_deg', paper[paper['controller'] == 'tdc'])} | "
+                   f"{_verdict(imp, 'cost_J', ctc)} / {_verdict(imp, 'rms_delta_u_mean', ctc)} |")
     return out
 
 
