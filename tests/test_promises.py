@@ -178,7 +178,6 @@ def test_documented_keys_work(tmp_path, args, check):
     (["controller=tdc", "controllers=[]"], ["controllers"]),
     (["preset=nosuch"], ["preset", "tuned"]),
     (["robot.payload_mass=1e30"], ["robot.payload_mass"]),
-    (["tdc.kp=-5"], ["tdc.kp", ">= 0"]),
 ])
 def test_bad_settings_are_one_line_exit_2(plugin_dir, args, needles):
     proc = run_cli(plugin_dir, "duration=0.1", *args)

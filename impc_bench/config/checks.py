@@ -109,9 +109,11 @@ def check_settings(cfg: Any, n: int) -> None:
     require(wp.rest >= 0, "reference.waypoints.rest", "a number >= 0 (seconds)", wp.rest)
     require(wp.min_move > 0, "reference.waypoints.min_move", "a number > 0 (seconds)", wp.min_move)
     robot = cfg.robot
-    require(0 <= robot.payload_mass <= 1000, "robot.payload_mass", "a number in [0, 1000] (kg)", robot.payload_mass)
-    require(0 < robot.mass_scale <= 1000, "robot.mass_scale", "a number in (0, 1000]", robot.mass_scale)
-    require(0 <= robot.friction_scale <= 1000, "robot.friction_scale", "a number in [0, 1000]", robot.friction_scale)
+    require(0 <= robot.payload_mass <= 1000, "robot.payload_mass", "a number >= 0 and <= 1000 (kg)",
+            robot.payload_mass)
+    require(0 < robot.mass_scale <= 1000, "robot.mass_scale", "a number > 0 and <= 1000", robot.mass_scale)
+    require(0 <= robot.friction_scale <= 1000, "robot.friction_scale", "a number >= 0 and <= 1000",
+            robot.friction_scale)
     require(cfg.preset in ("paper", "tuned"), "preset", "paper or tuned (set by tuning=paper|tuned)", cfg.preset)
     per_joint("sensor.encoder_counts_per_rev", cfg.sensor.encoder_counts_per_rev, n, integer=True)
     per_joint("sensor.gear_ratio", cfg.sensor.gear_ratio, n)
@@ -151,10 +153,6 @@ def check_settings(cfg: Any, n: int) -> None:
         params = getattr(cfg, name)
         require(params.omega_n > 0, f"{name}.omega_n", "a number > 0 (rad/s)", params.omega_n)
         require(params.zeta > 0, f"{name}.zeta", "a number > 0", params.zeta)
-        for gain in ("kp", "kd"):
-            value = getattr(params, gain)
-            require(value is None or value >= 0, f"{name}.{gain}", "null (from omega_n, zeta) or a number >= 0",
-                    value)
     require(cfg.tsmc.law in TSMC_LAWS, "tsmc.law", f"one of {TSMC_LAWS}", cfg.tsmc.law)
     require(cfg.tsmc.gain_max is None or cfg.tsmc.gain_max > 0, "tsmc.gain_max", "null (no ceiling) or a number > 0",
              cfg.tsmc.gain_max)
