@@ -173,13 +173,17 @@ ROBUSTNESS_NOMINAL = {  # the unperturbed level of each factor of scripts/robust
 }
 
 
+def _csv(path: Path) -> pd.DataFrame | None:
+    """A results table, or None when the script that writes it has not been run."""
+    return pd.read_csv(path) if Path(path).is_file() else None
+
+
 def robustness_section(add, results: Path) -> None:
     """Per factor: each controller's RMS error at the nominal and at its worst level, their ratio with
     the worst level's 95 % t-interval, divergence; and which controller degrades least."""
-    path = results / "robustness.csv"
-    if not path.is_file():
+    table = _csv(results / "robustness.csv")
+    if table is None:
         return
-    table = pd.read_csv(path)
     add("## Robustness (`scripts/robustness.py`, Scenario 1, tuned presets)\n")
     add("RMS tracking error (mean over joints; for the disturbance, the largest joint-1 error, which a short "
         "pulse moves and an RMS over the episode hides) at the nominal level and at each controller's worst "
@@ -328,10 +332,9 @@ def robots_section(add, results: Path) -> None:
 def model_and_sensing_section(add, results: Path) -> None:
     """Computed torque against the model-free controllers under model error (results/ctc.csv), the path encoder
     noise takes into IMPC (results/noise_diagnosis.csv) and the shared estimator (results/estimator_noise.csv)."""
-    path = results / "ctc.csv"
-    if not path.is_file():
+    table = _csv(results / "ctc.csv")
+    if table is None:
         return
-    table = pd.read_csv(path)
     add("## What knowing the model and the sensing cost\n")
     add("Scenario 1, 30 s, paper presets (`python scripts/ctc_reference.py`, `results/ctc.csv`): computed torque "
         "with the controller's own nominal model (`ctc.model=nominal`) beside TDC and IMPC, on the nominal plant and "
@@ -357,39 +360,45 @@ def model_and_sensing_section(add, results: Path) -> None:
             "know, its largest joint error grows "
             f"{growth['ctc']:.0f}-fold, TDC's {growth['tdc']:.1f}-fold and IMPC's {growth['impc']:.1f}-fold: the "
             "time-delay estimate is what buys robustness to model error.\n")
-    diag = results / "noise_diagnosis.csv"
-    if diag.is_file():
-        frame = pd.read_csv(diag)
-        add("**Why IMPC collapsed under encoder noise** (`python scripts/noise_diagnosis.py`, "
-            "`results/noise_diagnosis.csv`; 10 s Scenario 1 at the presets where the collapse was measured, the "
-            "earlier Optuna-2.10 tuned presets, IMPC gbar 59-99): noise injected on one path at a time; max-joint "
-            "true RMS error [deg]:\n")
-        add("| experiment | controller | level | max RMS error [deg] | slack steps | J |")
-        add("|---|---|---|---|---|---|")
-        for _, row in frame.iterrows():
-            add(f"| {row['experiment']} | {str(row['controller']).upper()} | {row['level']} | "
-                f"{row['rms_true_deg_max']:.4g} | {int(row['slack_steps'])} | {row['cost_J']:.4g} |")
-        add("\nThe noise enters IMPC through its built-in time-delay estimate, the difference x(k) - x(k-1) of the "
-            "measured state (noise on it alone reproduces the collapse, noise on the state level alone changes "
-            "nothing), and does its damage only through the soft state constraints (switched off, the error stays "
-            "at its noise-free value); a small gbar amplifies it (the gbar sweep). `tests/test_ctc_estimator.py` pins "
-            "it. The benchmark section below scores the retuned presets under 1 count of noise.\n")
-    est = results / "estimator_noise.csv"
-    if est.is_file():
-        frame = pd.read_csv(est)
-        add("**A state estimator shared by every controller** (`sensor.estimator=kalman`: a steady-state Kalman filter "
-            "per joint on a constant-acceleration model, gain from `scipy.linalg.solve_discrete_are`; "
-            "`results/estimator_noise.csv`, 3 seeds, 95 % intervals): J by encoder noise [counts]:\n")
-        levels = sorted(frame["noise_counts"].unique())
-        add("| controller | estimator | " + " | ".join(f"J at {lv:g}" for lv in levels) + " |")
-        add("|---|---|" + "---|" * len(levels))
-        for (controller, estimator), group in frame.groupby(["controller", "estimator"], sort=False):
-            cells = []
-            for lv in levels:
-                hit = group[group["noise_counts"] == lv]
-                cells.append(f"{hit['cost_J'].iloc[0]:.3g}" if len(hit) else "–")
-            add(f"| {controller.upper()} | {estimator} | " + " | ".join(cells) + " |")
-        add("")
+    for name, section in (("noise_diagnosis.csv", _diagnosis_table), ("estimator_noise.csv", _estimator_table)):
+        frame = _csv(results / name)
+        if frame is not None:
+            section(add, frame)
+
+
+def _diagnosis_table(add, frame: pd.DataFrame) -> None:
+    """results/noise_diagnosis.csv: where encoder noise enters IMPC."""
+    add("**Why IMPC collapsed under encoder noise** (`python scripts/noise_diagnosis.py`, "
+        "`results/noise_diagnosis.csv`; 10 s Scenario 1 at the presets where the collapse was measured, the "
+        "earlier Optuna-2.10 tuned presets, IMPC gbar 59-99): noise injected on one path at a time; max-joint "
+        "true RMS error [deg]:\n")
+    add("| experiment | controller | level | max RMS error [deg] | slack steps | J |")
+    add("|---|---|---|---|---|---|")
+    for _, row in frame.iterrows():
+        add(f"| {row['experiment']} | {str(row['controller']).upper()} | {row['level']} | "
+            f"{row['rms_true_deg_max']:.4g} | {int(row['slack_steps'])} | {row['cost_J']:.4g} |")
+    add("\nThe noise enters IMPC through its built-in time-delay estimate, the difference x(k) - x(k-1) of the "
+        "measured state (noise on it alone reproduces the collapse, noise on the state level alone changes "
+        "nothing), and does its damage only through the soft state constraints (switched off, the error stays "
+        "at its noise-free value); a small gbar amplifies it (the gbar sweep). `tests/test_ctc_estimator.py` pins "
+        "it. The benchmark section below scores the retuned presets under 1 count of noise.\n")
+
+
+def _estimator_table(add, frame: pd.DataFrame) -> None:
+    """results/estimator_noise.csv: J per controller and estimator by encoder noise."""
+    add("**A state estimator shared by every controller** (`sensor.estimator=kalman`: a steady-state Kalman filter "
+        "per joint on a constant-acceleration model, gain from `scipy.linalg.solve_discrete_are`; "
+        "`results/estimator_noise.csv`, 3 seeds, 95 % intervals): J by encoder noise [counts]:\n")
+    levels = sorted(frame["noise_counts"].unique())
+    add("| controller | estimator | " + " | ".join(f"J at {lv:g}" for lv in levels) + " |")
+    add("|---|---|" + "---|" * len(levels))
+    for (controller, estimator), group in frame.groupby(["controller", "estimator"], sort=False):
+        cells = []
+        for lv in levels:
+            hit = group[group["noise_counts"] == lv]
+            cells.append(f"{hit['cost_J'].iloc[0]:.3g}" if len(hit) else "–")
+        add(f"| {controller.upper()} | {estimator} | " + " | ".join(cells) + " |")
+    add("")
 
 
 def benchmark_section(add, results: Path) -> None:
