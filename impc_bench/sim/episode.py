@@ -249,12 +249,9 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
             # Ctrl-C / SIGTERM: keep what was recorded; the summary says completed: false, the caller stops
             completed = False
             i -= 1  # step i was not (fully) recorded
-        except SystemExit as exc:  # a controller must not end the process: the run fails, a sweep goes on
-            raise ControllerContractError(f"the controller raised SystemExit({exc.code!r}) at step "
-                                          f"{start + i}") from None
         except Exception:
             raise
-        except BaseException as exc:  # GeneratorExit, a bare BaseException: this run's failure, recorded
+        except BaseException as exc:  # SystemExit, GeneratorExit, a bare BaseException: this run fails, recorded
             raise ControllerContractError(f"the controller raised {type(exc).__name__}({exc}) at step "
                                           f"{start + i}") from None
         # an episode interrupted at its very first step still records that step (as it always did)

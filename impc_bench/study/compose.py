@@ -264,7 +264,6 @@ def check_override_values(argv: list[str], lengths: Any = None) -> str | None:
             size = len(sized) if OmegaConf.is_list(sized) else len(node)
             if not (leaf.isdigit() and int(leaf) < size):
                 return f"{key} is not a known key: {parent} has elements 0..{size - 1}"
-            values = None if values is None else values  # checked below against the element type
         elif node is None or not OmegaConf.is_dict(node) or leaf not in node:
             if node is not None and OmegaConf.is_dict(node):
                 return f"{key} is not a known key: expected one of {', '.join(sorted(node))}"
