@@ -21,7 +21,6 @@ the lowest J of eq. (39) on its feasible front).
 from __future__ import annotations
 
 import argparse
-import subprocess
 import sys
 import time
 from importlib import metadata
@@ -66,50 +65,24 @@ def journal(args: argparse.Namespace, target: tuning.Target) -> Path:
     return args.runs_dir / "journal" / f"{target.study_name}.log"
 
 
-def worker_command(args: argparse.Namespace, target: tuning.Target, index: int) -> list[str]:
-    command = [sys.executable, str(Path(__file__).resolve()), "--worker", "--robots", target.robot,
-               "--controllers", target.name, "--index", str(index), "--runs-dir", str(args.runs_dir)]
-    for flag, value in (("--trials", args.trials), ("--duration", args.duration), ("--seed", args.seed),
-                        ("--storage", args.storage)):
-        if value is not None:
-            command += [flag, str(value)]
-    return command
-
-
-def tune_one(args: argparse.Namespace, target: tuning.Target, settings: tuning.Settings) -> dict:
-    """Run (or continue) one study with --workers processes; returns its cost line."""
-    problem = tuning.Problem.build(target, settings)
-    path = journal(args, target)
-    if args.fresh and not args.collect_only:
-        if args.storage:
-            import optuna
-
-            try:
-                optuna.delete_study(study_name=target.study_name, storage=args.storage)
-            except KeyError:
-                pass
-        path.unlink(missing_ok=True)
-    storage = tuning.storage_for(args.storage, path)
-    study = tuning.open_study(target, settings, storage)
-    before = len(study.get_trials(deepcopy=False))
-    t0 = time.perf_counter()
-    if not args.collect_only:
-        stale = tuning.fail_stale(study)
-        if stale:
-            print(f"  {target.study_name}: {stale} trials of an interrupted run marked failed (not counted)")
-        if args.workers <= 1:
-            tuning.run_worker(problem, study, path.with_suffix(".lock"))
+def tune_one(args: argparse.Namespace, problem: tuning.Problem) -> dict:
+    """Run (or continue) one study with --workers processes (study/tuning.run_study); returns its cost line."""
+    path = journal(args, problem.target)
+    if args.collect_only:
+        study = tuning.open_study(problem.target, problem.settings, tuning.storage_for(args.storage, path))
+        before, wall = len(study.get_trials(deepcopy=False)), 0.0
+    else:
+        if path.is_file() or args.storage:  # what existed before this run is not this run's cost
+            old = tuning.open_study(problem.target, problem.settings, tuning.storage_for(args.storage, path))
+            before = 0 if args.fresh else len(old.get_trials(deepcopy=False))
         else:
-            procs = [subprocess.Popen(worker_command(args, target, i), cwd=ROOT) for i in range(args.workers)]
-            while any(p.poll() is None for p in procs):
-                time.sleep(5)
-                print(f"  {target.study_name}: {tuning.counted(study)}/{settings.trials} trials", flush=True)
-            if any(p.returncode for p in procs):
-                raise RuntimeError(f"a worker of {target.study_name} failed (exit {[p.returncode for p in procs]})")
-    wall = time.perf_counter() - t0
-    trials = study.get_trials(deepcopy=False)
-    ran = [t for t in trials[before:] if t.state.name == "COMPLETE"]
+            before = 0
+        t0 = time.perf_counter()
+        study = tuning.run_study(problem, path, args.workers, args.storage, args.fresh, progress=True)
+        wall = time.perf_counter() - t0
+    ran = [t for t in study.get_trials(deepcopy=False)[before:] if t.state.name == "COMPLETE"]
     episodes = sum(t.user_attrs.get("episode_wall_s", 0.0) for t in ran)
+    target = problem.target
     return {"robot": target.robot, "controller": target.label, "trials": len(ran), "workers": args.workers,
             "wall_s": round(wall, 2), "trials_per_s": round(len(ran) / wall, 3) if wall > 0 and ran else None,
             "episode_s": round(episodes, 2),
@@ -131,8 +104,7 @@ def main(argv: list[str] | None = None) -> int:
             study = tuning.open_study(target, settings, tuning.storage_for(args.storage, path), worker=args.index)
             tuning.run_worker(problem, study, path.with_suffix(".lock"))
             return 0
-        for target in targets:  # every problem built (and refused) before the first trial
-            tuning.Problem.build(target, settings)
+        problems = {t: tuning.Problem.build(t, settings) for t in targets}  # all refused before the first trial
     except ConfigError as exc:
         print(f"tune.py: error: {exc}", file=sys.stderr)
         return 2
@@ -141,9 +113,9 @@ def main(argv: list[str] | None = None) -> int:
     tables, costs, picks = [], [], {}
     for i, target in enumerate(targets, start=1):
         print(f"{i}/{len(targets)} {target.study_name}: {settings.trials} trials, {args.workers} workers", flush=True)
-        costs.append(tune_one(args, target, settings))
+        problem = problems[target]
+        costs.append(tune_one(args, problem))
         study = tuning.open_study(target, settings, tuning.storage_for(args.storage, journal(args, target)))
-        problem = tuning.Problem.build(target, settings)
         table = tuning.trials_table(study, target, settings)
         paper = pd.DataFrame([tuning.paper_row(problem)])
         tables.append(pd.concat([table, paper], ignore_index=True))

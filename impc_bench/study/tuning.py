@@ -381,9 +381,10 @@ def parse_targets(robot_names: Sequence[str], controllers: Sequence[str]) -> lis
 
 
 def run_study(problem: Problem, journal: Path, workers: int = 2, storage_url: str | None = None,
-              fresh: bool = False) -> optuna.Study:
+              fresh: bool = False, progress: bool = False) -> optuna.Study:
     """Run (or continue) ``problem``'s study to its budget with ``workers`` forked processes sharing its storage
-    (each samples with seed + its index); returns the study."""
+    (each samples with seed + its index; trials a killed run left RUNNING are failed first); returns the study.
+    ``progress``: a line with the study's trial count every 5 s."""
     import multiprocessing
 
     if fresh:
@@ -392,7 +393,9 @@ def run_study(problem: Problem, journal: Path, workers: int = 2, storage_url: st
                 optuna.delete_study(study_name=problem.target.study_name, storage=storage_url)
         Path(journal).unlink(missing_ok=True)
     study = open_study(problem.target, problem.settings, storage_for(storage_url, journal))
-    fail_stale(study)
+    stale = fail_stale(study)
+    if stale and progress:
+        print(f"  {problem.target.study_name}: {stale} trials of an interrupted run marked failed (not counted)")
     lock = Path(journal).with_suffix(".lock")
     if workers <= 1:
         run_worker(problem, study, lock)
@@ -406,8 +409,11 @@ def run_study(problem: Problem, journal: Path, workers: int = 2, storage_url: st
     processes = [context.Process(target=work, args=(i,)) for i in range(workers)]
     for process in processes:
         process.start()
-    for process in processes:
-        process.join()
+    while any(p.is_alive() for p in processes):
+        for process in processes:
+            process.join(timeout=5.0 / len(processes))
+        if progress and any(p.is_alive() for p in processes):
+            print(f"  {problem.target.study_name}: {counted(study)}/{problem.settings.trials} trials", flush=True)
     if any(p.exitcode for p in processes):
         raise RuntimeError(f"a worker of {problem.target.study_name} failed (exit codes "
                            f"{[p.exitcode for p in processes]})")
