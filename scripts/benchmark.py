@@ -74,10 +74,12 @@ def main(argv: list[str] | None = None) -> int:
     timing, tables = [], []
     for i, (target, problem) in enumerate(problems.items(), start=1):
         start = time.time()
+        journal = runs_dir / "journal" / f"{target.study_name}.log"
+        existing = 0 if args.fresh or not (journal.is_file() or args.storage) else len(tuning.open_study(
+            target, settings, tuning.storage_for(args.storage, journal)).get_trials(deepcopy=False))
         print(f"{i}/{len(problems)} tune {target.robot}/{target.label}: {settings.trials} trials on "
               f"{len(protocol.train)} training references", flush=True)
-        study = tuning.run_study(problem, runs_dir / "journal" / f"{target.study_name}.log", args.workers,
-                                 args.storage, args.fresh)
+        study = tuning.run_study(problem, journal, args.workers, args.storage, args.fresh)
         table = tuning.trials_table(study, target, settings)
         table["pick"] = False
         if table["pareto"].any():
@@ -86,8 +88,9 @@ def main(argv: list[str] | None = None) -> int:
                                ("cost_J", "cost_J")):
             table[f"train_{metric}"] = table[column]
         tables.append(table)
-        timing.append({"phase": "tune", "robot": target.robot, "controller": target.label,
-                       "trials": len(table), "wall_s": round(time.time() - start, 1)})
+        timing.append({"phase": "tune", "robot": target.robot, "controller": target.label, "trials": len(table),
+                       "trials_run_now": len(table) - min(existing, len(table)),  # the rest: an earlier run's
+                       "wall_s": round(time.time() - start, 1)})
     trials = pd.concat(tables, ignore_index=True)
     tasks = []
     for target in problems:

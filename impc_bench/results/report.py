@@ -399,6 +399,14 @@ def _estimator_table(add, frame: pd.DataFrame) -> None:
             cells.append(f"{hit['cost_J'].iloc[0]:.3g}" if len(hit) else "–")
         add(f"| {controller.upper()} | {estimator} | " + " | ".join(cells) + " |")
     add("")
+    paper = frame[frame["controller"].isin(["impc", "tdc", "tsmc"])]  # the paper's claim: IMPC's J the lowest
+    for estimator, group in paper.groupby("estimator", sort=False):
+        lowest = [f"{lv:g}" for lv, at in group.groupby("noise_counts")
+                  if at.loc[at["cost_J"].idxmin(), "controller"] == "impc"]
+        others = [f"{lv:g}" for lv in sorted(group["noise_counts"].unique()) if f"{lv:g}" not in lowest]
+        add(f"- `{estimator}`: IMPC has the lowest J of IMPC, TDC, TSMC at {', '.join(lowest) or 'no'} count(s) of "
+            f"noise" + (f", not at {', '.join(others)}" if others else "") + ".")
+    add("")
 
 
 def benchmark_section(add, results: Path) -> None:
@@ -426,7 +434,8 @@ def benchmark_section(add, results: Path) -> None:
         "references, one family (waypoints) never seen in training, with and without encoder noise "
         "(`conf/protocol/`, `scripts/benchmark.py`, `results/benchmark/`). Means with 95 % t-intervals over the "
         "test references; significant where the intervals are disjoint."
-        + (f" Wall time {float(timing[timing['phase'] == 'total']['wall_s'].iloc[0]):.0f} s on this machine."
+        + (f" This invocation's wall time: {float(timing[timing['phase'] == 'total']['wall_s'].iloc[0]):.0f} s on "
+           "this machine (`timing.csv`; a study continued from an earlier invocation costs it no tuning time)."
            if timing is not None and (timing["phase"] == "total").any() else "") + "\n")
     for line in leaderboard_lines(board):
         add(line)
