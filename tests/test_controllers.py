@@ -76,3 +76,24 @@ def test_baselines_stay_stable(name):
     result = run_episode(cfg, resolve_runs(cfg)[0])
     assert not result.summary["diverged"]
     assert np.abs(result.signals["torque"]).max() <= 5.0 + 1e-12  # hardware limit
+
+
+@pytest.mark.parametrize("name", ["tdc", "tsmc", "impc", "ctc"])
+def test_the_five_argument_contract_stores_what_it_is_given(name):
+    """Controller(params, ts, horizon, limits, n_joints=3) (docs/plugins.md): every built-in keeps the five
+    arguments as the attributes the runner and check_controller read, and n_joints defaults to the paper's
+    3-joint arm (torque buffer, reference rows), so a first step gives three finite torques."""
+    from impc_bench.sim.robot import Robot
+
+    cfg = make_cfg(f"controller={name}")
+    cls = CONTROLLERS[name]
+    params = getattr(cfg, name)
+    limits = LimitsConfig(position=2.0, velocity=2.0, torque=4.0)
+    extra = {"robot": Robot.load(cfg.robot.model_path)} if getattr(cls, "wants_robot", False) else {}
+    ctrl = cls(params, 0.002, 9, limits, **extra)
+    assert ctrl.params is params and ctrl.ts == 0.002 and ctrl.horizon == 9 and ctrl.limits is limits
+    assert ctrl.n_joints == 3 and ctrl.torque.shape == (3,)
+    table = _table(cfg, ts=0.002, steps=30, lookahead=ctrl.lookahead + 1)
+    ctrl.reset(table, np.zeros(3))
+    u = ctrl.step(0, table.q[ReferenceTable.OFFSET], np.zeros(3), np.zeros(3))
+    assert u.shape == (3,) and np.isfinite(u).all()

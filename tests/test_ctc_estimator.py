@@ -63,6 +63,62 @@ def test_ctc_torque_is_inverse_dynamics_over_gear(robot, gear):
         np.testing.assert_allclose(tau * gear, _inverse(nominal, q, qd, qdd) + coulomb, rtol=1e-9, atol=1e-9)
 
 
+@pytest.mark.parametrize("coulomb", ["velocity", "reference", "none"])
+def test_ctc_coulomb_term_follows_its_mode(coulomb):
+    """ctc.coulomb: f_c sign(qdot) (velocity), f_c sign(qdot_ref) (reference) or nothing, added to the
+    inverse dynamics; a sample where qdot and qdot_ref have opposite signs tells the first two apart."""
+    cfg = make_cfg("controller=ctc", f"ctc.coulomb={coulomb}", "duration=1")
+    (spec,) = resolve_runs(cfg)
+    nominal = spec.robot.nominal
+    assert (nominal.dof_frictionloss > 0).all()
+    ctrl = build_controller(cfg, spec)
+    table = _table(cfg, spec)
+    ctrl.reset(table, table.q[ReferenceTable.OFFSET])
+    kp, kd = ctrl.kp, ctrl.kd
+    k = 400
+    i = k + ReferenceTable.OFFSET
+    q, qd = table.q[i] + 0.01, -table.qd[i]  # moving against the reference
+    assert (np.sign(qd) != np.sign(table.qd[i])).all()
+    tau = ctrl.step(k, q, qd, np.zeros(3)).copy()
+    qdd = table.qdd[i] + kd * (table.qd[i] - qd) + kp * (table.q[i] - q)
+    friction = {"velocity": np.sign(qd), "reference": np.sign(table.qd[i]), "none": 0.0}[coulomb]
+    expected = _inverse(nominal, q, qd, qdd) + nominal.dof_frictionloss * friction
+    np.testing.assert_allclose(tau * nominal.actuator_gear[:, 0], expected, rtol=1e-9, atol=1e-9)
+
+
+def test_ctc_refuses_what_it_cannot_build_in_one_line():
+    """CTC's own checks (a plugin or a test may construct it directly): each a one-line ConfigError that
+    starts with the key; a params object without ``coulomb`` (an older ctc section) means 'reference'."""
+    from types import SimpleNamespace
+
+    from impc_bench.controllers.base import PlantVariations
+    from impc_bench.sim.robot import Robot
+
+    cfg = make_cfg("controller=ctc")
+    robot = Robot.load(cfg.robot.model_path)
+    limits = cfg.scenario.limits
+    cases = [
+        ({}, "^controller='ctc' is not allowed without a robot model: expected build_controller\\(...\\) to pass "
+             "robot= \\(wants_robot\\)$"),
+        ({"robot": robot, "model": "plant"}, "^ctc.model='plant' is not allowed here: expected the plant's robot.\\* "
+                                             "variations \\(plant_variations=\\)$"),
+        ({"robot": robot, "model": "plant", "plant_variations": PlantVariations(SimpleNamespace(randomize=0.1))},
+         "^ctc.model='plant' with robot.randomize > 0 needs the plant's drawn factors: expected the controller "
+         "built after the plant \\(study.episode.run_episode\\)$"),
+        ({"robot": robot, "model": "oracle"}, "^ctc.model='oracle' is not allowed: expected one of "),
+        ({"robot": robot, "n_joints": 2}, "^controller='ctc' is not allowed: its model has 3 joints, expected 2$"),
+        ({"robot": robot, "coulomb": "sign"}, "^ctc.coulomb='sign' is not allowed: expected one of "),
+    ]
+    for changes, message in cases:
+        params = SimpleNamespace(omega_n=8.0, zeta=1.0, kp=None, kd=None, model=changes.pop("model", "nominal"),
+                                 coulomb=changes.pop("coulomb", "reference"))
+        n = changes.pop("n_joints", 3)
+        with pytest.raises(ConfigError, match=message):
+            CTC(params, 0.001, 15, limits, n, **changes)
+    bare = SimpleNamespace(omega_n=8.0, zeta=1.0, kp=None, kd=None, model="nominal")  # no ``coulomb``
+    assert CTC(bare, 0.001, 15, limits, 3, robot=robot).coulomb == "reference"
+
+
 def test_ctc_plant_model_carries_the_plants_variations():
     overrides = ("controller=ctc", "robot.payload_mass=0.4", "robot.mass_scale=1.3", "robot.friction_scale=2",
                  "robot.randomize=0.2", "seed=5", "duration=1")
@@ -126,6 +182,23 @@ def test_kalman_gain_is_the_riccati_solution():
     np.testing.assert_allclose(f @ posterior @ f.T + q, p, rtol=1e-8)
     # a coarser quantum gives a smaller position gain
     assert filt.gain[0, 1] < filt.gain[0, 0]
+
+
+def test_kalman_starts_at_rest_at_the_measured_pose():
+    """reset(q0): the estimate is (q0, 0, 0), so a joint held at q0 reads q0 and zero velocity and
+    acceleration exactly, whatever the filter saw before the reset."""
+    res = 2 * np.pi / 200_000
+    filt = estimator.KalmanEstimator(0.001, 100.0, np.array([res, res, res]), 1.0)
+    for _ in range(50):
+        filt.update(np.array([0.3, -0.2, 0.1]))  # something to forget
+    q0 = np.array([0.5, -1.0, 2.0])
+    filt.reset(q0)
+    np.testing.assert_array_equal(filt.state, np.vstack([q0, np.zeros(3), np.zeros(3)]))
+    for _ in range(20):
+        filt.update(q0)
+        np.testing.assert_allclose(filt.q, q0, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(filt.qd, 0.0, atol=1e-12)
+        np.testing.assert_allclose(filt.qdd, 0.0, atol=1e-9)
 
 
 def test_kalman_follows_a_ramp_without_lag_and_a_sinusoid_closely():

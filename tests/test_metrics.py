@@ -36,3 +36,48 @@ def test_rms_and_violation():
     np.testing.assert_allclose(metrics.constraint_violation(np.array([[0.5, -2.5], [1.2, 0.0]]), 1.0), [0.2, 1.5])
     stats = metrics.timing_stats_us(np.array([1000, 2000, 3000, 100000]))
     assert stats["max"] == 100.0 and stats["p50"] == 2.5
+
+
+def _fold(times_per_chunk, values=0.0, n=2):
+    from types import SimpleNamespace
+
+    metric = SimpleNamespace(gbar=[10.0] * n, q_weights=[500.0, 10.0, 50.0, 1.0], r_weights=[5.0] * n)
+    acc = metrics.EpisodeMetrics(n, metric, 0.001, np.full(n, 3.0), fallback_status=1)
+    for times in times_per_chunk:
+        k = len(times)
+        z = np.full((k, n), values)
+        acc.add({"q_ref": z, "q_meas": z, "q_true": z, "qd_meas": z, "qd_ref": z, "torque": z}, np.asarray(times),
+                np.zeros(k, int), np.zeros(k, bool), np.zeros(n))
+    return acc
+
+
+def test_step_time_statistics_exact_for_one_chunk_and_binned_for_several():
+    """One chunk: the step times' own p50, p99 and max in microseconds, and the chunk's p50. Several chunks:
+    p50 and p99 are the upper edge of the log-histogram bin (1000 per decade) holding the quantile, so within
+    0.23 % above the exact one; max stays exact; chunk_p50_us lists each chunk's median."""
+    times = np.random.default_rng(4).integers(5_000, 80_000, 3000)
+    one = _fold([times])
+    exact = {"p50": np.percentile(times, 50) / 1e3, "p99": np.percentile(times, 99) / 1e3, "max": times.max() / 1e3}
+    assert one.timing_stats_us() == pytest.approx(exact, rel=1e-15)
+    assert one.chunk_p50_us == pytest.approx([np.percentile(times, 50) / 1e3], rel=1e-15)
+    chunks = np.split(times, [1000, 1700])
+    several = _fold(chunks)
+    stats = several.timing_stats_us()
+    assert set(stats) == {"p50", "p99", "max"} and stats["max"] == exact["max"]
+    for key, p in (("p50", 0.5), ("p99", 0.99)):
+        # the smallest step time t with at least a share p of the steps <= t: the binned quantile's bin
+        below = np.sort(times)[int(np.ceil(p * len(times))) - 1] / 1e3
+        assert below <= stats[key] <= below * 10 ** (1 / 1000) * (1 + 1e-12), (key, below, stats[key])
+    assert several.chunk_p50_us == pytest.approx([np.percentile(c, 50) / 1e3 for c in chunks], rel=1e-15)
+
+
+def test_a_diverged_runs_huge_values_raise_no_numpy_warning():
+    """Overflowing squares (a diverged run: 1e200 rad) and inf - inf (inf rad) are folded in silently, as inf
+    and NaN, and reported so."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        acc = _fold([[10_000] * 5], values=1e200)
+        acc_inf = _fold([[10_000] * 5], values=np.inf)  # inf - inf: invalid
+    assert np.isinf(acc.cost_J()) and np.isnan(acc_inf.cost_J())

@@ -12,10 +12,11 @@ import pytest
 import quadprog
 from conftest import make_cfg
 
-from impc_bench.config import LimitsConfig, RunSpec
+from impc_bench.config import JointLimits, LimitsConfig, RunSpec
 from impc_bench.controllers import build_controller
 from impc_bench.controllers.impc_math import build_condensed_qp, condense, prediction_model, weight_matrices
-from impc_bench.sim.reference import CosineReference, ReferenceTable
+from impc_bench.controllers.impc import IMPC
+from impc_bench.sim.reference import CosineReference, ReferenceTable, make_reference
 
 TS = 0.001
 GBAR = np.array([14.0, 32.0, 80.0])  # Section V-A
@@ -445,36 +446,167 @@ def test_periodic_table_index_scalar_and_array():
                                        rtol=0, atol=1e-9)
 
 
-@pytest.mark.parametrize("scenario", ["1", "3"])
-def test_split_qp_equals_the_single_qp_step_by_step(scenario):
-    """The per-joint QPs of split_joints reproduce the single QP's torques and slack flags (a short replay
-    through the split path's batched buffers: lower bounds, the unconstrained shortcut, the joint index map)."""
-    from impc_bench.controllers.impc import SPLIT_FROM_HORIZON, SPLIT_UP_TO_JOINTS, splits_joints
-    from impc_bench.study.episode import run_episode
-    from impc_bench.study.plan import resolve_runs
+def _count_solves(ctrl) -> list[list[int]]:
+    """Wrap each block's backend.solve to record, per step, the iterations of every solve it made."""
+    calls: list[list[int]] = []
+    for block in ctrl.blocks:
+        solve = block.backend.solve
 
-    assert splits_joints(None, SPLIT_FROM_HORIZON) and not splits_joints(None, SPLIT_FROM_HORIZON - 1)
-    assert splits_joints(None, 8, SPLIT_UP_TO_JOINTS + 1) and not splits_joints(None, 8, SPLIT_UP_TO_JOINTS)
-    duration = 1.2 if scenario == "1" else 2.5  # Scenario 3: until joint 3 meets its bound
-    cfg = make_cfg(f"scenario='{scenario}'", "controller=impc", f"duration={duration}", "horizon=8",
-                   "impc.tolerance=1e-10")
-    spec = resolve_runs(cfg)[0]
+        def counted(solve=solve):
+            z, ok, iterations = solve()
+            calls[-1].append(iterations)
+            return z, ok, iterations
+
+        block.backend.solve = counted
+    return calls
+
+
+def _replay_whole_and_split(cfg, spec, solver=None):
+    """Replay one recorded episode (the single QP's) through the single QP and split_joints=true, step by
+    step: the torques' largest difference, per-step slack flags, the split path's solves per step, and the
+    torques and the limit."""
+    from impc_bench.study.episode import run_episode
+
     s = run_episode(cfg, spec).signals
-    table = ReferenceTable.build(CosineReference.from_config(cfg.reference), spec.ts, len(s["q_meas"]), 10)
+    n = s["q_meas"].shape[1]
     whole = build_controller(cfg, spec)
     cfg.impc.split_joints = True
+    if solver is not None:
+        cfg.impc.solver = solver
     split = build_controller(cfg, spec)
-    assert len(split.blocks) == 3 and len(whole.blocks) == 1
+    assert len(split.blocks) == n and len(whole.blocks) == 1
+    table = ReferenceTable.build(make_reference(cfg.reference), spec.ts, len(s["q_meas"]), whole.lookahead + 1)
     for ctrl in (whole, split):
-        ctrl.reset(table, np.zeros(3))
-    worst, slack = 0.0, 0
+        ctrl.reset(table, np.zeros(n))
+    calls = _count_solves(split)
+    worst, slack, torques = 0.0, [], []
     for k in range(len(s["q_meas"])):
-        u_prev = s["torque"][k - 1] if k else np.zeros(3)
+        u_prev = s["torque"][k - 1] if k else np.zeros(n)
+        calls.append([])
         a = whole.step(k, s["q_meas"][k], s["qd_meas"][k], u_prev).copy()
         b = split.step(k, s["q_meas"][k], s["qd_meas"][k], u_prev)
         worst = max(worst, float(np.abs(a - b).max()))
-        assert whole.slack_used == split.slack_used and whole.status == split.status
-        slack += whole.slack_used
+        assert whole.slack_used == split.slack_used and whole.status == split.status, k
+        assert split.iterations == sum(calls[-1])  # every joint's solve counted, none twice
+        slack.append(whole.slack_used)
+        torques.append(a)
+    return worst, np.array(slack), calls, np.array(torques), np.asarray(spec.limits.torque, float)
+
+
+def _split_case(scenario, duration, *overrides, limits=None):
+    import dataclasses
+
+    from impc_bench.study.plan import resolve_runs
+
+    cfg = make_cfg(f"scenario='{scenario}'", "controller=impc", f"duration={duration}", "horizon=8",
+                   "impc.tolerance=1e-10", *overrides)
+    spec = resolve_runs(cfg)[0]
+    return cfg, (spec if limits is None else dataclasses.replace(spec, limits=limits))
+
+
+@pytest.mark.parametrize("scenario", ["1", "2", "3", "joint 1 only"])
+def test_split_qp_equals_the_single_qp_step_by_step(scenario):
+    """The per-joint QPs of split_joints reproduce the single QP's torques, slack flags and solver status (a
+    replay through the split path's batched buffers: the input rows' lower bounds, the unconstrained
+    shortcut, the joint index map). Scenario 2 binds the torque bound's lower side; Scenario 3 uses joint
+    3's slack; "joint 1 only" a position bound that only joint 1 meets (so a slack flag set by an early
+    joint must survive the later joints' solves); iterations are the sum over the joints' solves."""
+    from impc_bench.controllers.impc import SPLIT_FROM_HORIZON, SPLIT_UP_TO_JOINTS, splits_joints
+
+    assert splits_joints(None, SPLIT_FROM_HORIZON) and not splits_joints(None, SPLIT_FROM_HORIZON - 1)
+    assert splits_joints(None, 8, SPLIT_UP_TO_JOINTS + 1) and not splits_joints(None, 8, SPLIT_UP_TO_JOINTS)
+    limits = JointLimits((0.75, 2.0, 2.0), (2.0,) * 3, (4.0,) * 3) if scenario == "joint 1 only" else None
+    duration = {"1": 1.2, "2": 3.0}.get(scenario, 2.5)  # 3: until joint 3 meets its bound
+    cfg, spec = _split_case("1" if limits else scenario, duration, limits=limits)
+    worst, slack, calls, torques, limit = _replay_whole_and_split(cfg, spec)
     assert worst < 1e-6
-    if scenario == "3":
-        assert slack > 0
+    if scenario == "2":  # (17c)'s lower side binds (joint 2 at -2 N m): the rows the split path fills per step
+        assert (torques <= -limit + 1e-6).any()
+    if scenario in ("3", "joint 1 only"):
+        assert slack.any()
+    if scenario == "1":  # the unconstrained shortcut carries most steps: no solver call at all
+        assert sum(not c for c in calls) > 0.5 * len(calls), sum(not c for c in calls)
+
+
+def test_split_qp_on_two_joints_and_through_a_qpsolvers_backend():
+    """planar2 (two per-joint QPs, batched as for any count) and a qpsolvers backend (a functools.partial
+    whose class gives the buffer sizes) reproduce the single QP; the shortcut skips the solver there too."""
+    cfg, spec = _split_case("1", 1.0, "robot=planar2")
+    worst, _, calls, _, _ = _replay_whole_and_split(cfg, spec)
+    assert worst < 1e-6 and sum(not c for c in calls) > 0.5 * len(calls)
+    cfg, spec = _split_case("1", 1.0, limits=JointLimits((0.3, 2.0, 2.0), (2.0,) * 3, (4.0,) * 3))
+    worst, slack, calls, _, _ = _replay_whole_and_split(cfg, spec, solver="qpsolvers_quadprog")
+    assert worst < 1e-5 and any(calls) and slack.any()
+
+
+def test_auto_split_follows_horizon_and_joint_count():
+    """impc.split_joints = null: the paper's single QP up to SPLIT_UP_TO_JOINTS joints below
+    SPLIT_FROM_HORIZON, one QP per joint otherwise; true/false force it."""
+    from impc_bench.controllers.impc import SPLIT_FROM_HORIZON
+
+    cfg = make_cfg("controller=impc")
+    for horizon, n, blocks in ((15, 3, 1), (SPLIT_FROM_HORIZON, 3, 3), (15, 7, 7), (SPLIT_FROM_HORIZON - 1, 2, 1)):
+        cfg.impc.gbar, cfg.impc.r_weights = [20.0] * n, [5.0] * n
+        ctrl = IMPC(cfg.impc, TS, horizon, LimitsConfig(position=2.0, velocity=2.0, torque=4.0), n)
+        assert len(ctrl.blocks) == blocks, (horizon, n)
+        assert ctrl.qp is ctrl.blocks[0].qp and ctrl.lookahead == horizon + 1
+    cfg.impc.gbar, cfg.impc.r_weights = [20.0] * 3, [5.0] * 3
+    cfg.impc.split_joints = False
+    assert len(IMPC(cfg.impc, TS, SPLIT_FROM_HORIZON, LimitsConfig(), 3).blocks) == 1
+    cfg.impc.split_joints = True
+    assert len(IMPC(cfg.impc, TS, 5, LimitsConfig(), 3).blocks) == 3
+
+
+def test_problem_at_under_split_joints_is_joint_ones_qp():
+    """problem_at gives the first QP's (g, lower, upper): under split_joints joint 1's own QP, equal to a
+    one-joint IMPC's built from joint 1's gbar, weights and limits, fed joint 1's part of p."""
+    cfg = make_cfg("controller=impc", "impc.split_joints=true")
+    table = _table(cfg, steps=40, lookahead=10)
+    limits = LimitsConfig(position=[1.5, 2.0, 1.1], velocity=[1.8, 2.0, 2.0], torque=[3.0, 4.0, 2.5])
+    split = IMPC(cfg.impc, TS, 8, limits, 3)
+    split.reset(table, np.zeros(3))
+    cfg.impc.gbar, cfg.impc.r_weights = [float(cfg.impc.gbar[0])], [float(cfg.impc.r_weights[0])]
+    one = IMPC(cfg.impc, TS, 8, LimitsConfig(position=1.5, velocity=1.8, torque=3.0), 1)
+    one.reset(ReferenceTable(table.ts, table.n_steps, table.q[:, :1], table.qd[:, :1], table.qdd[:, :1]),
+              np.zeros(1))
+    np.testing.assert_allclose(split.qp.hessian, one.qp.hessian, rtol=1e-12)
+    p = np.random.default_rng(3).normal(size=15)
+    for k in (0, 7, 30):
+        for got, want in zip(split.problem_at(k, p), one.problem_at(k, p[0::3])):
+            np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+
+
+def test_the_families_draws_are_pinned():
+    """reference.seed = 0 on the paper arm's reference section (conf/reference/*.yaml defaults): the values
+    every benchmark table was computed on. A change in the draw (its generator stream, the order of the draws,
+    the band limit, the normalisation or the speed scaling) moves them: such a change must be deliberate,
+    with the benchmark rerun and this pin updated. Numbers recorded at commit bb95565."""
+    t = np.array([0.7, 3.3, 11.1])
+    pinned = {
+        "multisine": (
+            [[0.05643870090159849, 0.007090758418237365, 0.08247721911776397],
+             [0.376004022928368, 0.09279281770882807, 0.34808697556299417],
+             [0.2596035212931415, 0.12478317066102207, 0.7011241736464203]],
+            [[0.15120823545321796, 0.03633366078905863, 0.29542684590297014],
+             [0.14283955304398616, 0.1380811919453285, -0.3306880041425096],
+             [-0.3588227551049655, 0.24203183310343382, 0.46061898846908755]],
+            [[-0.04085250166111325, 0.21432613212832077, 0.6954523014332582],
+             [-0.546860732167668, -0.2109997626519253, 1.2930236752008994],
+             [0.2548880542878398, 0.03395232654535538, 0.7988926871320846]]),
+        "waypoints": (
+            [[0.024287989998614926, 0.04837375200247342, 0.2891042096242619],
+             [0.14510023521547755, 0.04612748161294897, 0.5231019213977754],
+             [0.07501797969729272, 0.1494113405765718, 0.892952184566592]],
+            [[0.07649598018196627, 0.15235503533720085, 0.9105450838542725],
+             [0.0, 0.0, 0.0],
+             [0.039020037946995795, 0.07771518511341277, 0.46446236311931294]],
+            [[0.0787570318076227, 0.15685831249642776, 0.937458778367171],
+             [0.0, 0.0, 0.0],
+             [-0.1448496442441878, -0.2884932334340729, -1.724170749245184]]),
+    }
+    for family, expected in pinned.items():
+        reference = make_reference(make_cfg(f"reference={family}").reference)
+        for got, want in zip(reference.sample(t), expected):
+            np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15)
+    multisine = make_reference(make_cfg("reference=multisine").reference)
+    np.testing.assert_array_equal(multisine.harmonics, [[2, 4, 5], [1, 3, 5], [1, 2, 4]])

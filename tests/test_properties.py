@@ -145,3 +145,118 @@ def test_chunked_metrics_equal_one_chunk_metrics(steps, n, seed, cuts):
     assert chunked.deadline_misses == one.deadline_misses == int((step_ns > 1e6).sum())
     assert one.timing_stats_us() == metrics.timing_stats_us(step_ns)
     assert chunked.timing_stats_us()["max"] == step_ns.max() / 1e3
+
+
+# --- reference families (impc_bench/sim/reference.py): random robots (n, range, speed) and seeds -------------
+
+def _family_cfg(family: str, n: int, seed: int, rng: np.random.Generator) -> SimpleNamespace:
+    """A reference section as the config holds it, for a random robot: per joint an offset, a signed
+    amplitude A_i (the range [offset, offset + 2 A_i]) and the cosine's period (peak speed |A_i| 2 pi / T)."""
+    return SimpleNamespace(
+        family=family, amplitude=(rng.uniform(0.05, 1.0, n) * rng.choice([-1.0, 1.0], n)).tolist(),
+        period=float(rng.uniform(2.0, 8.0)), offset=rng.uniform(-1.0, 1.0, n).tolist(), seed=seed,
+        multisine=SimpleNamespace(base_period=float(rng.choice([5.0, 10.0, 12.5])),
+                                  max_frequency_hz=float(rng.uniform(0.2, 0.8)), harmonics=int(rng.integers(1, 5)),
+                                  ramp=float(rng.uniform(0.5, 3.0))),
+        waypoints=SimpleNamespace(count=int(rng.integers(1, 6)), rest=float(rng.uniform(0.1, 1.0)),
+                                  min_move=float(rng.uniform(0.2, 1.5))))
+
+
+def _range_and_speed(cfg: SimpleNamespace) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    amplitude, offset = np.asarray(cfg.amplitude), np.asarray(cfg.offset)
+    low, high = np.minimum(offset, offset + 2 * amplitude), np.maximum(offset, offset + 2 * amplitude)
+    return low, high, np.abs(amplitude) * 2 * np.pi / cfg.period
+
+
+def _starts_at_rest_and_is_periodic(reference, cfg: SimpleNamespace) -> None:
+    q, qd, qdd = reference.sample(np.array([0.0, -1.0]))  # t < 0: at rest at t = 0
+    for value in (q[0], q[1]):
+        np.testing.assert_allclose(value, cfg.offset, atol=1e-12)
+    np.testing.assert_allclose(qd, 0.0, atol=1e-12)
+    np.testing.assert_allclose(qdd, 0.0, atol=1e-9)
+    t = reference.periodic_from + np.linspace(0.0, reference.period, 97)
+    for a, b in zip(reference.sample(t), reference.sample(t + 3 * reference.period)):
+        np.testing.assert_allclose(a, b, atol=1e-8)
+    h, t = 1e-6, np.linspace(1e-3, reference.periodic_from + reference.period, 301)
+    q0, qd0, _ = reference.sample(t - h)
+    q2, qd2, _ = reference.sample(t + h)
+    _, qd, qdd = reference.sample(t)
+    scale = 1.0 + np.abs(qdd).max()
+    np.testing.assert_allclose((q2 - q0) / (2 * h), qd, atol=1e-6 * scale)
+    np.testing.assert_allclose((qd2 - qd0) / (2 * h), qdd, atol=1e-4 * scale * scale)
+
+
+@FAST
+@given(n=st.integers(1, 7), seed=st.integers(0, 10_000), draw=seeds)
+def test_multisine_stays_in_range_and_speed_and_is_the_formula(n, seed, draw):
+    """multisine: q_i = offset_i + k_i A_i (1 + s_i / norm_i) e(t) with s_i = sum_h w sin(2 pi n_h t / P + phi),
+    whole distinct harmonics n_h <= f_max P, norm_i 1.001 max|s_i| (0.1 % for the peak between grid points),
+    e the quintic ramp; inside [offset, offset + 2 A] and no faster than |A| 2 pi / T, with k_i < 1 only when
+    the speed binds (then the peak speed is 0.999 of the bound)."""
+    from impc_bench.sim.reference import MultisineReference
+
+    cfg = _family_cfg("multisine", n, seed, np.random.default_rng(draw))
+    ms, reference = cfg.multisine, MultisineReference.from_config(cfg)
+    top = max(1, int(np.floor(ms.max_frequency_hz * ms.base_period + 1e-9)))
+    assert reference.harmonics.shape == (n, min(ms.harmonics, top))
+    for row in reference.harmonics:
+        assert len(set(row)) == len(row) and row.min() >= 1 and row.max() <= top and (row == np.round(row)).all()
+    assert (reference.weights >= 0.3).all() and (reference.weights <= 1.0).all()
+    assert (reference.phases >= 0.0).all() and (reference.phases <= 2 * np.pi).all()
+    assert reference.period == ms.base_period and reference.periodic_from == ms.ramp
+    # the formula, evaluated here from the drawn harmonics, weights and phases
+    t = np.linspace(0.0, ms.ramp + ms.base_period, 40_001)
+    w = 2 * np.pi * reference.harmonics / ms.base_period
+    s = (reference.weights[None] * np.sin(w[None] * t[:, None, None] + reference.phases[None])).sum(axis=2)
+    in_period = t >= ms.ramp
+    np.testing.assert_allclose(reference.norm / np.abs(s[in_period]).max(axis=0), 1.001, rtol=2e-5)
+    tau = np.minimum(t / ms.ramp, 1.0)[:, None]
+    envelope = tau ** 3 * (10 - 15 * tau + 6 * tau ** 2)
+    amplitude, offset = np.asarray(cfg.amplitude), np.asarray(cfg.offset)
+    q, qd, _ = reference.sample(t)
+    np.testing.assert_allclose(q, offset + reference.scale * amplitude * (1 + s / reference.norm) * envelope,
+                               atol=1e-12)
+    low, high, speed = _range_and_speed(cfg)
+    assert (q >= low - 1e-12).all() and (q <= high + 1e-12).all()
+    fastest = np.abs(qd).max(axis=0)
+    assert (fastest <= speed).all() and (reference.scale <= 1.0).all() and (reference.scale > 0).all()
+    binding = reference.scale < 1.0
+    np.testing.assert_allclose(fastest[binding], 0.999 * speed[binding], rtol=1e-4)
+    assert (fastest[~binding] <= 0.999 * speed[~binding] * (1 + 1e-4)).all()
+    _starts_at_rest_and_is_periodic(reference, cfg)
+
+
+@FAST
+@given(n=st.integers(1, 7), seed=st.integers(0, 10_000), draw=seeds)
+def test_waypoints_stay_in_range_and_speed_and_are_minimum_jerk_moves(n, seed, draw):
+    """waypoints: from the start pose through ``count`` waypoints inside [offset, offset + 2 A] and back; each
+    move lasts max(min_move, max_i 1.875 |dp_i| / v_i), so that its peak speed (at mid-move, 1.875 |dp| / T)
+    reaches v on the binding joint unless min_move binds; each waypoint is held, at rest, for ``rest`` s."""
+    from impc_bench.sim.reference import WaypointsReference
+
+    cfg = _family_cfg("waypoints", n, seed, np.random.default_rng(draw))
+    wp, reference = cfg.waypoints, WaypointsReference.from_config(cfg)
+    low, high, speed = _range_and_speed(cfg)
+    points = reference.points
+    assert points.shape == (wp.count + 2, n)
+    np.testing.assert_array_equal(points[0], cfg.offset)
+    np.testing.assert_array_equal(points[-1], cfg.offset)
+    assert (points >= low - 1e-12).all() and (points <= high + 1e-12).all()
+    delta = np.diff(points, axis=0)
+    np.testing.assert_allclose(reference.moves, np.maximum(wp.min_move, (1.875 * np.abs(delta) / speed).max(axis=1)),
+                               rtol=1e-12)
+    np.testing.assert_allclose(reference.period, reference.moves.sum() + wp.rest * (wp.count + 1), rtol=1e-12)
+    starts = np.concatenate([[0.0], np.cumsum(reference.moves + wp.rest)[:-1]])
+    for i, (start, move) in enumerate(zip(starts, reference.moves)):
+        q, qd, qdd = reference.sample(np.array([start + 0.5 * move, start + move + 0.5 * wp.rest]))
+        np.testing.assert_allclose(q[0], points[i] + 0.5 * delta[i], atol=1e-12)  # s(1/2) = 1/2
+        np.testing.assert_allclose(qd[0], 1.875 * delta[i] / move, rtol=1e-9, atol=1e-15)  # the peak speed
+        np.testing.assert_allclose(qdd[0], 0.0, atol=1e-9)  # the inflection at mid-move
+        ratio = (np.abs(qd[0]) / speed).max()
+        assert ratio <= 1 + 1e-9 and (np.isclose(ratio, 1.0, rtol=1e-9) or np.isclose(move, wp.min_move))
+        np.testing.assert_allclose(q[1], points[i + 1], atol=1e-12)  # held at the waypoint
+        assert not qd[1].any() and not qdd[1].any()
+    t = np.linspace(0.0, reference.period, 20_001)
+    q, qd, _ = reference.sample(t)
+    assert (q >= low - 1e-12).all() and (q <= high + 1e-12).all() and (np.abs(qd) <= speed * (1 + 1e-9)).all()
+    _starts_at_rest_and_is_periodic(reference, cfg)

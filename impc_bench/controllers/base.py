@@ -88,7 +88,6 @@ class TimeDelayBase(Controller):
         self._reference_term = np.zeros((0, n_joints))
 
     def reset(self, reference: ReferenceTable, q0: np.ndarray) -> None:
-        self.reference = reference
         self._reference_term = (reference.qdd + self.kd * reference.qd + self.kp * reference.q) * self.inertia_estimate
         self._measured[:] = 0.0  # at rest before t = 0: qdot(-1) = 0
 

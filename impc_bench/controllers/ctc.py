@@ -86,7 +86,6 @@ class CTC(Controller):
         self._reference_term = np.zeros((0, n_joints))
 
     def reset(self, reference: ReferenceTable, q0: np.ndarray) -> None:
-        self.reference = reference
         # qddot_ref + kD qdot_ref + kP q_ref, tabulated once (the step subtracts kP q + kD qdot)
         self._reference_term = reference.qdd + self.kd * reference.qd + self.kp * reference.q
         self._friction_term = self._friction * np.sign(reference.qd)
