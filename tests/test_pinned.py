@@ -156,7 +156,7 @@ def test_impc_torque_equals_the_bound_where_it_binds(sign):
         assert ctrl.status == 0 and not ctrl.slack_used  # state bounds at 100: never near
         torques.append(u)
     torques = np.array(torques)
-    assert np.all(np.abs(torques) <= limit + 1e-12)
+    assert np.all(np.abs(torques) <= limit)  # exactly: the solver's tolerance overshoot is clipped off
     assert np.all(np.abs(torques[0]) < 0.5 * limit)  # it did ramp: the bound is reached, not the start
     # every joint reaches its bound and is held there for several steps (the QP's rows bind)
     at_bound = np.abs(torques - sign * limit) < 1e-6

@@ -143,3 +143,203 @@ def test_robot_variations_change_the_plant():
         plant.mass_matrix(m)
     assert np.all(np.diag(m1) > np.diag(m0))
     assert heavy.model.body_subtreemass[1] == pytest.approx(1.5 * base.model.body_subtreemass[1] + 0.5, rel=1e-6)
+
+
+# --- the plant's pieces, each against a hand computation --------------------------------------------------
+
+_ONE_LINK = """<mujoco><worldbody><body name="link"><joint name="j" type="hinge" axis="0 1 0" damping="0.2"
+frictionloss="0.05"/><geom type="capsule" fromto="0 0 0 0 0 -0.3" size="0.02" mass="1"/></body></worldbody>
+<actuator><motor joint="j" gear="1" ctrlrange="-2 2" ctrllimited="true"/></actuator></mujoco>"""
+
+
+def test_variations_scale_every_link_but_not_the_world_or_the_payload():
+    """robot.mass_scale scales each link's mass and inertia (bodies 1.., not the world body 0 and not the
+    payload), robot.payload_mass sets the payload point mass (1e-9 kg for 0: MuJoCo needs a mass), and
+    robot.friction_scale both frictions; payload_mass > 0 without a payload body is a one-line error."""
+    from impc_bench.sim.plant import apply_variations
+    from impc_bench.sim.robot import Robot
+
+    nominal = Robot.load(make_cfg().robot.model_path).model_copy()
+    payload = mujoco.mj_name2id(nominal, mujoco.mjtObj.mjOBJ_BODY, "payload")
+    links = [b for b in range(1, nominal.nbody) if b != payload]
+    assert payload > 0 and len(links) == 3
+    for payload_mass, expected in ((0.0, 1e-9), (0.4, 0.4)):
+        model = Robot.load(make_cfg().robot.model_path).model_copy()
+        model.body_mass[0] = 0.0  # the world body: left alone
+        apply_variations(model, payload_mass, 1.3, 0.6)
+        np.testing.assert_allclose(model.body_mass[links], 1.3 * nominal.body_mass[links], rtol=1e-15)
+        np.testing.assert_allclose(model.body_inertia[links], 1.3 * nominal.body_inertia[links], rtol=1e-15)
+        assert model.body_mass[0] == 0.0
+        assert model.body_mass[payload] == expected and (model.body_inertia[payload] == 1e-12).all()
+        np.testing.assert_allclose(model.dof_damping, 0.6 * nominal.dof_damping, rtol=1e-15)
+        np.testing.assert_allclose(model.dof_frictionloss, 0.6 * nominal.dof_frictionloss, rtol=1e-15)
+    bare = mujoco.MjModel.from_xml_string(_ONE_LINK)
+    apply_variations(bare, 0.0, 2.0, 1.0)  # no payload body and no payload: fine
+    assert bare.body_mass[1] == pytest.approx(2.0, rel=1e-12)
+    with pytest.raises(ConfigError, match=r"^robot\.payload_mass > 0 needs a body named 'payload' in the MJCF model$"):
+        apply_variations(bare, 0.1, 1.0, 1.0)
+
+
+def test_randomize_draws_both_sides_of_the_spread_in_order_and_applies_them():
+    """robot.randomize = s: link-mass, damping and Coulomb factors drawn in that order from U(1 - s, 1 + s)
+    (one generator), applied to mass and inertia, damping and frictionloss; the record holds the results."""
+    from impc_bench.sim.plant import randomize
+    from impc_bench.sim.robot import Robot
+
+    robot = Robot.load(make_cfg().robot.model_path)
+    nominal = robot.model_copy()
+    payload = mujoco.mj_name2id(nominal, mujoco.mjtObj.mjOBJ_BODY, "payload")
+    links = [b for b in range(1, nominal.nbody) if b != payload]
+    spread, drawn = 0.3, []
+    for seed in range(30):
+        model = robot.model_copy()
+        record = randomize(model, spread, np.random.default_rng(seed))
+        expected = np.random.default_rng(seed).uniform(1 - spread, 1 + spread, 3 + 3 + 3)
+        factors = record["link_mass_factor"] + record["damping_factor"] + record["frictionloss_factor"]
+        np.testing.assert_array_equal(factors, expected)
+        mass = np.array(record["link_mass_factor"])
+        np.testing.assert_allclose(model.body_mass[links], nominal.body_mass[links] * mass, rtol=1e-15)
+        np.testing.assert_allclose(model.body_inertia[links], nominal.body_inertia[links] * mass[:, None], rtol=1e-15)
+        np.testing.assert_allclose(model.dof_damping, nominal.dof_damping * record["damping_factor"], rtol=1e-15)
+        np.testing.assert_allclose(model.dof_frictionloss, nominal.dof_frictionloss * record["frictionloss_factor"],
+                                   rtol=1e-15)
+        assert record["link_mass"] == model.body_mass[links].tolist()
+        assert record["damping"] == model.dof_damping.tolist()
+        assert record["frictionloss"] == model.dof_frictionloss.tolist()
+        drawn.extend(factors)
+    assert min(drawn) < 1 - 0.9 * spread and max(drawn) > 1 + 0.9 * spread
+    off = ArmPlant.from_config(make_cfg("robot.randomize=0"), 0.001)
+    assert off.randomized is None
+    np.testing.assert_array_equal(off.model.body_mass, nominal.body_mass)
+
+
+def test_from_config_seeds_the_plant_with_the_runs_seed():
+    """Without a generator the plant draws from default_rng(seed): the same seed, the same arm."""
+    a, b = (ArmPlant.from_config(make_cfg("robot.randomize=0.2", "seed=11"), 0.001) for _ in range(2))
+    c = ArmPlant.from_config(make_cfg("robot.randomize=0.2", "seed=12"), 0.001)
+    given = ArmPlant.from_config(make_cfg("robot.randomize=0.2", "seed=12"), 0.001, np.random.default_rng(11))
+    assert a.randomized == b.randomized == given.randomized != c.randomized
+
+
+@pytest.mark.parametrize("estimator, cutoff, expected", [
+    (None, 0.0, "difference"), (None, 20.0, "lowpass"), ("difference", 0.0, "difference"),
+    ("difference", 0.5, "lowpass"), ("lowpass", 20.0, "lowpass"), ("kalman", 0.0, "kalman"), ("kalman", 5.0, "kalman"),
+])
+def test_estimator_name_keeps_the_cutoff_switch(estimator, cutoff, expected):
+    """sensor.estimator (absent in older configs: difference), with the old switch: difference plus a cut-off
+    > 0 Hz is the low-pass."""
+    from types import SimpleNamespace
+
+    from impc_bench.sim.plant import estimator_name
+
+    sensor = SimpleNamespace(velocity_filter_hz=cutoff)
+    if estimator is not None:
+        sensor.estimator = estimator
+    assert estimator_name(sensor) == expected
+
+
+def test_estimator_name_refusals_are_one_line():
+    from types import SimpleNamespace
+
+    from impc_bench.sim.plant import estimator_name
+
+    with pytest.raises(ConfigError, match=r"^sensor\.estimator='ukf' is not allowed: expected one of \('difference'"):
+        estimator_name(SimpleNamespace(estimator="ukf", velocity_filter_hz=0.0))
+    with pytest.raises(ConfigError, match=r"^sensor\.estimator='lowpass' is not allowed with "
+                                          r"sensor\.velocity_filter_hz=0: expected a cut-off > 0 Hz \(or "
+                                          r"sensor\.estimator=difference\)$"):
+        estimator_name(SimpleNamespace(estimator="lowpass", velocity_filter_hz=0.0))
+
+
+@pytest.mark.parametrize("override, key", [("sensor.encoder_counts_per_rev=[1000,2000]", "sensor.encoder_counts_per_rev"),
+                                           ("sensor.encoder_counts_per_rev=1000.5", "sensor.encoder_counts_per_rev"),
+                                           ("sensor.gear_ratio=[100,100]", "sensor.gear_ratio")])
+def test_per_joint_sensor_keys_are_named_when_refused(override, key):
+    with pytest.raises(ConfigError, match="^" + key.replace(".", r"\.")):
+        ArmPlant.from_config(make_cfg(override), 0.001)
+
+
+@pytest.mark.parametrize("cutoff", [0.0, 0.7, 40.0])
+def test_velocity_lowpass_by_hand(cutoff):
+    """sensor.velocity_filter_hz = f: y(k) = a y(k-1) + (1 - a) v(k), a = exp(-2 pi f ts), v the backward
+    difference, y(-1) = 0 at rest; f = 0: y = v. Poses set by hand, so only the sensor is tested."""
+    ts = 0.002
+    plant = ArmPlant.from_config(make_cfg(f"sensor.velocity_filter_hz={cutoff}"), ts)
+    q0 = np.array([0.1, -0.2, 0.3])
+    plant.reset(q0)
+    np.testing.assert_array_equal(plant.qd_meas, 0.0)  # at rest before t = 0
+    a = math.exp(-2 * math.pi * cutoff * ts)
+    y, previous = np.zeros(3), quantise(q0, plant.resolution, np.zeros(3))
+    rng = np.random.default_rng(5)
+    pose = q0.copy()
+    for k in range(12):
+        if k:  # k = 0: still at rest, the first reading after the reset is zero velocity
+            pose = pose + rng.normal(0, 2e-3, 3)
+        plant.data.qpos[:] = pose
+        plant.measure()
+        reading = quantise(pose, plant.resolution, np.zeros(3))
+        v = (reading - previous) / ts
+        y = a * y + (1 - a) * v if cutoff > 0 else v
+        np.testing.assert_allclose(plant.qd_meas, y, rtol=1e-12, atol=1e-12)
+        previous = reading
+    assert np.abs(v).max() > 0.1  # the raw difference the filter smooths
+
+
+@pytest.mark.parametrize("counts", [0.5, 2.0])
+def test_encoder_noise_is_the_episode_generators_draws_in_order(counts):
+    """sensor.noise_counts = c: reading k is round(q / delta + c n_k) delta, n_k the k-th row of the
+    episode generator's standard normals (drawn ArmPlant.NOISE_BLOCK rows at a time, the first block at the
+    reset's reading), so a run is repeatable draw for draw."""
+    plant = ArmPlant.from_config(make_cfg(f"sensor.noise_counts={counts}"), 0.001, np.random.default_rng(8))
+    draws = np.random.default_rng(8).standard_normal((2 * ArmPlant.NOISE_BLOCK, 3))
+    pose = np.array([0.1, 0.2, 0.3])
+    plant.reset(pose)
+    res = plant.resolution
+    steps = list(range(1, 6)) + list(range(ArmPlant.NOISE_BLOCK - 2, ArmPlant.NOISE_BLOCK + 3))
+    for k in range(1, steps[-1] + 1):
+        plant.measure()
+        if k in steps:
+            np.testing.assert_array_equal(plant.q_meas, np.rint(pose / res + counts * draws[k]) * res)
+
+
+def test_holding_torque_is_the_gravity_load_over_the_gears_within_the_limit():
+    plant = ArmPlant.from_config(make_cfg("robot=panda7"), 0.001)
+    pose = np.array([0.0, 0.8, 0.0, -1.2, 0.0, 1.5, 0.0])
+    plant.reset(pose)
+    bias = plant.data.qfrc_bias.copy()
+    gear = plant.model.actuator_gear[:, 0]
+    np.testing.assert_allclose(plant.holding_torque(), np.clip(bias / gear, -plant.torque_limit, plant.torque_limit))
+    plant.model.actuator_gear[:, 0] = 2.0  # the division by the gear, on a geared copy
+    plant.torque_limit[:] = 0.25 * np.abs(bias / 2.0).max()  # some joints' loads beyond it, on both signs
+    expected = np.clip(bias / 2.0, -plant.torque_limit, plant.torque_limit)
+    assert (expected == plant.torque_limit).any() and (expected == -plant.torque_limit).any()
+    assert (np.abs(expected) < plant.torque_limit).any()
+    np.testing.assert_array_equal(plant.holding_torque(), expected)
+
+
+def test_disturbance_is_the_applied_joint_force():
+    plant = ArmPlant.from_config(make_cfg(), 0.001)
+    plant.reset(np.zeros(3))
+    plant.disturb(np.array([0.0, 1.5, -0.5]))
+    np.testing.assert_array_equal(plant.data.qfrc_applied, [0.0, 1.5, -0.5])
+
+
+def test_failure_names_what_went_wrong():
+    """A NaN or inf state; a position or velocity beyond the divergence bounds on either side, on one
+    joint; a MuJoCo warning by name; None for a state inside them."""
+    plant = ArmPlant.from_config(make_cfg(), 0.001)
+    plant.reset(np.zeros(3))
+    p_lim, v_lim = plant.divergence_position, plant.divergence_velocity
+    assert plant.failure() is None
+    cases = [((np.nan, 0, 0), (0, 0, 0), "non-finite state"), ((0, 0, 0), (0, np.inf, 0), "non-finite state"),
+             ((0, 1.01 * p_lim, 0), (0, 0, 0), f"joint position beyond {p_lim} rad"),
+             ((0, 0, -1.01 * p_lim), (0, 0, 0), f"joint position beyond {p_lim} rad"),
+             ((0, 0, 0), (1.01 * v_lim, 0, 0), f"joint velocity beyond {v_lim} rad/s"),
+             ((0, 0, 0), (0, -1.01 * v_lim, 0), f"joint velocity beyond {v_lim} rad/s"),
+             ((0.99 * p_lim, -0.99 * p_lim, 0), (0.99 * v_lim, -0.99 * v_lim, 0), None)]
+    for q, qd, reason in cases:
+        plant.data.qpos[:], plant.data.qvel[:] = q, qd
+        assert plant.failure() == reason, (q, qd)
+    plant.data.qpos[:], plant.data.qvel[:] = 0.0, 0.0
+    plant.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number = 1
+    assert plant.failure() == "MuJoCo warning mjWARN_BADQACC"
