@@ -14,8 +14,8 @@ from conftest import make_cfg
 
 from impc_bench.config import JointLimits, LimitsConfig, RunSpec
 from impc_bench.controllers import build_controller
-from impc_bench.controllers.impc_math import build_condensed_qp, condense, prediction_model, weight_matrices
 from impc_bench.controllers.impc import IMPC
+from impc_bench.controllers.impc_math import build_condensed_qp, condense, prediction_model, weight_matrices
 from impc_bench.sim.reference import CosineReference, ReferenceTable, make_reference
 
 TS = 0.001

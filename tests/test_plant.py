@@ -251,9 +251,10 @@ def test_estimator_name_refusals_are_one_line():
         estimator_name(SimpleNamespace(estimator="lowpass", velocity_filter_hz=0.0))
 
 
-@pytest.mark.parametrize("override, key", [("sensor.encoder_counts_per_rev=[1000,2000]", "sensor.encoder_counts_per_rev"),
-                                           ("sensor.encoder_counts_per_rev=1000.5", "sensor.encoder_counts_per_rev"),
-                                           ("sensor.gear_ratio=[100,100]", "sensor.gear_ratio")])
+@pytest.mark.parametrize("override, key", [
+    ("sensor.encoder_counts_per_rev=[1000,2000]", "sensor.encoder_counts_per_rev"),
+    ("sensor.encoder_counts_per_rev=1000.5", "sensor.encoder_counts_per_rev"),
+    ("sensor.gear_ratio=[100,100]", "sensor.gear_ratio")])
 def test_per_joint_sensor_keys_are_named_when_refused(override, key):
     with pytest.raises(ConfigError, match="^" + key.replace(".", r"\.")):
         ArmPlant.from_config(make_cfg(override), 0.001)
