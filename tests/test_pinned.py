@@ -610,3 +610,26 @@ def test_the_families_draws_are_pinned():
             np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15)
     multisine = make_reference(make_cfg("reference=multisine").reference)
     np.testing.assert_array_equal(multisine.harmonics, [[2, 4, 5], [1, 3, 5], [1, 2, 4]])
+
+
+@pytest.mark.parametrize("family", ["cosine", "multisine"])
+def test_reference_table_rows_and_the_periodic_switch(family):
+    """ReferenceTable.build: rows for k = -1 .. n_steps + lookahead (one more is never read), ts and n_steps
+    kept; the periodic table only for an episode longer than ``periodic_after`` whose period is a whole
+    number of steps, holding rows k = -1 .. S + P + lookahead with S the first periodic step."""
+    from impc_bench.sim.reference import ReferenceTable as Table
+
+    cfg = make_cfg(f"reference={family}")
+    reference = make_reference(cfg.reference)
+    start = 1 if family == "cosine" else 2500  # the cosine: from step 1; the multisine: after its 2.5 s ramp
+    period = int(round(reference.period / TS))
+    full = Table.build(reference, TS, 30_000, 17)
+    assert (full.ts, full.n_steps, full.period_steps, len(full.q)) == (TS, 30_000, None, 30_000 + 17 + 2)
+    short = Table.build(reference, TS, 30_000, 17, periodic_after=1000)
+    assert (short.ts, short.n_steps, short.period_steps, short.periodic_start) == (TS, 30_000, period, start)
+    assert len(short.q) == start + period + 17 + 2
+    assert Table.build(reference, TS, 1000, 17, periodic_after=1000).period_steps is None  # not longer than it
+    # a period that is not a whole number of steps (5.0004 s at 1 ms): the full table
+    odd = CosineReference(reference.amplitude, 5.0004, reference.offset) if family == "cosine" else None
+    if odd is not None:
+        assert Table.build(odd, TS, 30_000, 17, periodic_after=1000).period_steps is None

@@ -174,7 +174,7 @@ def _starts_at_rest_and_is_periodic(reference, cfg: SimpleNamespace) -> None:
         np.testing.assert_allclose(value, cfg.offset, atol=1e-12)
     np.testing.assert_allclose(qd, 0.0, atol=1e-12)
     np.testing.assert_allclose(qdd, 0.0, atol=1e-9)
-    t = reference.periodic_from + np.linspace(0.0, reference.period, 97)
+    t = reference.periodic_from + np.linspace(0.0, reference.period, 97)[1:]  # (the cosine's t = 0: at rest)
     for a, b in zip(reference.sample(t), reference.sample(t + 3 * reference.period)):
         np.testing.assert_allclose(a, b, atol=1e-8)
     h, t = 1e-6, np.linspace(1e-3, reference.periodic_from + reference.period, 301)
@@ -260,3 +260,43 @@ def test_waypoints_stay_in_range_and_speed_and_are_minimum_jerk_moves(n, seed, d
     q, qd, _ = reference.sample(t)
     assert (q >= low - 1e-12).all() and (q <= high + 1e-12).all() and (np.abs(qd) <= speed * (1 + 1e-9)).all()
     _starts_at_rest_and_is_periodic(reference, cfg)
+
+
+@FAST
+@given(n=st.integers(1, 7), draw=seeds)
+def test_cosine_is_the_papers_formula_at_rest_before_the_start(n, draw):
+    """cosine: q = offset + A (1 - cos(2 pi t / T)), qdot = A w sin(w t), qddot = A w^2 cos(w t) for t > 0; at
+    rest at the offset for t <= 0 (no acceleration step at t = 0); inside [offset, offset + 2 A], periodic."""
+    from impc_bench.sim.reference import CosineReference, make_reference
+
+    cfg = _family_cfg("cosine", n, 0, np.random.default_rng(draw))
+    reference = make_reference(cfg)
+    assert isinstance(reference, CosineReference)
+    amplitude, offset, w = np.asarray(cfg.amplitude), np.asarray(cfg.offset), 2 * np.pi / cfg.period
+    t = np.linspace(1e-4, 2 * cfg.period, 997)
+    q, qd, qdd = reference.sample(t)
+    np.testing.assert_allclose(q, offset + amplitude * (1 - np.cos(w * t[:, None])), atol=1e-12)
+    np.testing.assert_allclose(qd, amplitude * w * np.sin(w * t[:, None]), atol=1e-12)
+    np.testing.assert_allclose(qdd, amplitude * w * w * np.cos(w * t[:, None]), atol=1e-12)
+    low, high, speed = _range_and_speed(cfg)
+    assert (q >= low - 1e-12).all() and (q <= high + 1e-12).all() and (np.abs(qd) <= speed + 1e-12).all()
+    _starts_at_rest_and_is_periodic(reference, cfg)
+
+
+def test_make_reference_names_the_family_or_refuses_it():
+    """make_reference: each family's class; no ``family`` (an older reference section): the cosine; an
+    unknown one: a one-line ConfigError naming reference.family and the allowed values."""
+    import pytest
+
+    from impc_bench.config import ConfigError
+    from impc_bench.sim.reference import CosineReference, MultisineReference, WaypointsReference, make_reference
+
+    rng = np.random.default_rng(0)
+    for family, cls in (("cosine", CosineReference), ("multisine", MultisineReference),
+                        ("waypoints", WaypointsReference)):
+        assert type(make_reference(_family_cfg(family, 3, 0, rng))) is cls
+    bare = _family_cfg("cosine", 3, 0, rng)
+    del bare.family
+    assert type(make_reference(bare)) is CosineReference
+    with pytest.raises(ConfigError, match=r"^reference\.family='spline' is not allowed: expected one of \('cosine', "):
+        make_reference(_family_cfg("spline", 3, 0, rng))

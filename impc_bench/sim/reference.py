@@ -30,6 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from impc_bench.config import REFERENCE_FAMILIES, ConfigError
+
 
 @dataclass(frozen=True)
 class CosineReference:
@@ -222,8 +224,10 @@ class WaypointsReference:
 
 
 def make_reference(cfg: Any) -> CosineReference | MultisineReference | WaypointsReference:
-    """The reference ``reference.family`` names, from the ``reference`` section."""
+    """The reference ``reference.family`` names, from the ``reference`` section (no ``family``: the cosine)."""
     family = str(getattr(cfg, "family", "cosine"))
+    if family not in REFERENCE_FAMILIES:  # (the config check refuses it first; this is the Python API's)
+        raise ConfigError(f"reference.family={family!r} is not allowed: expected one of {REFERENCE_FAMILIES}")
     if family == "multisine":
         return MultisineReference.from_config(cfg)
     if family == "waypoints":
