@@ -68,6 +68,8 @@ def test_step_time_statistics_exact_for_one_chunk_and_binned_for_several():
         # the smallest step time t with at least a share p of the steps <= t: the binned quantile's bin
         below = np.sort(times)[int(np.ceil(p * len(times))) - 1] / 1e3
         assert below <= stats[key] <= below * 10 ** (1 / 1000) * (1 + 1e-12), (key, below, stats[key])
+        edge = metrics._TIMING_EDGES_NS[np.argmin(np.abs(metrics._TIMING_EDGES_NS - stats[key] * 1e3))]
+        assert stats[key] == edge / 1e3  # a bin edge, in microseconds
     assert several.chunk_p50_us == pytest.approx([np.percentile(c, 50) / 1e3 for c in chunks], rel=1e-15)
 
 

@@ -475,7 +475,7 @@ def _replay_whole_and_split(cfg, spec, solver=None):
         cfg.impc.solver = solver
     split = build_controller(cfg, spec)
     assert len(split.blocks) == n and len(whole.blocks) == 1
-    table = ReferenceTable.build(make_reference(cfg.reference), spec.ts, len(s["q_meas"]), whole.lookahead + 1)
+    table = ReferenceTable.build(make_reference(cfg.reference), spec.ts, len(s["q_meas"]), whole.lookahead)
     for ctrl in (whole, split):
         ctrl.reset(table, np.zeros(n))
     calls = _count_solves(split)
@@ -515,7 +515,8 @@ def test_split_qp_equals_the_single_qp_step_by_step(scenario):
 
     assert splits_joints(None, SPLIT_FROM_HORIZON) and not splits_joints(None, SPLIT_FROM_HORIZON - 1)
     assert splits_joints(None, 8, SPLIT_UP_TO_JOINTS + 1) and not splits_joints(None, 8, SPLIT_UP_TO_JOINTS)
-    limits = JointLimits((0.75, 2.0, 2.0), (2.0,) * 3, (4.0,) * 3) if scenario == "joint 1 only" else None
+    # joint 1 meets its position bound (slack) while joint 3 meets a tight torque bound (solver, no slack)
+    limits = JointLimits((0.75, 2.0, 2.0), (2.0,) * 3, (4.0, 4.0, 0.6)) if scenario == "joint 1 only" else None
     duration = {"1": 1.2, "2": 3.0}.get(scenario, 2.5)  # 3: until joint 3 meets its bound
     cfg, spec = _split_case("1" if limits else scenario, duration, limits=limits)
     worst, slack, calls, torques, limit = _replay_whole_and_split(cfg, spec)
@@ -524,6 +525,8 @@ def test_split_qp_equals_the_single_qp_step_by_step(scenario):
         assert (torques <= -limit + 1e-6).any()
     if scenario in ("3", "joint 1 only"):
         assert slack.any()
+    if scenario == "joint 1 only":  # steps where two joints' QPs both reach the solver and iterate
+        assert sum(sum(1 for i in c if i) >= 2 for c in calls) > 10
     if scenario == "1":  # the unconstrained shortcut carries most steps: no solver call at all
         assert sum(not c for c in calls) > 0.5 * len(calls), sum(not c for c in calls)
 
@@ -551,29 +554,56 @@ def test_auto_split_follows_horizon_and_joint_count():
         assert len(ctrl.blocks) == blocks, (horizon, n)
         assert ctrl.qp is ctrl.blocks[0].qp and ctrl.lookahead == horizon + 1
     cfg.impc.gbar, cfg.impc.r_weights = [20.0] * 3, [5.0] * 3
+    # the solver settings reach every backend; impc.state_constraints=false leaves only the input rows
+    cfg.impc.tolerance, cfg.impc.max_iterations, cfg.impc.state_constraints = 1e-4, 37, False
+    ctrl = IMPC(cfg.impc, TS, 6, LimitsConfig(position=2.0, velocity=2.0, torque=4.0), 3)
+    ctrl.reset(_table(cfg, steps=10, lookahead=ctrl.lookahead), np.zeros(3))
+    assert (ctrl.backend.tolerance, ctrl.backend.max_iterations) == (1e-4, 37)
+    assert ctrl.qp.constraint.shape[0] == 6 * 3 and ctrl.qp.n_slack == 0
+    cfg.impc.state_constraints = True
     cfg.impc.split_joints = False
     assert len(IMPC(cfg.impc, TS, SPLIT_FROM_HORIZON, LimitsConfig(), 3).blocks) == 1
     cfg.impc.split_joints = True
     assert len(IMPC(cfg.impc, TS, 5, LimitsConfig(), 3).blocks) == 3
 
 
-def test_problem_at_under_split_joints_is_joint_ones_qp():
-    """problem_at gives the first QP's (g, lower, upper): under split_joints joint 1's own QP, equal to a
-    one-joint IMPC's built from joint 1's gbar, weights and limits, fed joint 1's part of p."""
+def test_problem_at_under_split_joints_is_each_joints_own_qp():
+    """problem_at(k, p, j) under split_joints is joint j's own QP: equal to a one-joint IMPC's built from
+    joint j's gbar, weights and limits, fed joint j's part of p (the block's parameter index map)."""
     cfg = make_cfg("controller=impc", "impc.split_joints=true")
     table = _table(cfg, steps=40, lookahead=10)
-    limits = LimitsConfig(position=[1.5, 2.0, 1.1], velocity=[1.8, 2.0, 2.0], torque=[3.0, 4.0, 2.5])
-    split = IMPC(cfg.impc, TS, 8, limits, 3)
+    position, velocity, torque = [1.5, 2.0, 1.1], [1.8, 2.0, 2.2], [3.0, 4.0, 2.5]
+    split = IMPC(cfg.impc, TS, 8, LimitsConfig(position=position, velocity=velocity, torque=torque), 3)
     split.reset(table, np.zeros(3))
-    cfg.impc.gbar, cfg.impc.r_weights = [float(cfg.impc.gbar[0])], [float(cfg.impc.r_weights[0])]
-    one = IMPC(cfg.impc, TS, 8, LimitsConfig(position=1.5, velocity=1.8, torque=3.0), 1)
-    one.reset(ReferenceTable(table.ts, table.n_steps, table.q[:, :1], table.qd[:, :1], table.qdd[:, :1]),
-              np.zeros(1))
-    np.testing.assert_allclose(split.qp.hessian, one.qp.hessian, rtol=1e-12)
+    gbar, r_weights = list(cfg.impc.gbar), list(cfg.impc.r_weights)
     p = np.random.default_rng(3).normal(size=15)
-    for k in (0, 7, 30):
-        for got, want in zip(split.problem_at(k, p), one.problem_at(k, p[0::3])):
-            np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+    for j in range(3):
+        cfg.impc.gbar, cfg.impc.r_weights = [float(gbar[j])], [float(r_weights[j])]
+        one = IMPC(cfg.impc, TS, 8, LimitsConfig(position=position[j], velocity=velocity[j], torque=torque[j]), 1)
+        one.reset(ReferenceTable(table.ts, table.n_steps, table.q[:, j:j + 1], table.qd[:, j:j + 1],
+                                 table.qdd[:, j:j + 1]), np.zeros(1))
+        np.testing.assert_allclose(split.blocks[j].qp.hessian, one.qp.hessian, rtol=1e-12)
+        for k in (0, 7, 30):
+            for got, want in zip(split.problem_at(k, p, j), one.problem_at(k, p[j::3])):
+                np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+
+
+def test_the_clip_removes_a_solvers_overshoot_on_both_sides():
+    """u(k+1) = u(k) + du*_0 is clipped to +-tau_max: a solution a tolerance past the bound (as an ADMM or
+    interior-point solver may return) is applied exactly at the bound, on either side."""
+    cfg = make_cfg("controller=impc")
+    limit = np.array([2.0, 1.5, 1.0])
+    ctrl = build_controller(cfg, _spec("impc", LimitsConfig(position=100, velocity=100, torque=limit.tolist())))
+    ctrl.reset(_table(cfg, steps=20, lookahead=ctrl.lookahead), np.zeros(3))
+    backend, n_moves = ctrl.blocks[0].backend, ctrl.blocks[0].n_moves
+    u_prev = np.array([1.9, -1.4, 0.5])
+    for sign in (1.0, -1.0):
+        z = np.zeros(n_moves + ctrl.qp.n_slack)
+        z[:3] = sign * limit - u_prev + sign * 1e-7  # 1e-7 past the bound
+
+        backend.solve = lambda z=z: (z, True, 3)
+        u = ctrl.step(0, np.zeros(3), np.zeros(3), u_prev)
+        np.testing.assert_array_equal(u, sign * limit)
 
 
 def test_the_families_draws_are_pinned():

@@ -201,13 +201,14 @@ class IMPC(Controller):
         np.dot(block.lower_map, p, out=block.lower_rows)
         block.lower_rows += block.lower0
 
-    def problem_at(self, k: int, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(g, lower, upper) of step k's (first) QP for p = (q, qdot, q_prev, qdot_prev, u_prev); copies."""
+    def problem_at(self, k: int, p: np.ndarray, block: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(g, lower, upper) of step k's QP number ``block`` (split_joints: joint ``block``'s; else the one QP)
+        for p = (q, qdot, q_prev, qdot_prev, u_prev) of all joints; copies, the controller's state untouched."""
         saved = self._p.copy()
         self._p[:] = p
-        self._fill_problem(k, self.blocks[0])
+        self._fill_problem(k, self.blocks[block])
         self._p[:] = saved
-        b = self.blocks[0].backend
+        b = self.blocks[block].backend
         return b.g.copy(), b.lower.copy(), b.upper.copy()
 
     def step(self, k: int, q: np.ndarray, qd: np.ndarray, u_prev: np.ndarray) -> np.ndarray:

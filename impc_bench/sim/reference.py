@@ -217,10 +217,9 @@ class WaypointsReference:
         segment = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(self.moves) - 1)
         duration = self.moves[segment][:, None]
         tau = np.clip((t - starts[segment])[:, None] / duration, 0.0, 1.0)  # 1 during the rest
-        s, ds, dds = _quintic(tau, duration)
-        moving = (tau < 1.0).astype(float)
+        s, ds, dds = _quintic(tau, duration)  # ds = dds = 0 exactly at tau = 1: at rest during the rest
         delta = self.points[segment + 1] - self.points[segment]
-        return self.points[segment] + delta * s, delta * ds * moving, delta * dds * moving
+        return self.points[segment] + delta * s, delta * ds, delta * dds
 
 
 def make_reference(cfg: Any) -> CosineReference | MultisineReference | WaypointsReference:
