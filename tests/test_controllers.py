@@ -97,3 +97,27 @@ def test_the_five_argument_contract_stores_what_it_is_given(name):
     ctrl.reset(table, np.zeros(3))
     u = ctrl.step(0, table.q[ReferenceTable.OFFSET], np.zeros(3), np.zeros(3))
     assert u.shape == (3,) and np.isfinite(u).all()
+    if name != "impc":  # no QP: no solver iterations, no slack, ever
+        assert ctrl.iterations == 0 and ctrl.slack_used is False and ctrl.status == 0
+
+
+def test_a_plugin_built_on_the_base_class_gets_the_contracts_defaults():
+    """Controller's own __init__ (what a plugin's super().__init__ runs): n_joints = 3 unless given, a zero
+    torque buffer, status OK, no iterations, no slack."""
+    from impc_bench.controllers.base import Controller
+
+    class Hold(Controller):
+        name = "hold"
+
+        def reset(self, reference, q0):
+            pass
+
+        def step(self, k, q, qd, u_prev):
+            return self.torque
+
+    limits = LimitsConfig()
+    plugin = Hold(None, 0.001, 15, limits)
+    assert (plugin.n_joints, plugin.ts, plugin.horizon, plugin.limits) == (3, 0.001, 15, limits)
+    assert plugin.torque.tolist() == [0.0, 0.0, 0.0]
+    assert plugin.status == 0 and plugin.iterations == 0 and plugin.slack_used is False
+    assert Hold(None, 0.001, 15, limits, 7).torque.shape == (7,)

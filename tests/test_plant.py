@@ -165,11 +165,11 @@ def test_variations_scale_every_link_but_not_the_world_or_the_payload():
     assert payload > 0 and len(links) == 3
     for payload_mass, expected in ((0.0, 1e-9), (0.4, 0.4)):
         model = Robot.load(make_cfg().robot.model_path).model_copy()
-        model.body_mass[0] = 0.0  # the world body: left alone
+        model.body_mass[0], model.body_inertia[0] = 5.0, 0.5  # a sentinel on the world body: left alone
         apply_variations(model, payload_mass, 1.3, 0.6)
         np.testing.assert_allclose(model.body_mass[links], 1.3 * nominal.body_mass[links], rtol=1e-15)
         np.testing.assert_allclose(model.body_inertia[links], 1.3 * nominal.body_inertia[links], rtol=1e-15)
-        assert model.body_mass[0] == 0.0
+        assert model.body_mass[0] == 5.0 and (model.body_inertia[0] == 0.5).all()
         assert model.body_mass[payload] == expected and (model.body_inertia[payload] == 1e-12).all()
         np.testing.assert_allclose(model.dof_damping, 0.6 * nominal.dof_damping, rtol=1e-15)
         np.testing.assert_allclose(model.dof_frictionloss, 0.6 * nominal.dof_frictionloss, rtol=1e-15)
@@ -223,7 +223,8 @@ def test_from_config_seeds_the_plant_with_the_runs_seed():
 
 @pytest.mark.parametrize("estimator, cutoff, expected", [
     (None, 0.0, "difference"), (None, 20.0, "lowpass"), ("difference", 0.0, "difference"),
-    ("difference", 0.5, "lowpass"), ("lowpass", 20.0, "lowpass"), ("kalman", 0.0, "kalman"), ("kalman", 5.0, "kalman"),
+    ("difference", 0.5, "lowpass"), ("lowpass", 20.0, "lowpass"), ("lowpass", 0.5, "lowpass"),
+    ("kalman", 0.0, "kalman"), ("kalman", 5.0, "kalman"),
 ])
 def test_estimator_name_keeps_the_cutoff_switch(estimator, cutoff, expected):
     """sensor.estimator (absent in older configs: difference), with the old switch: difference plus a cut-off
@@ -266,6 +267,8 @@ def test_velocity_lowpass_by_hand(cutoff):
     difference, y(-1) = 0 at rest; f = 0: y = v. Poses set by hand, so only the sensor is tested."""
     ts = 0.002
     plant = ArmPlant.from_config(make_cfg(f"sensor.velocity_filter_hz={cutoff}"), ts)
+    assert plant.ts == ts and plant.estimator_name == ("lowpass" if cutoff else "difference") and plant.kalman is None
+    assert plant.qdd_estimate is None and plant.q_seen is plant.q_meas
     q0 = np.array([0.1, -0.2, 0.3])
     plant.reset(q0)
     np.testing.assert_array_equal(plant.qd_meas, 0.0)  # at rest before t = 0
@@ -344,3 +347,24 @@ def test_failure_names_what_went_wrong():
     plant.data.qpos[:], plant.data.qvel[:] = 0.0, 0.0
     plant.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number = 1
     assert plant.failure() == "MuJoCo warning mjWARN_BADQACC"
+
+
+def test_kalman_estimate_is_what_the_controllers_see():
+    """sensor.estimator=kalman: q_seen, qd_meas and qdd_estimate are the filter's q-hat, qdot-hat and
+    qddot-hat after each reading of the encoder (q_meas stays the raw reading)."""
+    from impc_bench.sim.estimator import KalmanEstimator
+
+    plant = ArmPlant.from_config(make_cfg("sensor.estimator=kalman"), 0.001)
+    assert plant.estimator_name == "kalman" and isinstance(plant.kalman, KalmanEstimator)
+    twin = KalmanEstimator(0.001, float(make_cfg().sensor.kalman_jerk), plant.resolution, 0.0)
+    plant.reset(np.zeros(3))
+    twin.reset(plant.q_meas)
+    for _ in range(30):
+        plant.advance(np.array([2.0, -1.0, 0.5]))
+        plant.measure()
+        twin.update(plant.q_meas)
+        assert plant.q_seen is plant.kalman.q and plant.qdd_estimate is plant.kalman.qdd
+        np.testing.assert_array_equal(plant.q_seen, twin.q)
+        np.testing.assert_array_equal(plant.qd_meas, twin.qd)
+        np.testing.assert_array_equal(plant.qdd_estimate, twin.qdd)
+    assert not np.array_equal(plant.q_seen, plant.q_meas)

@@ -157,7 +157,7 @@ class ArmPlant:
         # y(k) = a y(k-1) + (1 - a) v(k), a = exp(-w_c ts).
         cutoff = float(sensor.velocity_filter_hz)
         self.velocity_filter = cutoff > 0.0
-        self._filter_pole = math.exp(-2.0 * math.pi * cutoff * ts) if self.velocity_filter else 0.0
+        self._filter_pole = math.exp(-2.0 * math.pi * cutoff * ts)  # (read only with the filter on)
         self._filter_state = np.zeros(n)
         self._raw_velocity = np.zeros(n)
         # sensor.estimator: what the controllers receive. difference / lowpass: q_seen is q_meas (the encoder)
@@ -206,9 +206,8 @@ class ArmPlant:
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:] = q0
         mujoco.mj_forward(self.model, self.data)
-        self._read_encoders()
-        self._q_meas_prev[:] = self.q_meas  # at rest before t = 0
-        self.qd_meas[:] = 0.0
+        self._read_encoders()  # (measure copies it into _q_meas_prev before the next reading)
+        self.qd_meas[:] = 0.0  # at rest before t = 0
         self._filter_state[:] = 0.0
         if self.kalman is not None:
             self.kalman.reset(self.q_meas)
