@@ -198,11 +198,16 @@ def test_scenario2_respects_torque_bound():
     result = run_episode(cfg, resolve_runs(cfg)[0])
     assert not result.summary["diverged"]
     torque = np.abs(result.signals["torque"])
-    assert torque.max() <= 2.0 + 1e-9
-    at_bound = torque >= 2.0 - 1e-6
+    assert torque.max() <= 2.0  # exactly: the solver's overshoot is clipped off
+    at_bound = torque >= 2.0 - 1e-6  # at the bound to the solver's tolerance
     assert at_bound.any(axis=1).sum() >= 20  # the bound binds on many steps
-    held = at_bound[1:] & at_bound[:-1]  # ... on consecutive steps (a held step)
-    assert held.any()
+    # ... and is held there: joint 2 (the one it binds on, at -2 N m) sits on it for at least 0.5 s in a row
+    longest, run = 0, 0
+    for bound in at_bound[:, 1]:
+        run = run + 1 if bound else 0
+        longest = max(longest, run)
+    assert longest >= 500, longest
+    np.testing.assert_allclose(result.signals["torque"][at_bound[:, 1], 1], -2.0, rtol=0, atol=1e-6)
 
 
 @pytest.mark.parametrize("scenario,signal,limit", [("3", "q_meas", 1.1), ("4", "qd_meas", 0.8), ("5", "q_meas", 1.1)])
