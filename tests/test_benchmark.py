@@ -1,5 +1,6 @@
-"""Trajectory families and the benchmark protocol: families start at rest, stay in the robot's limits and are
-periodic after their start-up; a protocol file keeps training and test apart; the quick protocol runs end to end."""
+"""Trajectory families and the benchmark protocol: a long episode reads one period of a family, a family too
+fast for the robot is refused, a protocol file keeps training and test apart, the quick protocol runs end to
+end. (The families' formulas, range, speed, rest, period and fit to every robot: tests/test_properties.py.)"""
 
 from __future__ import annotations
 
@@ -18,43 +19,7 @@ from impc_bench.study import protocol as proto
 from impc_bench.study.plan import resolve_runs
 
 ROOT = Path(__file__).resolve().parent.parent
-FAMILIES = ("multisine", "waypoints")
 ROBOTS = ("default", "planar2", "panda7")
-
-
-@pytest.mark.parametrize("family", FAMILIES)
-@pytest.mark.parametrize("robot", ROBOTS)
-def test_families_start_at_rest_are_periodic_and_fit_the_robot(robot, family):
-    for seed in (0, 3, 7):
-        cfg = make_cfg(f"robot={robot}", f"reference={family}", f"reference.seed={seed}")
-        reference = make_reference(cfg.reference)
-        q, qd, qdd = reference.sample(np.array([0.0]))
-        np.testing.assert_allclose(q[0], cfg.reference.offset, atol=1e-12)
-        np.testing.assert_allclose(qd[0], 0.0, atol=1e-12)
-        start, period = reference.periodic_from, reference.period
-        t = start + np.linspace(0.0, period, 50)
-        for a, b in zip(reference.sample(t), reference.sample(t + period)):
-            np.testing.assert_allclose(a, b, atol=1e-9)
-        # the cosine's range and peak speed (so: inside the robot's limits; resolve_runs checks it with margins)
-        grid = np.linspace(0.0, start + period, 4000)
-        q, qd, _ = reference.sample(grid)
-        amplitude, offset = np.asarray(cfg.reference.amplitude), np.asarray(cfg.reference.offset)
-        low, high = np.minimum(offset, offset + 2 * amplitude), np.maximum(offset, offset + 2 * amplitude)
-        assert (q >= low - 1e-9).all() and (q <= high + 1e-9).all()
-        assert (np.abs(qd) <= np.abs(amplitude) * 2 * np.pi / cfg.reference.period + 1e-6).all()
-        resolve_runs(cfg)  # limits with margins and the torque capability (inverse dynamics) hold
-
-
-def test_derivatives_are_consistent():
-    """qdot and qddot are the time derivatives of q (central differences), also across the ramp and rests."""
-    for family in FAMILIES:
-        reference = make_reference(make_cfg(f"reference={family}", "reference.seed=5").reference)
-        t, h = np.linspace(0.01, 14.0, 700), 1e-5
-        q1, qd, qdd = reference.sample(t)
-        q0, qd0, _ = reference.sample(t - h)
-        q2, qd2, _ = reference.sample(t + h)
-        np.testing.assert_allclose((q2 - q0) / (2 * h), qd, atol=2e-5)
-        np.testing.assert_allclose((qd2 - qd0) / (2 * h), qdd, atol=2e-3)
 
 
 def test_a_long_episode_reads_one_period_of_a_family():

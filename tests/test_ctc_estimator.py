@@ -4,6 +4,7 @@ formulas pinned against independent evaluations (MuJoCo's inverse dynamics, scip
 from __future__ import annotations
 
 import dataclasses
+from types import SimpleNamespace
 
 import mujoco
 import numpy as np
@@ -13,10 +14,12 @@ from conftest import make_cfg
 
 from impc_bench.config import ConfigError
 from impc_bench.controllers import build_controller
+from impc_bench.controllers.base import PlantVariations
 from impc_bench.controllers.ctc import CTC
 from impc_bench.sim import estimator
 from impc_bench.sim.plant import ArmPlant
 from impc_bench.sim.reference import ReferenceTable, make_reference
+from impc_bench.sim.robot import Robot
 from impc_bench.study.compose import compose_config
 from impc_bench.study.episode import run_episode
 from impc_bench.study.plan import resolve_runs
@@ -89,11 +92,6 @@ def test_ctc_coulomb_term_follows_its_mode(coulomb):
 def test_ctc_refuses_what_it_cannot_build_in_one_line():
     """CTC's own checks (a plugin or a test may construct it directly): each a one-line ConfigError that
     starts with the key; a params object without ``coulomb`` (an older ctc section) means 'reference'."""
-    from types import SimpleNamespace
-
-    from impc_bench.controllers.base import PlantVariations
-    from impc_bench.sim.robot import Robot
-
     cfg = make_cfg("controller=ctc")
     robot = Robot.load(cfg.robot.model_path)
     limits = cfg.scenario.limits

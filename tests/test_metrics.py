@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import warnings
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -39,8 +42,6 @@ def test_rms_and_violation():
 
 
 def _fold(times_per_chunk, values=0.0, n=2):
-    from types import SimpleNamespace
-
     metric = SimpleNamespace(gbar=[10.0] * n, q_weights=[500.0, 10.0, 50.0, 1.0], r_weights=[5.0] * n)
     acc = metrics.EpisodeMetrics(n, metric, 0.001, np.full(n, 3.0), fallback_status=1)
     for times in times_per_chunk:
@@ -76,8 +77,6 @@ def test_step_time_statistics_exact_for_one_chunk_and_binned_for_several():
 def test_a_diverged_runs_huge_values_raise_no_numpy_warning():
     """Overflowing squares (a diverged run: 1e200 rad) and inf - inf (inf rad) are folded in silently, as inf
     and NaN, and reported so."""
-    import warnings
-
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         acc = _fold([[10_000] * 5], values=1e200)

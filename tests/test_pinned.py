@@ -600,7 +600,6 @@ def test_the_clip_removes_a_solvers_overshoot_on_both_sides():
     for sign in (1.0, -1.0):
         z = np.zeros(n_moves + ctrl.qp.n_slack)
         z[:3] = sign * limit - u_prev + sign * 1e-7  # 1e-7 past the bound
-
         backend.solve = lambda z=z: (z, True, 3)
         u = ctrl.step(0, np.zeros(3), np.zeros(3), u_prev)
         np.testing.assert_array_equal(u, sign * limit)
@@ -647,19 +646,17 @@ def test_reference_table_rows_and_the_periodic_switch(family):
     """ReferenceTable.build: rows for k = -1 .. n_steps + lookahead (one more is never read), ts and n_steps
     kept; the periodic table only for an episode longer than ``periodic_after`` whose period is a whole
     number of steps, holding rows k = -1 .. S + P + lookahead with S the first periodic step."""
-    from impc_bench.sim.reference import ReferenceTable as Table
-
     cfg = make_cfg(f"reference={family}")
     reference = make_reference(cfg.reference)
     start = 1 if family == "cosine" else 2500  # the cosine: from step 1; the multisine: after its 2.5 s ramp
     period = int(round(reference.period / TS))
-    full = Table.build(reference, TS, 30_000, 17)
+    full = ReferenceTable.build(reference, TS, 30_000, 17)
     assert (full.ts, full.n_steps, full.period_steps, len(full.q)) == (TS, 30_000, None, 30_000 + 17 + 2)
-    short = Table.build(reference, TS, 30_000, 17, periodic_after=1000)
+    short = ReferenceTable.build(reference, TS, 30_000, 17, periodic_after=1000)
     assert (short.ts, short.n_steps, short.period_steps, short.periodic_start) == (TS, 30_000, period, start)
     assert len(short.q) == start + period + 17 + 2
-    assert Table.build(reference, TS, 1000, 17, periodic_after=1000).period_steps is None  # not longer than it
+    assert ReferenceTable.build(reference, TS, 1000, 17, periodic_after=1000).period_steps is None  # not longer than it
     # a period that is not a whole number of steps (5.0004 s at 1 ms): the full table
-    odd = CosineReference(reference.amplitude, 5.0004, reference.offset) if family == "cosine" else None
-    if odd is not None:
-        assert Table.build(odd, TS, 30_000, 17, periodic_after=1000).period_steps is None
+    if family == "cosine":
+        odd = CosineReference(reference.amplitude, 5.0004, reference.offset)
+        assert ReferenceTable.build(odd, TS, 30_000, 17, periodic_after=1000).period_steps is None

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import mujoco
 import numpy as np
@@ -10,8 +11,10 @@ import pytest
 from conftest import make_cfg
 
 from impc_bench.config import ConfigError
-from impc_bench.sim.plant import ArmPlant, quantise
+from impc_bench.sim.estimator import KalmanEstimator
+from impc_bench.sim.plant import ArmPlant, apply_variations, estimator_name, quantise, randomize
 from impc_bench.sim.reference import CosineReference
+from impc_bench.sim.robot import Robot
 
 GBAR = np.array([14.0, 32.0, 80.0])
 RESOLUTION = 2 * math.pi / 200000
@@ -152,16 +155,18 @@ frictionloss="0.05"/><geom type="capsule" fromto="0 0 0 0 0 -0.3" size="0.02" ma
 <actuator><motor joint="j" gear="1" ctrlrange="-2 2" ctrllimited="true"/></actuator></mujoco>"""
 
 
+def _payload_and_links(model: mujoco.MjModel) -> tuple[int, list[int]]:
+    """The payload body's id and the link bodies (every body but the world body 0 and the payload)."""
+    payload = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "payload")
+    return payload, [b for b in range(1, model.nbody) if b != payload]
+
+
 def test_variations_scale_every_link_but_not_the_world_or_the_payload():
     """robot.mass_scale scales each link's mass and inertia (bodies 1.., not the world body 0 and not the
     payload), robot.payload_mass sets the payload point mass (1e-9 kg for 0: MuJoCo needs a mass), and
     robot.friction_scale both frictions; payload_mass > 0 without a payload body is a one-line error."""
-    from impc_bench.sim.plant import apply_variations
-    from impc_bench.sim.robot import Robot
-
     nominal = Robot.load(make_cfg().robot.model_path).model_copy()
-    payload = mujoco.mj_name2id(nominal, mujoco.mjtObj.mjOBJ_BODY, "payload")
-    links = [b for b in range(1, nominal.nbody) if b != payload]
+    payload, links = _payload_and_links(nominal)
     assert payload > 0 and len(links) == 3
     for payload_mass, expected in ((0.0, 1e-9), (0.4, 0.4)):
         model = Robot.load(make_cfg().robot.model_path).model_copy()
@@ -183,13 +188,9 @@ def test_variations_scale_every_link_but_not_the_world_or_the_payload():
 def test_randomize_draws_both_sides_of_the_spread_in_order_and_applies_them():
     """robot.randomize = s: link-mass, damping and Coulomb factors drawn in that order from U(1 - s, 1 + s)
     (one generator), applied to mass and inertia, damping and frictionloss; the record holds the results."""
-    from impc_bench.sim.plant import randomize
-    from impc_bench.sim.robot import Robot
-
     robot = Robot.load(make_cfg().robot.model_path)
     nominal = robot.model_copy()
-    payload = mujoco.mj_name2id(nominal, mujoco.mjtObj.mjOBJ_BODY, "payload")
-    links = [b for b in range(1, nominal.nbody) if b != payload]
+    payload, links = _payload_and_links(nominal)
     spread, drawn = 0.3, []
     for seed in range(30):
         model = robot.model_copy()
@@ -229,10 +230,6 @@ def test_from_config_seeds_the_plant_with_the_runs_seed():
 def test_estimator_name_keeps_the_cutoff_switch(estimator, cutoff, expected):
     """sensor.estimator (absent in older configs: difference), with the old switch: difference plus a cut-off
     > 0 Hz is the low-pass."""
-    from types import SimpleNamespace
-
-    from impc_bench.sim.plant import estimator_name
-
     sensor = SimpleNamespace(velocity_filter_hz=cutoff)
     if estimator is not None:
         sensor.estimator = estimator
@@ -240,10 +237,6 @@ def test_estimator_name_keeps_the_cutoff_switch(estimator, cutoff, expected):
 
 
 def test_estimator_name_refusals_are_one_line():
-    from types import SimpleNamespace
-
-    from impc_bench.sim.plant import estimator_name
-
     with pytest.raises(ConfigError, match=r"^sensor\.estimator='ukf' is not allowed: expected one of \('difference'"):
         estimator_name(SimpleNamespace(estimator="ukf", velocity_filter_hz=0.0))
     with pytest.raises(ConfigError, match=r"^sensor\.estimator='lowpass' is not allowed with "
@@ -352,8 +345,6 @@ def test_failure_names_what_went_wrong():
 def test_kalman_estimate_is_what_the_controllers_see():
     """sensor.estimator=kalman: q_seen, qd_meas and qdd_estimate are the filter's q-hat, qdot-hat and
     qddot-hat after each reading of the encoder (q_meas stays the raw reading)."""
-    from impc_bench.sim.estimator import KalmanEstimator
-
     plant = ArmPlant.from_config(make_cfg("sensor.estimator=kalman"), 0.001)
     assert plant.estimator_name == "kalman" and isinstance(plant.kalman, KalmanEstimator)
     twin = KalmanEstimator(0.001, float(make_cfg().sensor.kalman_jerk), plant.resolution, 0.0)

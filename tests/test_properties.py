@@ -1,18 +1,27 @@
 """Property-based tests (hypothesis) of the pure math: condensing (eq. 16) against stepping the
-prediction model (eq. 10/13), encoder quantisation, and chunked episode metrics (eq. 39) against
-one chunk. Deterministic (derandomize=True) and small, a few seconds in all."""
+prediction model (eq. 10/13), encoder quantisation, chunked episode metrics (eq. 39) against one chunk,
+and the references (the cosine and both families: their formulas, range, speed, rest and period on random
+arms, and every built-in robot's limits for random seeds). Deterministic (derandomize=True) and small, a
+few seconds in all."""
 
 from __future__ import annotations
 
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
+from conftest import make_cfg
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from omegaconf import OmegaConf
 
+from impc_bench.config import ConfigError
 from impc_bench.controllers.impc_math import condense, prediction_model, reference_increment, stacked_state
 from impc_bench.sim import metrics
 from impc_bench.sim.plant import quantise
+from impc_bench.sim.reference import CosineReference, MultisineReference, WaypointsReference, make_reference
+from impc_bench.sim.scenarios import check_reference
+from impc_bench.study.plan import resolve_runs
 
 FAST = settings(max_examples=40, derandomize=True, deadline=None, database=None)
 
@@ -193,8 +202,6 @@ def test_multisine_stays_in_range_and_speed_and_is_the_formula(n, seed, draw):
     whole distinct harmonics n_h <= f_max P, norm_i 1.001 max|s_i| (0.1 % for the peak between grid points),
     e the quintic ramp; inside [offset, offset + 2 A] and no faster than |A| 2 pi / T, with k_i < 1 only when
     the speed binds (then the peak speed is 0.999 of the bound)."""
-    from impc_bench.sim.reference import MultisineReference
-
     cfg = _family_cfg("multisine", n, seed, np.random.default_rng(draw))
     ms, reference = cfg.multisine, MultisineReference.from_config(cfg)
     top = max(1, int(np.floor(ms.max_frequency_hz * ms.base_period + 1e-9)))
@@ -232,8 +239,6 @@ def test_waypoints_stay_in_range_and_speed_and_are_minimum_jerk_moves(n, seed, d
     """waypoints: from the start pose through ``count`` waypoints inside [offset, offset + 2 A] and back; each
     move lasts max(min_move, max_i 1.875 |dp_i| / v_i), so that its peak speed (at mid-move, 1.875 |dp| / T)
     reaches v on the binding joint unless min_move binds; each waypoint is held, at rest, for ``rest`` s."""
-    from impc_bench.sim.reference import WaypointsReference
-
     cfg = _family_cfg("waypoints", n, seed, np.random.default_rng(draw))
     wp, reference = cfg.waypoints, WaypointsReference.from_config(cfg)
     low, high, speed = _range_and_speed(cfg)
@@ -267,8 +272,6 @@ def test_waypoints_stay_in_range_and_speed_and_are_minimum_jerk_moves(n, seed, d
 def test_cosine_is_the_papers_formula_at_rest_before_the_start(n, draw):
     """cosine: q = offset + A (1 - cos(2 pi t / T)), qdot = A w sin(w t), qddot = A w^2 cos(w t) for t > 0; at
     rest at the offset for t <= 0 (no acceleration step at t = 0); inside [offset, offset + 2 A], periodic."""
-    from impc_bench.sim.reference import CosineReference, make_reference
-
     cfg = _family_cfg("cosine", n, 0, np.random.default_rng(draw))
     reference = make_reference(cfg)
     assert isinstance(reference, CosineReference)
@@ -286,11 +289,6 @@ def test_cosine_is_the_papers_formula_at_rest_before_the_start(n, draw):
 def test_make_reference_names_the_family_or_refuses_it():
     """make_reference: each family's class; no ``family`` (an older reference section): the cosine; an
     unknown one: a one-line ConfigError naming reference.family and the allowed values."""
-    import pytest
-
-    from impc_bench.config import ConfigError
-    from impc_bench.sim.reference import CosineReference, MultisineReference, WaypointsReference, make_reference
-
     rng = np.random.default_rng(0)
     for family, cls in (("cosine", CosineReference), ("multisine", MultisineReference),
                         ("waypoints", WaypointsReference)):
@@ -300,3 +298,26 @@ def test_make_reference_names_the_family_or_refuses_it():
     assert type(make_reference(bare)) is CosineReference
     with pytest.raises(ConfigError, match=r"^reference\.family='spline' is not allowed: expected one of \('cosine', "):
         make_reference(_family_cfg("spline", 3, 0, rng))
+
+
+_RUNS: dict[str, tuple] = {}
+
+
+def _scenario_one(robot: str):
+    """A built-in robot's composed config and Scenario-1 run (its limits), composed once."""
+    if robot not in _RUNS:
+        cfg = make_cfg(f"robot={robot}")
+        _RUNS[robot] = (cfg, resolve_runs(cfg)[0])
+    return _RUNS[robot]
+
+
+@settings(max_examples=30, derandomize=True, deadline=None, database=None)
+@given(robot=st.sampled_from(["default", "planar2", "panda7"]), family=st.sampled_from(["multisine", "waypoints"]),
+       seed=st.integers(0, 10**6))
+def test_families_fit_every_robots_limits_for_any_seed(robot, family, seed):
+    """Each family drawn from any reference.seed on each built-in robot's own reference section stays inside
+    that robot's Scenario-1 position and velocity limits with the margins and within its torque capability
+    (inverse dynamics): resolve_runs's check_reference, which would refuse the seed otherwise."""
+    cfg, spec = _scenario_one(robot)
+    section = OmegaConf.merge(cfg.reference, {"family": family, "seed": seed})
+    check_reference(spec.robot, make_reference(section), spec.limits, f"reference={family} reference.seed={seed}")
