@@ -7,7 +7,7 @@ defaults:
   - reference: cosine     # trajectory family: cosine (the paper's), multisine, waypoints (reference.seed)
   - tuning: paper         # parameter preset of all controllers at once: paper (Section V-A) or tuned
   - _self_
-  # tuning=tuned on robot=R: R's tuned parameters (conf/presets/tuned_R.yaml, scripts/tune.py); none for paper
+  # tuning=tuned on robot=R: R's tuned parameters (conf/presets/tuned_R.yaml, impc-bench tune); none for paper
   - optional presets: ${tuning}_${robot}
 
 ts: 0.001                 # sampling (control) period [s]

@@ -18,7 +18,7 @@ from impc_bench.config import ConfigError, RunSpec
 from impc_bench.study.compose import register_configs
 from impc_bench.study.plan import resolve_runs
 from impc_bench.util import interrupts
-from impc_bench.util.paths import PACKAGE_ROOT
+from impc_bench.util.paths import CONF_DIR
 
 log = logging.getLogger("impc_bench")
 register_configs()
@@ -123,7 +123,7 @@ def run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> lis
     return summaries
 
 
-@hydra.main(config_path=str(PACKAGE_ROOT / "conf"), config_name="config", version_base="1.3")
+@hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     hydra_cfg = HydraConfig.get()
     out_dir = Path(hydra_cfg.runtime.output_dir)

@@ -236,17 +236,12 @@ def test_kalman_runs_every_controller_on_every_robot(robot, controller):
     assert not np.array_equal(result.signals["q_meas"], result.signals["q_true"])
 
 
-# --- the noise mechanism (scripts/noise_diagnosis.py) --------------------------------------------------------
+# --- the noise mechanism (impc-bench noise-diagnosis) --------------------------------------------------------
 
 def _diagnosis():
-    import importlib.util
+    from impc_bench.commands import noise_diagnosis
 
-    from impc_bench.util.paths import PACKAGE_ROOT
-
-    spec = importlib.util.spec_from_file_location("noise_diagnosis", PACKAGE_ROOT / "scripts" / "noise_diagnosis.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return noise_diagnosis
 
 
 def test_impc_noise_enters_through_the_tde_difference_and_acts_through_the_state_constraints():

@@ -8,8 +8,8 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parent.parent / "impc_bench"
 
 #: bottom to top; a module may import its own layer and the layers below it
-LAYERS = ("util", "config", "qp", "sim", "controllers", "study", "results", "entry")
-TOP_LEVEL_ENTRY_POINTS = {"__init__", "__main__", "app", "api", "testing", "callbacks", "aggregate", "regress"}
+LAYERS = ("util", "config", "qp", "sim", "controllers", "study", "results", "commands", "entry")
+TOP_LEVEL_ENTRY_POINTS = {"__init__", "__main__", "app", "api", "testing", "callbacks", "aggregate", "regress", "cli"}
 
 
 def module_name(path: Path) -> str:

@@ -1,4 +1,4 @@
-"""CI regression of J (eq. 39): full-length runs checked against tests/regression/thresholds.yaml."""
+"""CI regression of J (eq. 39): full-length runs checked against conf/regression.yaml."""
 
 from __future__ import annotations
 

@@ -18,7 +18,7 @@ from impc_bench.sim.robot import joint_count, model_file
 from impc_bench.sim.scenarios import reference_demand, reference_peaks
 from impc_bench.study.episode import run_episode
 from impc_bench.study.plan import resolve_runs
-from impc_bench.util.paths import PACKAGE_ROOT
+from impc_bench.util.paths import CONF_DIR
 
 
 def test_planar2_runs_every_controller_with_two_joints():
@@ -102,7 +102,7 @@ def test_a_drivable_own_arm_runs_and_wrong_length_lists_are_named(tmp_path):
 # ---------------------------------------------------------------------------------------------
 # every robot of conf/robot/, the Panda, and Scenarios 1-5 derived from a robot's own numbers
 
-ROBOTS = sorted(p.stem for p in (PACKAGE_ROOT / "conf" / "robot").glob("*.yaml"))
+ROBOTS = sorted(p.stem for p in (CONF_DIR / "robot").glob("*.yaml"))
 
 
 @pytest.mark.parametrize("robot", ROBOTS)

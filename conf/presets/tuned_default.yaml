@@ -1,5 +1,5 @@
 # @package _global_
-# Tuned presets of robot=default: found by scripts/tune.py (docs/tuning.md); selected by tuning=tuned.
+# Tuned presets of robot=default: found by impc-bench tune (docs/tuning.md); selected by tuning=tuned.
 # Found on 2026-12-15 at commit 552a880096 (tdc, tsmc, impc trials) and 0846f904b2 (ctc trials); presets written from those studies by --collect-only; Optuna 5.1.0 TPE (multi-objective, multivariate, Trial.set_constraint; 30 startup trials), seed 0 (worker i: seed + i).
 # Budget per controller: 250 trials; episode: Scenario 1, 10 s; trials {'ctc': 250, 'impc': 250, 'tdc': 250, 'tsmc': 250}, feasible {'ctc': 250, 'impc': 250, 'tdc': 224, 'tsmc': 189}.
 # Objectives (both minimised): rms_error_mean_deg, rms_delta_u_mean. Constraint: no divergence or run error, torque at the hardware limit on at most 1% of steps.

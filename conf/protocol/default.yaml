@@ -1,4 +1,4 @@
-# The benchmark protocol (scripts/benchmark.py, impc_bench/study/protocol.py, docs/benchmark.md):
+# The benchmark protocol (impc-bench benchmark, impc_bench/study/protocol.py, docs/benchmark.md):
 # tune every controller on every robot on the training references, rank the picks on held-out ones.
 name: default
 robots: [default, planar2, panda7]

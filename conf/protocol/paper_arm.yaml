@@ -1,4 +1,4 @@
-# The default protocol on the paper's arm only (scripts/benchmark.py --protocol paper_arm).
+# The default protocol on the paper's arm only (impc-bench benchmark --protocol paper_arm).
 name: paper_arm
 robots: [default]
 controllers: [impc, tdc, tsmc, ctc]

@@ -29,7 +29,7 @@ reference:
   offset: [0.0, -0.7853981634, 0.0, -2.3561944902, 0.0, 1.5707963268, 0.7853981634]
   amplitude: [0.4, 0.3, 0.4, 0.4, 0.5, 0.4, 0.6]
   period: 5.0
-# gbar: the paper's procedure (Section V-A) on this arm, `python scripts/tune_gbar.py --robot panda7
+# gbar: the paper's procedure (Section V-A) on this arm, `impc-bench tune-gbar --robot panda7
 # --controllers tdc,tsmc,impc --duration 30` (354 s; results/gbar_tuning_panda7*.csv). Step 1 is the
 # Remark-1 start computed from the model (impc_bench/sim/remark1.py): gbar_i = 1 / (0.2288 M_ii(q0)) =
 # [8.55, 2.92, 4.71, 5.21, 102.0, 91.92, 219.55], the largest such scaling that keeps every eigenvalue of

@@ -1,4 +1,4 @@
-# Equal-budget tuning (scripts/tune.py, impc_bench/study/tuning.py, docs/tuning.md): what every
+# Equal-budget tuning (impc-bench tune, impc_bench/study/tuning.py, docs/tuning.md): what every
 # controller's search shares, on every robot, so each gets the same budget, episodes, seed and
 # objectives. Each controller's space is `space:` in conf/search/<controller>.yaml (or a plugin
 # class's `search_space`).

@@ -30,7 +30,7 @@ DEFAULTS = {
 class PIDGravity(Controller):
     name = "pid_gravity"
     #: what equal-budget tuning searches, per-joint gains in the syntax of conf/search/*.yaml
-    #: (impc_bench/study/search_space.py); scripts/tune.py --controllers
+    #: (impc_bench/study/search_space.py); impc-bench tune --controllers
     #: plugin:examples.pid_gravity.pid_gravity:PIDGravity
     search_space = {
         "kp.*": "tag(log, interval(1.0, 1000.0))",

@@ -184,7 +184,7 @@ class SensorConfig:
 class PlantConfig:
     # s, MuJoCo step; the control period is an integer multiple. RK4 at 1 ms stays within 0.7
     # encoder counts of a 0.01 ms RK4 solution over 1 s open loop (Euler at 0.2 ms: 37 counts)
-    # and is cheaper (scripts/check_integrator.py, results/integrator_check.csv).
+    # and is cheaper (impc-bench check-integrator, results/integrator_check.csv).
     physics_timestep: float = 0.001
     integrator: str = "RK4"  # MuJoCo integrator name: Euler, RK4, implicit, implicitfast
     # Divergence: the episode stops when a joint goes this far (rad) or this fast (rad/s).
@@ -291,7 +291,7 @@ class IMPCConfig:
     slack_quadratic: float = 10.0
     state_constraints: bool = True
     # Solve the separable OCP as one QP per joint (same optimum): true, false, or null = auto
-    # (split from SPLIT_FROM_HORIZON on, where it is faster; measured in scripts/bench_latency.py)
+    # (split from SPLIT_FROM_HORIZON on, where it is faster; measured in impc-bench bench-latency)
     split_joints: Optional[bool] = None
     # Primal feasibility tolerance of the QP, in the units of its rows (rad, rad/s, N m: rows are
     # scaled so; 1e-7 rad is 1/300 of an encoder count). Tighter values (1e-10) make DAQP refine

@@ -17,7 +17,7 @@ are filled by three batched products per step, and a joint whose unconstrained m
 feasible is not handed to the solver at all (that minimiser is then its QP's optimum). Default
 null = auto: the paper's single QP for arms of up to SPLIT_UP_TO_JOINTS joints below
 SPLIT_FROM_HORIZON (so the paper arm's published-setting results keep their numerical path), split
-otherwise (scripts/bench_latency.py: at 7 joints and N = 15 the single QP takes ~4x as long).
+otherwise (impc-bench bench-latency: at 7 joints and N = 15 the single QP takes ~4x as long).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The benchmark protocol's figure and verdicts (scripts/benchmark.py, results/benchmark/), from its tables only."""
+"""The benchmark protocol's figure and verdicts (impc-bench benchmark, results/benchmark/), from its tables only."""
 
 from __future__ import annotations
 

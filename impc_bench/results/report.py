@@ -29,7 +29,7 @@ def _verdict(ok: bool) -> str:
 # "state limits only slightly violated" (the paper's Figs. 7-9), on the paper's arm and every other
 SLIGHT_POSITION_EXCESS = 0.02  # rad
 SLIGHT_VELOCITY_EXCESS = 0.1  # rad/s
-FILTER_DIAGNOSTICS_HZ = (20.0, 100.0)  # sensor.velocity_filter_hz of the sensing diagnostics (scripts/reproduce.py)
+FILTER_DIAGNOSTICS_HZ = (20.0, 100.0)  # sensor.velocity_filter_hz of the sensing diagnostics (impc-bench reproduce)
 
 
 def _diagnostic(all_runs: pd.DataFrame, friction: float, encoder: int, controller: str,
@@ -101,7 +101,7 @@ def _search_line(trials: pd.DataFrame) -> str:
     fronts = trials[trials["pareto"].astype(bool)].groupby("controller").size()
     sampler = trials["sampler"].iloc[0] if "sampler" in trials else "TPE"
     version = trials["optuna"].iloc[0] if "optuna" in trials else "?"
-    return ("Each controller was tuned with the same budget (`scripts/tune.py`, docs/tuning.md; Optuna "
+    return ("Each controller was tuned with the same budget (`impc-bench tune`, docs/tuning.md; Optuna "
             f"{version}, {sampler}, seed {trials['sampler_seed'].iloc[0] if 'sampler_seed' in trials else 0}): "
             + ", ".join(f"{c.upper()} {int(counts.get(c, 0))} trials ({int(feasible.get(c, 0))} feasible, "
                         f"{int(fronts.get(c, 0))} on the front)" for c in counts.index)
@@ -110,7 +110,7 @@ def _search_line(trials: pd.DataFrame) -> str:
 
 
 def _trials(results: Path, robot: str) -> pd.DataFrame | None:
-    """The search trials of one robot in results/pareto.csv (scripts/tune.py), or None."""
+    """The search trials of one robot in results/pareto.csv (impc-bench tune), or None."""
     path = results / "pareto.csv"
     if not path.is_file():
         return None
@@ -150,7 +150,7 @@ def tuned_section(add, s: dict[str, dict], results: Path) -> None:
     gbar_path = results / "gbar_tuning_summary.csv"
     if gbar_path.is_file():
         found = pd.read_csv(gbar_path)
-        add("### The paper's gbar procedure, automated (`scripts/tune_gbar.py`)\n")
+        add("### The paper's gbar procedure, automated (`impc-bench tune-gbar`)\n")
         add("Section V-A: start from a large gbar_i and decrease it until the response almost turns noisy. "
             "Measured as the noise amplification A_i = gbar_i RMS(du_i) relative to its value at gbar_i = 400 "
             "(1 while the torque noise only scales with gbar_i^-1); the procedure stops where A_i > 2, or on "
@@ -166,7 +166,7 @@ def tuned_section(add, s: dict[str, dict], results: Path) -> None:
         add("")
 
 
-ROBUSTNESS_NOMINAL = {  # the unperturbed level of each factor of scripts/robustness.py
+ROBUSTNESS_NOMINAL = {  # the unperturbed level of each factor of impc-bench robustness
     "payload_friction": {"robot.payload_mass": 0.0, "robot.friction_scale": 1.0},
     "delay": {"plant.actuation_delay": 0}, "noise": {"sensor.noise_counts": 0.0},
     "disturbance": {"disturbance.magnitude": 0.0}, "randomized": {"robot.randomize": 0.0},
@@ -184,7 +184,7 @@ def robustness_section(add, results: Path) -> None:
     table = _csv(results / "robustness.csv")
     if table is None:
         return
-    add("## Robustness (`scripts/robustness.py`, Scenario 1, tuned presets)\n")
+    add("## Robustness (`impc-bench robustness`, Scenario 1, tuned presets)\n")
     add("RMS tracking error (mean over joints; for the disturbance, the largest joint-1 error, which a short "
         "pulse moves and an RMS over the episode hides) at the nominal level and at each controller's worst "
         "level of every factor; ratio = worst / nominal; 95 % t-interval of the worst level's mean over its seeds "
@@ -294,10 +294,10 @@ def robots_section(add, results: Path) -> None:
     table = pd.read_csv(path, dtype={"scenario": str})
     add("## Other arms (`robot=...`, Scenario 1 and Scenarios 2-5; `robots.csv`, `fig14_robots.png`)\n")
     add("Every arm of `conf/robot/` at two parameter sets: its configured ones (`preset` paper: the paper's on its "
-        "arm; the others' gbar from Remark 1 and the paper's procedure, `scripts/tune_gbar.py --robot`; gains "
+        "arm; the others' gbar from Remark 1 and the paper's procedure, `impc-bench tune-gbar --robot`; gains "
         "omega_n = 8, zeta = 1 everywhere) and its equal-budget tuned presets (`preset` tuned: "
         "`conf/presets/tuned_<robot>.yaml`, the same Optuna search for every controller on that arm, "
-        "`scripts/tune.py`), scored with the fixed metric of each robot's config. Scenarios 2-5 (IMPC, configured "
+        "`impc-bench tune`), scored with the fixed metric of each robot's config. Scenarios 2-5 (IMPC, configured "
         "parameters) on the paper's arm are Table I; on the others they tighten one limit on one joint so that it "
         "binds: position and velocity to 70 % of the reference's travel and peak speed there, torque to its "
         "gravity load plus 70 % of the reference's dynamic margin above it (`impc_bench/sim/scenarios.py`).\n")
@@ -336,7 +336,7 @@ def model_and_sensing_section(add, results: Path) -> None:
     if table is None:
         return
     add("## What knowing the model and the sensing cost\n")
-    add("Scenario 1, 30 s, paper presets (`python scripts/ctc_reference.py`, `results/ctc.csv`): computed torque "
+    add("Scenario 1, 30 s, paper presets (`impc-bench ctc-reference`, `results/ctc.csv`): computed torque "
         "with the controller's own nominal model (`ctc.model=nominal`) beside TDC and IMPC, on the nominal plant and "
         "on plants the model does not know; the oracle has the plant's own model (`ctc.model=plant`), no friction "
         "and a 2e6-count encoder.\n")
@@ -368,7 +368,7 @@ def model_and_sensing_section(add, results: Path) -> None:
 
 def _diagnosis_table(add, frame: pd.DataFrame) -> None:
     """results/noise_diagnosis.csv: where encoder noise enters IMPC."""
-    add("**Why IMPC collapsed under encoder noise** (`python scripts/noise_diagnosis.py`, "
+    add("**Why IMPC collapsed under encoder noise** (`impc-bench noise-diagnosis`, "
         "`results/noise_diagnosis.csv`; 10 s Scenario 1 at the presets where the collapse was measured, the "
         "earlier Optuna-2.10 tuned presets, IMPC gbar 59-99): noise injected on one path at a time; max-joint "
         "true RMS error [deg]:\n")
@@ -410,7 +410,7 @@ def _estimator_table(add, frame: pd.DataFrame) -> None:
 
 
 def benchmark_section(add, results: Path) -> None:
-    """The benchmark protocol's verdicts (results/benchmark/, scripts/benchmark.py), per robot: whether IMPC's
+    """The benchmark protocol's verdicts (results/benchmark/, impc-bench benchmark), per robot: whether IMPC's
     advantage in J and smoothness survives on held-out trajectories and under noise, with intervals."""
     import yaml
 
@@ -432,7 +432,7 @@ def benchmark_section(add, results: Path) -> None:
     add("Every controller tuned on every robot with the same budget on the protocol's training references (the "
         "objectives' mean over them), then its pick and whole feasible training front re-run on held-out "
         "references, one family (waypoints) never seen in training, with and without encoder noise "
-        "(`conf/protocol/`, `scripts/benchmark.py`, `results/benchmark/`). Means with 95 % t-intervals over the "
+        "(`conf/protocol/`, `impc-bench benchmark`, `results/benchmark/`). Means with 95 % t-intervals over the "
         "test references; significant where the intervals are disjoint."
         + (f" This invocation's wall time: {float(timing[timing['phase'] == 'total']['wall_s'].iloc[0]):.0f} s on "
            "this machine (`timing.csv`; a study continued from an earlier invocation costs it no tuning time)."
@@ -458,7 +458,7 @@ def write_report(results: Path, runs: dict[str, Run], all_runs: pd.DataFrame, wa
     lines: list[str] = []
     add = lines.append
     add("# impc-bench: our simulation beside the paper\n")
-    add(f"Generated by `python scripts/reproduce.py` on {dt.date.today().isoformat()} "
+    add(f"Generated by `impc-bench reproduce` on {dt.date.today().isoformat()} "
         f"(commit `{(prov['git_commit'] or 'unknown')[:10]}`, mujoco {prov['versions']['mujoco']}, "
         f"daqp {prov['versions']['daqp']}); {len(all_runs)} runs, this invocation {wall_time_s:.0f} s with {jobs} "
         "jobs (complete runs with the same config hash are reused; `--redo` reruns all).")

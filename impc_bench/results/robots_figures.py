@@ -1,4 +1,4 @@
-"""The robots comparison (scripts/reproduce.py step "robots"): results/robots.csv and
+"""The robots comparison (impc-bench reproduce step "robots"): results/robots.csv and
 results/fig14_robots.png, from the collected runs' summaries only.
 
 Every robot of conf/robot/ runs Scenario 1 with IMPC, TDC and TSMC at its configured (paper-

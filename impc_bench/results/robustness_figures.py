@@ -1,4 +1,4 @@
-"""Figures of the robustness study (scripts/robustness.py), from results/robustness.csv and the
+"""Figures of the robustness study (impc-bench robustness), from results/robustness.csv and the
 disturbance runs' timeseries.csv only."""
 
 from __future__ import annotations

@@ -19,7 +19,7 @@ from typing import Any
 import mujoco
 
 from impc_bench.config import LIMIT_KINDS, ConfigError, JointLimits, LimitsConfig, joint_limits
-from impc_bench.util.paths import PACKAGE_ROOT
+from impc_bench.util.paths import MODELS_DIR
 
 DRIVABLE = "an MJCF with one motor actuator per hinge or slide joint, in joint order"
 
@@ -27,8 +27,8 @@ DRIVABLE = "an MJCF with one motor actuator per hinge or slide joint, in joint o
 def model_file(model_path: str) -> str:
     """``robot.model_path`` as a file: as given, or a bare name from the package's models/ folder."""
     path = Path(model_path)
-    if not path.is_file() and not path.is_absolute() and (PACKAGE_ROOT / "models" / path).is_file():
-        return str(PACKAGE_ROOT / "models" / path)
+    if not path.is_file() and not path.is_absolute() and (MODELS_DIR / path).is_file():
+        return str(MODELS_DIR / path)
     return str(path)
 
 

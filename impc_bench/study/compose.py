@@ -16,7 +16,7 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
 from impc_bench.config import Config, ConfigError
-from impc_bench.util.paths import PACKAGE_ROOT
+from impc_bench.util.paths import CONF_DIR
 
 _SCHEMA: list[type] = []
 
@@ -97,7 +97,7 @@ MAX_CHECKED_VALUES = 64
 
 #: folders of conf/ that are not choices on the command line, and what to use instead
 NOT_SELECTABLE = {
-    "search": "the searches run through scripts/tune.py (python scripts/tune.py --controllers tdc; docs/tuning.md)",
+    "search": "the searches run through impc-bench tune (impc-bench tune --controllers tdc; docs/tuning.md)",
     "presets": "tuning=tuned selects the chosen robot's preset (conf/presets/tuned_<robot>.yaml)",
 }
 
@@ -135,7 +135,7 @@ def group_choices(group: str) -> list[str]:
     ``controller``)."""
     from impc_bench.controllers.registry import entry_points
 
-    folder = PACKAGE_ROOT / "conf" / group
+    folder = CONF_DIR / group
     names = sorted(p.stem for p in folder.glob("*.yaml"))
     return sorted(set(names) | set(entry_points())) if group == "controller" else names
 
@@ -227,7 +227,7 @@ def check_override_values(argv: list[str], lengths: Any = None) -> str | None:
     from omegaconf.errors import OmegaConfBaseException
 
     full_schema = schema()
-    groups = {path.name for path in (PACKAGE_ROOT / "conf").iterdir() if path.is_dir()}
+    groups = {path.name for path in CONF_DIR.iterdir() if path.is_dir()}
     try:
         overrides = [(word, parse_override(word)) for word in override_words(argv)]
     except ConfigError as exc:
@@ -336,7 +336,7 @@ def open_free_mappings(argv: list[str]) -> list[str]:
 
 
 def _is_group(key: str) -> bool:
-    groups = {path.name for path in (PACKAGE_ROOT / "conf").iterdir() if path.is_dir()}
+    groups = {path.name for path in CONF_DIR.iterdir() if path.is_dir()}
     return not key.startswith("hydra") and ("/" in key or ("." not in key and key in groups))
 
 
@@ -350,7 +350,7 @@ def compose_overrides(overrides: list[str]) -> DictConfig:
     if GlobalHydra.instance().is_initialized():  # e.g. called from inside a Hydra app
         GlobalHydra.instance().clear()
     try:
-        with initialize_config_dir(config_dir=str(PACKAGE_ROOT / "conf"), version_base="1.3"):
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
             return compose("config", overrides=overrides)
     except (HydraException, OmegaConfBaseException) as exc:
         raise ConfigError(" ".join(str(exc).split())) from exc
@@ -373,3 +373,8 @@ def compose_config(overrides: list[str]) -> DictConfig:
     overrides = open_free_mappings(quote_numeric_groups(overrides))
     check_overrides(overrides)
     return compose_overrides(overrides)
+
+
+def make_cfg(*overrides: str) -> DictConfig:
+    """The composed configuration of these overrides, exactly as the CLI would build it (no override check)."""
+    return compose_overrides(list(overrides))

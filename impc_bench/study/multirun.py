@@ -1,6 +1,6 @@
 """Run a Hydra multirun of the CLI in a subprocess and report each finished job as it lands.
 
-Used by scripts/reproduce.py and scripts/tune.py: BLAS single-threaded (the jobs are the
+Used by impc-bench reproduce and impc-bench tune: BLAS single-threaded (the jobs are the
 parallelism), the sweep's log in a file, one progress line per summary.json written.
 """
 

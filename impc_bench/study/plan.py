@@ -27,7 +27,7 @@ from impc_bench.config import (
 from impc_bench.sim.robot import Robot, own_limits_set
 from impc_bench.study import compose
 
-# Conservative per-step wall times for the long-run estimate (scripts/bench_latency.py measured
+# Conservative per-step wall times for the long-run estimate (impc-bench bench-latency measured
 # 23-29 us for TDC/TSMC and 45-60 us for IMPC at N = 15 on a 2-core VM, physics and recording
 # included): TDC/TSMC 40 us, IMPC 60 us times max(1, N / 15).
 STEP_COST_S = {"tdc": 40e-6, "tsmc": 40e-6, "impc": 60e-6}

@@ -24,9 +24,9 @@ import yaml
 
 from impc_bench.config import REFERENCE_FAMILIES, ConfigError
 from impc_bench.study import tuning
-from impc_bench.util.paths import PACKAGE_ROOT
+from impc_bench.util.paths import CONF_DIR
 
-PROTOCOL_DIR = PACKAGE_ROOT / "conf" / "protocol"
+PROTOCOL_DIR = CONF_DIR / "protocol"
 #: what the test set measures per episode (lower is better for each)
 TEST_METRICS = ("rms_error_mean_deg", "rms_delta_u_mean", "cost_J", "max_constraint_excess", "step_time_p50_us")
 PICK_RULES = ("min_cost_J",)

@@ -2,7 +2,7 @@
 relations between runs that the paper claims and our measurements show).
 
     python -m impc_bench.regress results/                  # results/runs.csv, or any folder of runs
-    python -m impc_bench.regress outputs/reproduce --thresholds tests/regression/thresholds.yaml
+    python -m impc_bench.regress outputs/reproduce --thresholds conf/regression.yaml
     python -m impc_bench.regress results/ --write-thresholds  # refresh bounds: measured * (1 + margin)
 
 Exit code 0 when every bound and relation holds, 1 with a readable table of what broke.
@@ -18,9 +18,9 @@ from typing import Any
 import pandas as pd
 import yaml
 
-from impc_bench.util.paths import PACKAGE_ROOT
+from impc_bench.util.paths import CONF_DIR
 
-DEFAULT_THRESHOLDS = PACKAGE_ROOT / "tests" / "regression" / "thresholds.yaml"
+DEFAULT_THRESHOLDS = CONF_DIR / "regression.yaml"
 
 
 def load_runs(path: Path) -> pd.DataFrame:

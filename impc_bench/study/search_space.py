@@ -23,9 +23,9 @@ import yaml
 from optuna.distributions import BaseDistribution, CategoricalDistribution, FloatDistribution
 
 from impc_bench.config import ConfigError
-from impc_bench.util.paths import PACKAGE_ROOT
+from impc_bench.util.paths import CONF_DIR
 
-SEARCH_DIR = PACKAGE_ROOT / "conf" / "search"
+SEARCH_DIR = CONF_DIR / "search"
 PER_JOINT = ".*"
 
 

@@ -39,12 +39,12 @@ from impc_bench.study.objectives import OBJECTIVES, rejection
 from impc_bench.study.plan import resolve_runs
 from impc_bench.study.search_space import SEARCH_DIR, Parameter, assemble, search_space
 from impc_bench.util.files import write_text
-from impc_bench.util.paths import PACKAGE_ROOT
+from impc_bench.util.paths import CONF_DIR
 
 BUILT_INS = ("tdc", "tsmc", "impc", "ctc")
 OBJECTIVE_COLUMNS = ("rms_error_mean_deg", "rms_delta_u_mean")
 PARAM_PREFIX = "param."
-PRESET_DIR = PACKAGE_ROOT / "conf" / "presets"
+PRESET_DIR = CONF_DIR / "presets"
 #: objective values recorded for a trial whose episode gave none (diverged to NaN): infeasible anyway
 PENALTY = 1.0e3
 optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -373,7 +373,7 @@ def paper_row(problem: Problem) -> dict[str, Any]:
 
 def robots() -> list[str]:
     """Every robot of conf/robot/."""
-    return sorted(p.stem for p in (PACKAGE_ROOT / "conf" / "robot").glob("*.yaml"))
+    return sorted(p.stem for p in (CONF_DIR / "robot").glob("*.yaml"))
 
 
 def parse_targets(robot_names: Sequence[str], controllers: Sequence[str]) -> list[Target]:

@@ -1,0 +1,94 @@
+"""``impc-bench``: one command, subcommands over the same library (the way Optuna's CLI is built).
+
+    impc-bench run [overrides]             one run or a sweep (the Hydra CLI; ``python -m impc_bench`` is the same)
+    impc-bench reproduce [--quick]         Table II, Figs. 3-15, REPORT.md under ./results
+    impc-bench tune / benchmark / robustness / aggregate / regress / ...
+
+Every subcommand writes under the current folder by default (``./results``, ``./outputs``) and can
+import a controller module from it (``plugin:module:Class``), as ``python -m impc_bench`` can. Each
+subcommand is imported only when it is called, so ``impc-bench --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable
+
+#: name -> (module, one-line description); the module's ``main(argv) -> int``
+SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    "run": ("impc_bench.app", "one run or a Hydra sweep: impc-bench run scenario=3 horizon=12 (docs/cli.md)"),
+    "reproduce": ("impc_bench.commands.reproduce", "Table II, Figs. 3-15, REPORT.md (docs/results.md)"),
+    "tune": ("impc_bench.commands.tune", "equal-budget tuning with Optuna, presets, Pareto fronts (docs/tuning.md)"),
+    "benchmark": ("impc_bench.commands.benchmark", "the held-out benchmark protocol (docs/benchmark.md)"),
+    "robustness": ("impc_bench.commands.robustness", "noise, delay, plant spread, disturbances (docs/robustness.md)"),
+    "aggregate": ("impc_bench.study.aggregate", "one CSV of many runs' summaries"),
+    "regress": ("impc_bench.study.regress", "check runs against conf/regression.yaml (docs/results.md)"),
+    "tune-gbar": ("impc_bench.commands.tune_gbar", "the paper's gbar procedure, automated"),
+    "ctc-reference": ("impc_bench.commands.ctc_reference", "computed torque beside the paper's controllers"),
+    "noise-diagnosis": ("impc_bench.commands.noise_diagnosis", "where encoder noise enters each controller"),
+    "check-integrator": ("impc_bench.commands.check_integrator", "integrator and time step against a fine reference"),
+    "bench-latency": ("impc_bench.commands.bench_latency", "controller step times and throughput (docs/speed.md)"),
+    "soak": ("impc_bench.commands.soak", "long episodes: memory and output size stay bounded"),
+}
+
+
+def usage() -> str:
+    width = max(map(len, SUBCOMMANDS))
+    lines = ["usage: impc-bench <command> [options]   (impc-bench <command> --help for its options)", "",
+             "commands:"]
+    lines += [f"  {name:<{width}}  {text}" for name, (_, text) in SUBCOMMANDS.items()]
+    return "\n".join(lines)
+
+
+def current_folder_importable() -> None:
+    """A console script's ``sys.path`` starts with its bin folder, not the current one; put the current
+    folder first, as ``python -m`` does, so that ``plugin:my_module:MyController`` is found there."""
+    cwd = os.getcwd()
+    if cwd not in sys.path and "" not in sys.path:
+        sys.path.insert(0, cwd)
+
+
+def _run(argv: list[str]) -> int:
+    """The Hydra CLI reads ``sys.argv``: hand it the overrides as ``python -m impc_bench`` would get them."""
+    from impc_bench.util import interrupts
+
+    interrupts.install()
+    sys.argv = [sys.argv[0], *argv]
+    from impc_bench.app import cli
+
+    cli()
+    return 0
+
+
+def command(name: str) -> Callable[[list[str]], int]:
+    if name == "run":
+        return _run
+    import importlib
+
+    return importlib.import_module(SUBCOMMANDS[name][0]).main
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help", "help"):
+        print(usage())
+        return 0 if argv else 2
+    name, rest = argv[0], argv[1:]
+    if name not in SUBCOMMANDS:
+        print(f"impc-bench: error: command {name!r} is not allowed: expected one of {', '.join(SUBCOMMANDS)}",
+              file=sys.stderr)
+        return 2
+    current_folder_importable()
+    try:
+        code = command(name)(rest)
+    except KeyboardInterrupt as exc:  # a subcommand without its own handler: one line, the shell's code
+        from impc_bench.util import interrupts
+
+        code = interrupts.exit_code(getattr(exc, "signum", None))
+        print(f"impc-bench {name}: interrupted ({'SIGTERM' if code == 143 else 'SIGINT'})", file=sys.stderr)
+    return int(code or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,160 @@
+"""The benchmark protocol: tune on training trajectories, rank on held-out ones, with intervals.
+
+    impc-bench benchmark                              # conf/protocol/default.yaml: 3 robots x 3 built-ins
+    impc-bench benchmark --protocol paper_arm         # the paper's arm only (< 10 min on 2 cores)
+    impc-bench benchmark --quick                      # the same protocol, small (CI)
+    impc-bench benchmark --controllers impc,tdc,tsmc,plugin:examples.pid_gravity.pid_gravity:PIDGravity
+
+For every robot and controller of the protocol (impc_bench/study/protocol.py): an Optuna study of the
+protocol's budget whose objectives are the means over the training references (the tuning engine,
+study/tuning.py; --workers processes share it; an existing study is continued, --fresh starts anew); the
+pick (lowest J on the feasible front) and every point of the feasible training front re-run on every test
+reference at every sensing level. Writes into --results (results/benchmark/): ``leaderboard.csv``,
+``fronts.csv`` (every trial: training objectives; test means of the evaluated points), ``tests.csv``
+(every test episode), ``fig_benchmark_<robot>.png``, ``timing.csv`` and ``SUMMARY.md`` (the verdicts).
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import multiprocessing
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from impc_bench.config import ConfigError
+from impc_bench.study import protocol as proto
+from impc_bench.study import tuning
+from impc_bench.util.files import write_csv, write_text
+from impc_bench.util.paths import portable_path, work_dir
+
+
+def _evaluate(task: tuple) -> dict:
+    target, settings, trial, params, reference, sensing, duration = task
+    problem = tuning.Problem(target, settings, [], [])
+    metrics = proto.evaluate_point(problem, params, reference, sensing, duration)
+    return {"robot": target.robot, "controller": target.label, "trial": trial, "reference": reference.label,
+            "family": reference.family, "sensing": proto.sensing_label(sensing), **metrics}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="impc-bench benchmark", description=__doc__.split("\n")[1])
+    parser.add_argument("--protocol", default="default", help="a conf/protocol/ name or a protocol file")
+    parser.add_argument("--quick", action="store_true", help="the protocol made small: 8 trials, 1 s episodes")
+    parser.add_argument("--robots", default=None, help="only these of the protocol's robots (comma-separated)")
+    parser.add_argument("--controllers", default=None, help="instead of the protocol's (built-ins, plugin:mod:Class)")
+    parser.add_argument("--workers", type=int, default=2, help="processes per study and for the test episodes")
+    parser.add_argument("--storage", default=None, help="Optuna RDB URL (default: journal files under --runs-dir)")
+    parser.add_argument("--fresh", action="store_true", help="start the protocol's studies anew")
+    parser.add_argument("--runs-dir", type=Path, default=None, help="journals (default outputs/benchmark/<name>)")
+    parser.add_argument("--results", type=Path, default=work_dir() / "results" / "benchmark")
+    args = parser.parse_args(argv)
+    try:
+        protocol = proto.Protocol.load(args.protocol)
+        if args.quick:
+            protocol = protocol.quick()
+        robots = args.robots.split(",") if args.robots else list(protocol.robots)
+        controllers = args.controllers.split(",") if args.controllers else list(protocol.controllers)
+        prefix = f"{protocol.name}{'-quick' if args.quick else ''}-"
+        targets = [tuning.Target(r, c, prefix) for r in robots for c in controllers]
+        settings = protocol.settings()
+        problems = {t: tuning.Problem.build(t, settings) for t in targets}  # every target refused up front
+    except ConfigError as exc:
+        print(f"impc-bench benchmark: error: {exc}", file=sys.stderr)
+        return 2
+    runs_dir = args.runs_dir or work_dir() / "outputs" / "benchmark" / (protocol.name + ("-quick" * args.quick))
+    t0 = time.time()
+    timing, tables = [], []
+    for i, (target, problem) in enumerate(problems.items(), start=1):
+        start = time.time()
+        journal = runs_dir / "journal" / f"{target.study_name}.log"
+        existing = 0 if args.fresh or not (journal.is_file() or args.storage) else len(tuning.open_study(
+            target, settings, tuning.storage_for(args.storage, journal)).get_trials(deepcopy=False))
+        print(f"{i}/{len(problems)} tune {target.robot}/{target.label}: {settings.trials} trials on "
+              f"{len(protocol.train)} training references", flush=True)
+        study = tuning.run_study(problem, journal, args.workers, args.storage, args.fresh)
+        table = tuning.trials_table(study, target, settings)
+        table["pick"] = False
+        if table["pareto"].any():
+            table.loc[tuning.pick(table).name, "pick"] = True
+        for metric, column in (("rms_error_mean_deg", "rms_error_mean_deg"), ("rms_delta_u_mean", "rms_delta_u_mean"),
+                               ("cost_J", "cost_J")):
+            table[f"train_{metric}"] = table[column]
+        tables.append(table)
+        timing.append({"phase": "tune", "robot": target.robot, "controller": target.label, "trials": len(table),
+                       "trials_run_now": len(table) - min(existing, len(table)),  # the rest: an earlier run's
+                       "wall_s": round(time.time() - start, 1)})
+    trials = pd.concat(tables, ignore_index=True)
+    tasks = []
+    for target in problems:
+        rows = trials[(trials["robot"] == target.robot) & (trials["controller"] == target.label)
+                      & trials["pareto"].astype(bool)]
+        prefix_cols = f"{tuning.PARAM_PREFIX}{target.section}."
+        points = [(int(row["trial"]), {c[len(prefix_cols):]: (v.item() if hasattr(v, "item") else v)
+                                       for c, v in row.items()
+                                       if c.startswith(prefix_cols) and not (isinstance(v, float) and np.isnan(v))})
+                  for _, row in rows.iterrows()]
+        for reference in protocol.test:  # ordered so that a worker's consecutive tasks share one composition
+            for sensing in protocol.test_sensing:
+                for trial, params in points:
+                    tasks.append((target, settings, trial, params, reference, sensing, protocol.test_duration))
+    print(f"test: {len(tasks)} episodes (front points x {len(protocol.test)} references x "
+          f"{len(protocol.test_sensing)} sensing levels)", flush=True)
+    start = time.time()
+    context = multiprocessing.get_context("fork")
+    with concurrent.futures.ProcessPoolExecutor(max_workers=max(1, args.workers), mp_context=context) as pool:
+        results = []
+        chunk = max(1, len(tasks) // (8 * max(1, args.workers)))
+        for n, result in enumerate(pool.map(_evaluate, tasks, chunksize=chunk), start=1):
+            results.append(result)
+            if n % max(1, len(tasks) // 10) == 0:
+                print(f"  {n}/{len(tasks)} test episodes ({time.time() - start:.0f} s)", flush=True)
+    timing.append({"phase": "test", "robot": "all", "controller": "all", "trials": len(tasks),
+                   "wall_s": round(time.time() - start, 1)})
+    tests = pd.DataFrame(results)
+    picks = trials.loc[trials["pick"], ["robot", "controller", "trial"]]
+    tests["pick"] = tests.merge(picks.assign(pick=True), on=["robot", "controller", "trial"], how="left")[
+        "pick"].fillna(False).astype(bool).to_numpy()
+    board = proto.leaderboard(tests, trials)
+    fronts = _fronts(trials, tests)
+    args.results.mkdir(parents=True, exist_ok=True)
+    write_csv(args.results / "leaderboard.csv", board)
+    write_csv(args.results / "fronts.csv", fronts)
+    write_csv(args.results / "tests.csv", tests)
+    wall = time.time() - t0
+    timing.append({"phase": "total", "robot": "all", "controller": "all", "trials": len(trials),
+                   "wall_s": round(wall, 1)})
+    write_csv(args.results / "timing.csv", pd.DataFrame(timing))
+    import yaml
+
+    write_text(args.results / "protocol.yaml", yaml.safe_dump({  # what these results were made with
+        "name": protocol.name, "quick": args.quick, "file": portable_path(protocol.path),
+        "robots": robots, "controllers": controllers,
+        "trials": protocol.trials, "train": [r.label for r in protocol.train], "test": [r.label for r in protocol.test],
+        "train_duration": protocol.train_duration, "test_duration": protocol.test_duration,
+        "test_sensing": [proto.sensing_label(x) for x in protocol.test_sensing]}, sort_keys=False))
+    from impc_bench.results.benchmark_figures import benchmark_figure, summary_text
+
+    for robot in robots:
+        benchmark_figure(tests, trials, robot, args.results / f"fig_benchmark_{robot}.png")
+    write_text(args.results / "SUMMARY.md", summary_text(protocol, board, tests, wall, args.quick))
+    print(f"done in {wall:.0f} s: {args.results / 'leaderboard.csv'}")
+    print("\n".join(proto.verdicts(board, tests.groupby(["robot", "controller", "sensing", "trial"], as_index=False)
+                                   .mean(numeric_only=True))))
+    return 0
+
+
+def _fronts(trials: pd.DataFrame, tests: pd.DataFrame) -> pd.DataFrame:
+    """Every trial with its training objectives; the evaluated ones with their test means per sensing level."""
+    means = tests.groupby(["robot", "controller", "trial", "sensing"])[list(proto.TEST_METRICS)].mean()
+    wide = means.unstack("sensing")
+    wide.columns = [f"test_{metric}[{sensing}]" for metric, sensing in wide.columns]
+    return trials.merge(wide.reset_index(), on=["robot", "controller", "trial"], how="left")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,121 @@
+"""Robustness study: every controller in Scenario 1 under plant variations, delay, noise, disturbance
+and randomised plants, with 95 % confidence intervals over seeds.
+
+    impc-bench robustness                 # full study (~5 min on 2 cores)
+    impc-bench robustness --quick         # few levels and seeds, 2 s episodes (< 2 min)
+    impc-bench robustness --controllers impc,tdc,tsmc,mypd --tuning paper
+    impc-bench robustness -- hydra/launcher=submitit_slurm hydra.launcher.partition=cpu
+
+Each factor is one Hydra multirun (so ``hydra/launcher=submitit_slurm`` after ``--`` takes it to a
+cluster unchanged), resumable: complete runs with the same config are reused (``--redo`` reruns).
+Writes results/robustness.csv (factor, level, controller, runs, mean / std / 95 % t-interval of J and
+of the RMS error per joint, divergence rate, max torque) and results/robustness_*.png; REPORT.md's
+robustness section is written from that CSV by impc-bench reproduce.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from impc_bench.config import ConfigError
+from impc_bench.study.aggregate import collect, group_stats
+from impc_bench.study.multirun import run_multirun
+from impc_bench.study.plan import preflight
+from impc_bench.util.files import write_csv
+from impc_bench.util.paths import work_dir
+
+
+@dataclass
+class Factor:
+    name: str
+    sweeps: dict[str, list]  # config key -> levels
+    seeds: int  # seeds per level (1 where nothing is random)
+    fixed: tuple[str, ...] = ()
+
+    def overrides(self) -> list[str]:
+        return [f"{key}={','.join(map(str, values))}" for key, values in self.sweeps.items()] + list(self.fixed)
+
+
+def factors(quick: bool, duration: float) -> list[Factor]:
+    pulse_at = round(duration / 2, 3)
+    seeds = 3 if quick else 10
+    return [
+        Factor("payload_friction", {"robot.payload_mass": [0.0, 0.5] if quick else [0.0, 0.25, 0.5],
+                                    "robot.friction_scale": [1.0, 1.5] if quick else [0.5, 1.0, 1.5]}, 1),
+        Factor("delay", {"plant.actuation_delay": [0, 2] if quick else [0, 1, 2, 3]}, 1),
+        Factor("noise", {"sensor.noise_counts": [0.0, 1.0] if quick else [0.0, 0.5, 1.0, 2.0]}, seeds),
+        Factor("disturbance", {"disturbance.magnitude": [0.0, 2.0]}, 1,
+               (f"disturbance.start={pulse_at}", "disturbance.duration=0.1", "disturbance.joint=1")),
+        Factor("randomized", {"robot.randomize": [0.0, 0.2]}, seeds),
+    ]
+
+
+def level_label(row: pd.Series, keys: list[str]) -> str:
+    return ", ".join(f"{key.split('.')[-1]}={row[key]:g}" for key in keys)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="impc-bench robustness", description=__doc__.split("\n")[1])
+    parser.add_argument("--quick", action="store_true", help="few levels and seeds, 2 s episodes")
+    parser.add_argument("--controllers", default="impc,tdc,tsmc,ctc", help="comma-separated controller names")
+    parser.add_argument("--tuning", default="tuned", help="parameter preset (conf/tuning): tuned or paper")
+    parser.add_argument("--duration", type=float, default=None, help="episode length (default 10 s, quick 2 s)")
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--redo", action="store_true")
+    parser.add_argument("--runs-dir", type=Path, default=None)
+    parser.add_argument("--results", type=Path, default=work_dir() / "results")
+    parser.add_argument("extra", nargs="*", help="after --: more overrides for every run (a launcher, plugin.cls=...)")
+    args = parser.parse_args(argv)
+    duration = args.duration or (2.0 if args.quick else 10.0)
+    runs_dir = args.runs_dir or work_dir() / "outputs" / ("robustness_quick" if args.quick else "robustness")
+    launcher = [] if any(e.startswith("hydra/launcher=") for e in args.extra) else [
+        "hydra/launcher=joblib", f"hydra.launcher.n_jobs={args.jobs}"]
+    t0 = time.time()
+    tables, failed = [], 0
+    study = factors(args.quick, duration)
+    try:  # every controller, preset and extra override checked before the first sweep starts
+        preflight([f"controller={args.controllers}", f"tuning={args.tuning}", f"duration={duration}",
+                   *study[0].overrides(), *args.extra], multirun=True)
+    except ConfigError as exc:
+        print(f"impc-bench robustness: error: {exc}", file=sys.stderr)
+        return 2
+    for i, factor in enumerate(study, start=1):
+        controllers = args.controllers.split(",")
+        count = len(controllers) * factor.seeds
+        for values in factor.sweeps.values():
+            count *= len(values)
+        print(f"{i}/{len(study)} {factor.name}: {count} runs", flush=True)
+        seeds = ",".join(str(s) for s in range(factor.seeds))
+        overrides = [*launcher, "hydra.sweep.subdir=${hydra.job.override_dirname}",
+                     "hydra.job.config.override_dirname.exclude_keys=[output.skip_existing,output.plots]",
+                     f"controller={args.controllers}",
+                     f"seed={seeds}", f"duration={duration}", f"tuning={args.tuning}", "output.plots=false",
+                     f"output.skip_existing={'false' if args.redo else 'true'}", *factor.overrides(), *args.extra]
+        rc, _ = run_multirun(overrides, runs_dir / factor.name, runs_dir / f"{factor.name}.log", count,
+                             quiet_every=max(1, count // 5))
+        failed += rc != 0
+        keys = list(factor.sweeps)
+        runs = collect(runs_dir / factor.name, config_keys=keys)
+        stats = group_stats(runs, ["controller", *keys])
+        stats.insert(0, "factor", factor.name)
+        stats.insert(1, "level", stats.apply(lambda row, keys=keys: level_label(row, keys), axis=1))
+        stats.insert(3, "seeds", factor.seeds)
+        tables.append(stats)
+    table = pd.concat(tables, ignore_index=True)
+    args.results.mkdir(parents=True, exist_ok=True)
+    write_csv(args.results / "robustness.csv", table)
+    from impc_bench.results.robustness_figures import draw_all
+
+    draw_all(table, {f.name: runs_dir / f.name for f in study}, args.results, duration)
+    print(f"done in {time.time() - t0:.0f} s: {len(table)} rows -> {args.results / 'robustness.csv'}")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

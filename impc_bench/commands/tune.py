@@ -1,0 +1,176 @@
+"""Tune every controller on every robot with the same budget (Optuna), and pick one preset from each front.
+
+    impc-bench tune                                   # 3 robots x 3 built-ins, 250 trials each, 2 workers
+    impc-bench tune --robots default \
+        --controllers impc,tdc,tsmc,plugin:examples.pid_gravity.pid_gravity:PIDGravity
+    impc-bench tune --trials 6 --duration 0.5 --results /tmp/r --preset-dir /tmp/p    # tiny
+    impc-bench tune --worker --robots panda7 --controllers impc --index 3 \
+        --storage postgresql://...                             # one worker (a Slurm array task)
+
+One Optuna study per (robot, controller) in a shared storage (a journal file under --runs-dir, or
+--storage URL), run by --workers processes that share it (impc_bench/study/tuning.py: in-process trials,
+the failure rule as a constraint, the budget exact). A study that exists is continued to its budget
+(--fresh starts it anew). Writes ``pareto.csv`` (every trial of every study: robot, controller,
+objectives, feasibility, J, parameters, Pareto flag; and each controller's configured preset on the same
+episode), ``fig13_pareto_<robot>.png``, ``tuning_cost.csv`` (trials per second, the share of wall time
+outside episodes) and the presets ``conf/presets/tuned_<robot>.yaml`` (``tuning=tuned``; per controller,
+the lowest J of eq. (39) on its feasible front).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from importlib import metadata
+from pathlib import Path
+
+import pandas as pd
+
+from impc_bench.config import ConfigError
+from impc_bench.results.run_files import provenance
+from impc_bench.study import tuning
+from impc_bench.util.files import write_csv
+from impc_bench.util.paths import work_dir
+
+
+def arguments(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="impc-bench tune", description=__doc__.split("\n")[1])
+    parser.add_argument("--robots", default=",".join(tuning.robots()), help="conf/robot/ names, comma-separated")
+    parser.add_argument("--controllers", default=",".join(tuning.BUILT_INS),
+                        help="built-ins, entry points, plugin:module:Class; comma-separated")
+    parser.add_argument("--trials", type=int, default=None, help="budget per study (default conf/search/common.yaml)")
+    parser.add_argument("--duration", type=float, default=None, help="trial episode [s] (default conf/search)")
+    parser.add_argument("--seed", type=int, default=None, help="sampler seed (default conf/search; worker i: + i)")
+    parser.add_argument("--workers", type=int, default=2, help="processes sharing each study")
+    parser.add_argument("--storage", default=None, help="Optuna RDB URL (default: a journal file per study)")
+    parser.add_argument("--fresh", action="store_true", help="delete existing studies first (else: continue them)")
+    parser.add_argument("--runs-dir", type=Path, default=work_dir() / "outputs" / "tuning", help="journals and locks")
+    parser.add_argument("--results", type=Path, default=work_dir() / "results")
+    parser.add_argument("--preset-dir", type=Path, default=tuning.PRESET_DIR)
+    parser.add_argument("--collect-only", action="store_true", help="only read the studies and write the results")
+    parser.add_argument("--worker", action="store_true", help="run as one worker of one study (Slurm array task)")
+    parser.add_argument("--index", type=int, default=0, help="this worker's index (its sampler seed offset)")
+    return parser.parse_args(argv)
+
+
+def settings_of(args: argparse.Namespace) -> tuning.Settings:
+    return tuning.Settings.from_file(trials=args.trials, duration=args.duration, seed=args.seed)
+
+
+def journal(args: argparse.Namespace, target: tuning.Target) -> Path:
+    return args.runs_dir / "journal" / f"{target.study_name}.log"
+
+
+def tune_one(args: argparse.Namespace, problem: tuning.Problem) -> dict:
+    """Run (or continue) one study with --workers processes (study/tuning.run_study); returns its cost line."""
+    path = journal(args, problem.target)
+    if args.collect_only:
+        study = tuning.open_study(problem.target, problem.settings, tuning.storage_for(args.storage, path))
+        before, wall = len(study.get_trials(deepcopy=False)), 0.0
+    else:
+        if path.is_file() or args.storage:  # what existed before this run is not this run's cost
+            old = tuning.open_study(problem.target, problem.settings, tuning.storage_for(args.storage, path))
+            before = 0 if args.fresh else len(old.get_trials(deepcopy=False))
+        else:
+            before = 0
+        t0 = time.perf_counter()
+        study = tuning.run_study(problem, path, args.workers, args.storage, args.fresh, progress=True)
+        wall = time.perf_counter() - t0
+    ran = [t for t in study.get_trials(deepcopy=False)[before:] if t.state.name == "COMPLETE"]
+    episodes = sum(t.user_attrs.get("episode_wall_s", 0.0) for t in ran)
+    target = problem.target
+    return {"robot": target.robot, "controller": target.label, "trials": len(ran), "workers": args.workers,
+            "wall_s": round(wall, 2), "trials_per_s": round(len(ran) / wall, 3) if wall > 0 and ran else None,
+            "episode_s": round(episodes, 2),
+            "outside_episodes_share": round(1 - episodes / (wall * max(args.workers, 1)), 3) if ran else None}
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = arguments(argv)
+    try:
+        settings = settings_of(args)
+        targets = tuning.parse_targets(args.robots.split(","), args.controllers.split(","))
+        unknown = [r for r in args.robots.split(",") if r not in tuning.robots()]
+        if unknown:
+            raise ConfigError(f"--robots {','.join(unknown)} is not allowed: expected names from {tuning.robots()}")
+        if args.worker:
+            (target,) = targets
+            problem = tuning.Problem.build(target, settings)
+            path = journal(args, target)
+            study = tuning.open_study(target, settings, tuning.storage_for(args.storage, path), worker=args.index)
+            tuning.run_worker(problem, study, path.with_suffix(".lock"))
+            return 0
+        problems = {t: tuning.Problem.build(t, settings) for t in targets}  # all refused before the first trial
+    except ConfigError as exc:
+        print(f"impc-bench tune: error: {exc}", file=sys.stderr)
+        return 2
+    prov = provenance()  # before this script writes anything: the commit the trials ran on
+    t0 = time.time()
+    tables, costs, picks = [], [], {}
+    for i, target in enumerate(targets, start=1):
+        print(f"{i}/{len(targets)} {target.study_name}: {settings.trials} trials, {args.workers} workers", flush=True)
+        problem = problems[target]
+        costs.append(tune_one(args, problem))
+        study = tuning.open_study(target, settings, tuning.storage_for(args.storage, journal(args, target)))
+        table = tuning.trials_table(study, target, settings)
+        paper = pd.DataFrame([tuning.paper_row(problem)])
+        tables.append(pd.concat([table, paper], ignore_index=True))
+        try:
+            picks[target] = (problem, tuning.pick(table))
+        except (ValueError, KeyError) as exc:
+            print(f"impc-bench tune: warning: {exc}; tuning=tuned keeps its configured parameters", file=sys.stderr)
+        feasible = int(table["feasible"].sum()) if not table.empty else 0
+        print(f"  {target.study_name}: {len(table)} trials, {feasible} feasible ({costs[-1]['wall_s']} s)", flush=True)
+    all_trials = pd.concat(tables, ignore_index=True)
+    all_trials["sampler"] = f"TPE multivariate, constraints, {settings.startup_trials} startup"
+    all_trials["sampler_seed"] = settings.seed
+    all_trials["optuna"] = metadata.version("optuna")
+    write_csv(args.results / "pareto.csv", all_trials)
+    if not args.collect_only:  # what this run cost, beside the rows of studies run before (kept)
+        cost_path = args.results / "tuning_cost.csv"
+        old = pd.read_csv(cost_path) if cost_path.is_file() else pd.DataFrame(columns=["robot", "controller"])
+        new = pd.DataFrame(costs)
+        keep = old[~old.set_index(["robot", "controller"]).index.isin(new.set_index(["robot", "controller"]).index)]
+        write_csv(cost_path, pd.concat([keep, new], ignore_index=True))
+    write_presets(args, settings, picks, all_trials, prov)
+    from impc_bench.results.figures import pareto_figure
+
+    for robot in dict.fromkeys(t.robot for t in targets):
+        pareto_figure(all_trials[all_trials["robot"] == robot], args.results / f"fig13_pareto_{robot}.png", robot)
+    print(f"done in {time.time() - t0:.0f} s: {args.results / 'pareto.csv'}, presets in {args.preset_dir}")
+    return 0
+
+
+def write_presets(args: argparse.Namespace, settings: tuning.Settings, picks: dict, table: pd.DataFrame,
+                  prov: dict) -> None:
+    """conf/presets/tuned_<robot>.yaml, each with its provenance header."""
+    for robot in dict.fromkeys(t.robot for t in picks):
+        chosen = {t: v for t, v in picks.items() if t.robot == robot}
+        counts = table[(table["robot"] == robot) & (table["source"] == "search")].groupby("controller").size()
+        feasible = table[(table["robot"] == robot) & (table["source"] == "search")].groupby("controller")[
+            "feasible"].sum()
+        header = [
+            f"Tuned presets of robot={robot}: found by impc-bench tune (docs/tuning.md); selected by tuning=tuned.",
+            f"Found on {time.strftime('%Y-%m-%d')} at commit {(prov['git_commit'] or 'unknown')[:10]}"
+            f"{' (dirty tree)' if prov['git_dirty'] else ''}; Optuna {metadata.version('optuna')} TPE "
+            f"(multi-objective, multivariate, Trial.set_constraint; {settings.startup_trials} startup trials), seed "
+            f"{settings.seed} (worker i: seed + i).",
+            f"Budget per controller: {settings.trials} trials; episode: Scenario {settings.scenario}, "
+            f"{settings.duration:g} s; trials {counts.to_dict()}, feasible {feasible.astype(int).to_dict()}.",
+            f"Objectives (both minimised): {', '.join(settings.objectives)}. Constraint: no divergence or run error, "
+            f"torque at the hardware limit on at most {settings.max_saturated_fraction:.0%} of steps.",
+            "Pick: on each controller's feasible Pareto front, the trial with the lowest J of eq. (39) (metric.*).",
+            *[f"{t.label}: trial {int(r['trial'])}, RMS error {r['rms_error_mean_deg']:.4g} deg, "
+              f"RMS du {r['rms_delta_u_mean']:.4g} N m, J {r['cost_J']:.4g}" for t, (_, r) in chosen.items()],
+        ]
+        sections = {t.section: tuning.preset_section(p, r) for t, (p, r) in chosen.items()}
+        for t in chosen:  # an ad hoc plugin: its class with its parameters (one per robot's preset)
+            if t.name.startswith("plugin:"):
+                sections["plugin.cls"] = t.name.split(":", 1)[1]
+        sections["preset"] = "tuned"
+        tuning.write_preset(tuning.preset_path(robot, args.preset_dir), sections, header)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
