@@ -80,11 +80,12 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     current_folder_importable()
+    from impc_bench.util import interrupts
+
+    interrupts.install()  # SIGTERM as Ctrl-C: each subcommand stops its workers and keeps what it recorded
     try:
         code = command(name)(rest)
     except KeyboardInterrupt as exc:  # a subcommand without its own handler: one line, the shell's code
-        from impc_bench.util import interrupts
-
         code = interrupts.exit_code(getattr(exc, "signum", None))
         print(f"impc-bench {name}: interrupted ({'SIGTERM' if code == 143 else 'SIGINT'})", file=sys.stderr)
     return int(code or 0)

@@ -12,7 +12,7 @@ import pytest
 from conftest import make_cfg
 
 from impc_bench.config import ConfigError
-from impc_bench.study import tuning
+from impc_bench.study import storage, tuning
 from impc_bench.study.search_space import assemble, parse_distribution, search_space
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -56,7 +56,7 @@ def _study(tmp_path: Path, target: tuning.Target, settings: tuning.Settings, nam
 def test_constraints_reach_the_sampler(tmp_path):
     target = tuning.Target("default", "tdc")
     study = _study(tmp_path, target, TINY)
-    tuning.run_worker(tuning.Problem.build(target, TINY), study, tmp_path / "j.lock")
+    tuning.run_worker(tuning.Problem.build(target, TINY), study)
     trials = study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))
     assert len(trials) == TINY.trials
     for trial in trials:  # what TPE reads as feasibility: Trial.set_constraint's value
@@ -68,7 +68,7 @@ def test_one_worker_with_a_seed_reproduces_a_study(tmp_path):
     params = []
     for name in ("a", "b"):
         study = _study(tmp_path, target, TINY, name)
-        tuning.run_worker(tuning.Problem.build(target, TINY), study, tmp_path / f"{name}.lock")
+        tuning.run_worker(tuning.Problem.build(target, TINY), study)
         params.append([t.params for t in study.get_trials()])
     assert params[0] == params[1]
 
@@ -80,7 +80,7 @@ def test_two_workers_on_one_journal_finish_the_exact_budget_and_a_rerun_adds_non
     proc = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     journal = tmp_path / "runs" / "journal" / "default-tdc.log"
-    study = tuning.open_study(tuning.Target("default", "tdc"), TINY, tuning.storage_for(None, journal))
+    study = tuning.read_study(tuning.Target("default", "tdc"), TINY, tuning.storage_for(None, journal))
     trials = study.get_trials()
     assert len(trials) == 9 and sorted(t.number for t in trials) == list(range(9))
     assert all(t.state == optuna.trial.TrialState.COMPLETE for t in trials)
@@ -93,11 +93,13 @@ def test_two_workers_on_one_journal_finish_the_exact_budget_and_a_rerun_adds_non
 def test_an_interrupted_study_continues_to_its_budget(tmp_path):
     target = tuning.Target("default", "tdc")
     study = _study(tmp_path, target, TINY)
-    study.ask()  # a trial left RUNNING by a killed worker
+    assert storage.claim(study) is not None  # a trial left RUNNING by a killed worker
     assert tuning.fail_stale(study) == 1
-    tuning.run_worker(tuning.Problem.build(target, TINY), study, tmp_path / "j.lock")
+    tuning.run_worker(tuning.Problem.build(target, TINY), study)
     complete = study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))
     assert len(complete) == TINY.trials
+    (killed,) = study.get_trials(states=(optuna.trial.TrialState.FAIL,))
+    assert killed.number == 0 and sorted(t.number for t in complete) == list(range(1, TINY.trials + 1))
 
 
 def test_the_example_plugin_is_tuned_and_its_preset_loads(tmp_path):

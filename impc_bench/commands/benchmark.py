@@ -17,18 +17,19 @@ reference at every sensing level. Writes into --results (results/benchmark/): ``
 from __future__ import annotations
 
 import argparse
-import concurrent.futures
-import multiprocessing
+import contextlib
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+import optuna
 import pandas as pd
 
 from impc_bench.config import ConfigError
+from impc_bench.study import launch, tuning
 from impc_bench.study import protocol as proto
-from impc_bench.study import tuning
+from impc_bench.study.storage import check_url
 from impc_bench.util.files import write_csv, write_text
 from impc_bench.util.paths import portable_path, work_dir
 
@@ -52,6 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fresh", action="store_true", help="start the protocol's studies anew")
     parser.add_argument("--runs-dir", type=Path, default=None, help="journals (default outputs/benchmark/<name>)")
     parser.add_argument("--results", type=Path, default=work_dir() / "results" / "benchmark")
+    launch.add_arguments(parser)
     args = parser.parse_args(argv)
     try:
         protocol = proto.Protocol.load(args.protocol)
@@ -63,17 +65,23 @@ def main(argv: list[str] | None = None) -> int:
         targets = [tuning.Target(r, c, prefix) for r in robots for c in controllers]
         settings = protocol.settings()
         problems = {t: tuning.Problem.build(t, settings) for t in targets}  # every target refused up front
+        runs_dir = args.runs_dir or work_dir() / "outputs" / "benchmark" / (protocol.name + ("-quick" * args.quick))
+        launcher = launch.from_arguments(args, args.workers, runs_dir / "slurm")
+        if args.storage:
+            args.storage = check_url(args.storage)
     except ConfigError as exc:
         print(f"impc-bench benchmark: error: {exc}", file=sys.stderr)
         return 2
-    runs_dir = args.runs_dir or work_dir() / "outputs" / "benchmark" / (protocol.name + ("-quick" * args.quick))
     t0 = time.time()
     timing, tables = [], []
     for i, (target, problem) in enumerate(problems.items(), start=1):
         start = time.time()
         journal = runs_dir / "journal" / f"{target.study_name}.log"
-        existing = 0 if args.fresh or not (journal.is_file() or args.storage) else len(tuning.open_study(
-            target, settings, tuning.storage_for(args.storage, journal)).get_trials(deepcopy=False))
+        existing = 0
+        if not args.fresh and (journal.is_file() or args.storage):
+            with contextlib.suppress(ConfigError):
+                existing = len(tuning.read_study(target, settings, tuning.storage_for(args.storage, journal))
+                               .get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)))
         print(f"{i}/{len(problems)} tune {target.robot}/{target.label}: {settings.trials} trials on "
               f"{len(protocol.train)} training references", flush=True)
         study = tuning.run_study(problem, journal, args.workers, args.storage, args.fresh)
@@ -105,14 +113,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"test: {len(tasks)} episodes (front points x {len(protocol.test)} references x "
           f"{len(protocol.test_sensing)} sensing levels)", flush=True)
     start = time.time()
-    context = multiprocessing.get_context("fork")
-    with concurrent.futures.ProcessPoolExecutor(max_workers=max(1, args.workers), mp_context=context) as pool:
-        results = []
-        chunk = max(1, len(tasks) // (8 * max(1, args.workers)))
-        for n, result in enumerate(pool.map(_evaluate, tasks, chunksize=chunk), start=1):
-            results.append(result)
-            if n % max(1, len(tasks) // 10) == 0:
-                print(f"  {n}/{len(tasks)} test episodes ({time.time() - start:.0f} s)", flush=True)
+
+    def report(n: int, total: int) -> None:
+        if n % max(1, total // 10) == 0 or n == total:
+            print(f"  {n}/{total} test episodes ({time.time() - start:.0f} s)", flush=True)
+
+    results = launcher.map(_evaluate, tasks, progress=report)
     timing.append({"phase": "test", "robot": "all", "controller": "all", "trials": len(tasks),
                    "wall_s": round(time.time() - start, 1)})
     tests = pd.DataFrame(results)

@@ -20,16 +20,20 @@ the lowest J of eq. (39) on its feasible front).
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import sys
 import time
 from importlib import metadata
 from pathlib import Path
 
+import optuna
 import pandas as pd
 
 from impc_bench.config import ConfigError
 from impc_bench.results.run_files import provenance
-from impc_bench.study import tuning
+from impc_bench.study import storage, tuning
+from impc_bench.study.storage import check_url
 from impc_bench.util.files import write_csv
 from impc_bench.util.paths import work_dir
 
@@ -50,7 +54,11 @@ def arguments(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--preset-dir", type=Path, default=tuning.PRESET_DIR)
     parser.add_argument("--collect-only", action="store_true", help="only read the studies and write the results")
     parser.add_argument("--worker", action="store_true", help="run as one worker of one study (Slurm array task)")
-    parser.add_argument("--index", type=int, default=0, help="this worker's index (its sampler seed offset)")
+    parser.add_argument("--index", type=int, default=int(os.environ.get("SLURM_ARRAY_TASK_ID", 0)),
+                        help="this worker's index, its sampler seed offset (default: $SLURM_ARRAY_TASK_ID or 0)")
+    parser.add_argument("--stale-after", type=float, default=storage.STALE_AFTER_S,
+                        help="a running trial whose heartbeat is older than this [s] is a killed worker's: "
+                             "failed, not counted, and run again by another worker")
     return parser.parse_args(argv)
 
 
@@ -65,19 +73,20 @@ def journal(args: argparse.Namespace, target: tuning.Target) -> Path:
 def tune_one(args: argparse.Namespace, problem: tuning.Problem) -> dict:
     """Run (or continue) one study with --workers processes (study/tuning.run_study); returns its cost line."""
     path = journal(args, problem.target)
+    complete = (optuna.trial.TrialState.COMPLETE,)
     if args.collect_only:
-        study = tuning.open_study(problem.target, problem.settings, tuning.storage_for(args.storage, path))
-        before, wall = len(study.get_trials(deepcopy=False)), 0.0
+        study = tuning.read_study(problem.target, problem.settings, tuning.storage_for(args.storage, path))
+        before, wall = {t.number for t in study.get_trials(deepcopy=False, states=complete)}, 0.0
     else:
-        if path.is_file() or args.storage:  # what existed before this run is not this run's cost
-            old = tuning.open_study(problem.target, problem.settings, tuning.storage_for(args.storage, path))
-            before = 0 if args.fresh else len(old.get_trials(deepcopy=False))
-        else:
-            before = 0
+        before = set()  # what existed before this run is not this run's cost
+        if not args.fresh and (path.is_file() or args.storage):
+            with contextlib.suppress(ConfigError):
+                old = tuning.read_study(problem.target, problem.settings, tuning.storage_for(args.storage, path))
+                before = {t.number for t in old.get_trials(deepcopy=False, states=complete)}
         t0 = time.perf_counter()
         study = tuning.run_study(problem, path, args.workers, args.storage, args.fresh, progress=True)
         wall = time.perf_counter() - t0
-    ran = [t for t in study.get_trials(deepcopy=False)[before:] if t.state.name == "COMPLETE"]
+    ran = [t for t in study.get_trials(deepcopy=False, states=complete) if t.number not in before]
     episodes = sum(t.user_attrs.get("episode_wall_s", 0.0) for t in ran)
     target = problem.target
     return {"robot": target.robot, "controller": target.label, "trials": len(ran), "workers": args.workers,
@@ -94,14 +103,32 @@ def main(argv: list[str] | None = None) -> int:
         unknown = [r for r in args.robots.split(",") if r not in tuning.robots()]
         if unknown:
             raise ConfigError(f"--robots {','.join(unknown)} is not allowed: expected names from {tuning.robots()}")
+        if args.workers < 1:
+            raise ConfigError(f"--workers {args.workers} is not allowed: expected an integer >= 1")
+        if args.index < 0:
+            raise ConfigError(f"--index {args.index} is not allowed: expected an integer >= 0")
+        if not args.stale_after > 0:
+            raise ConfigError(f"--stale-after {args.stale_after} is not allowed: expected seconds > 0")
+        if args.storage:
+            args.storage = check_url(args.storage)  # one line, exit 2: a missing driver, a bad URL, no answer
         if args.worker:
+            if len(targets) != 1:
+                raise ConfigError(f"--worker runs one study: expected one robot and one controller, got "
+                                  f"{len(targets)} ({', '.join(t.study_name for t in targets)})")
             (target,) = targets
             problem = tuning.Problem.build(target, settings)
             path = journal(args, target)
-            study = tuning.open_study(target, settings, tuning.storage_for(args.storage, path), worker=args.index)
-            tuning.run_worker(problem, study, path.with_suffix(".lock"))
+            study = tuning.open_study(target, settings, tuning.storage_for(args.storage, path), worker=args.index,
+                                      local=False)
+            done = tuning.run_worker(problem, study, stale_after_s=args.stale_after)
+            print(f"worker {args.index} of {target.study_name}: {done} trials; the study holds "
+                  f"{len(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)))} complete "
+                  f"of its budget {storage.budget_of(study)}", flush=True)
             return 0
         problems = {t: tuning.Problem.build(t, settings) for t in targets}  # all refused before the first trial
+        if args.collect_only:  # nothing is written unless every study is there
+            for target in targets:
+                tuning.read_study(target, settings, tuning.storage_for(args.storage, journal(args, target)))
     except ConfigError as exc:
         print(f"impc-bench tune: error: {exc}", file=sys.stderr)
         return 2
@@ -109,10 +136,11 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.time()
     tables, costs, picks = [], [], {}
     for i, target in enumerate(targets, start=1):
-        print(f"{i}/{len(targets)} {target.study_name}: {settings.trials} trials, {args.workers} workers", flush=True)
+        print(f"{i}/{len(targets)} {target.study_name}: " + ("collecting" if args.collect_only else
+              f"{settings.trials} trials, {args.workers} workers"), flush=True)
         problem = problems[target]
         costs.append(tune_one(args, problem))
-        study = tuning.open_study(target, settings, tuning.storage_for(args.storage, journal(args, target)))
+        study = tuning.read_study(target, settings, tuning.storage_for(args.storage, journal(args, target)))
         table = tuning.trials_table(study, target, settings)
         paper = pd.DataFrame([tuning.paper_row(problem)])
         tables.append(pd.concat([table, paper], ignore_index=True))

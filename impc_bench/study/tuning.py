@@ -9,19 +9,19 @@ limit on more than ``max_saturated_fraction`` of steps) is an Optuna **constrain
 learns from infeasible trials instead of ignoring them (multi-objective TPE, ``Trial.set_constraint``).
 
 Studies live in an Optuna storage that many workers share: a journal file by default, an RDB URL
-(``postgresql://...``) on a cluster. Workers (``run_worker``) ask for trials under a file lock until
-the study holds its budget, so two workers finish with exactly the budgeted trials; rerunning a
-finished study adds none, rerunning an interrupted one continues it. One worker with a fixed seed
-reproduces a study.
+(``postgresql://...``) on a cluster. The storage holds the budget (study/storage.py: the study is
+created with its N trials waiting; workers claim them by the storage's atomic state change), so any
+number of workers, on any number of machines, finish with exactly the budgeted trials and no lock
+file; rerunning a finished study adds none, rerunning an interrupted one continues it. One worker
+with a fixed seed reproduces a study.
 """
 
 from __future__ import annotations
 
 import contextlib
 import copy
-import fcntl
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -33,6 +33,7 @@ import yaml
 from omegaconf import DictConfig, OmegaConf
 
 from impc_bench.config import ConfigError
+from impc_bench.study import storage as storage_mod
 from impc_bench.study.compose import compose_config
 from impc_bench.study.episode import run_episode
 from impc_bench.study.objectives import OBJECTIVES, rejection
@@ -215,62 +216,78 @@ def sampler(settings: Settings, worker: int = 0) -> optuna.samplers.BaseSampler:
                                       multivariate=True)
 
 
-def storage_for(url: str | None, journal: Path) -> optuna.storages.BaseStorage | str:
-    """An RDB URL as given, or the journal file (the default; created with its folder)."""
-    if url:
-        return url
-    from optuna.storages.journal import JournalFileBackend, JournalStorage
-
-    journal.parent.mkdir(parents=True, exist_ok=True)
-    return JournalStorage(JournalFileBackend(str(journal)))
+def storage_for(url: str | None, journal: Path) -> optuna.storages.BaseStorage:
+    """An RDB storage for ``url`` (``postgresql://`` means psycopg 3), or the journal file (the default;
+    created with its folder): study/storage.py."""
+    return storage_mod.open_storage(url, journal)
 
 
-def open_study(target: Target, settings: Settings, storage: Any, worker: int = 0) -> optuna.Study:
-    return optuna.create_study(study_name=target.study_name, storage=storage, load_if_exists=True,
-                               directions=["minimize"] * len(settings.objectives), sampler=sampler(settings, worker))
+def open_study(target: Target, settings: Settings, storage: Any, worker: int = 0, local: bool = True) -> optuna.Study:
+    """The target's study, created with the budget in the storage if it is new (study/storage.py);
+    ``local``: no other worker is live, so an existing study is brought to the budget."""
+    return storage_mod.create_or_load(target.study_name, storage, ["minimize"] * len(settings.objectives),
+                                      sampler(settings, worker), settings.trials, local=local)
 
 
-@contextlib.contextmanager
-def locked(path: Path) -> Iterator[None]:
-    """An exclusive lock on ``path`` (flock) across the workers of one study."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "a") as handle:
-        fcntl.flock(handle, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
+def read_study(target: Target, settings: Settings, storage: Any) -> optuna.Study:
+    """An existing study, for reading; a ConfigError naming it when the storage has none."""
+    try:
+        return optuna.load_study(study_name=target.study_name, storage=storage, sampler=sampler(settings))
+    except KeyError:
+        raise ConfigError(f"study {target.study_name!r} is not in the storage: nothing to collect (check "
+                          "--runs-dir or --storage, or run the study first)") from None
 
 
 def counted(study: optuna.Study) -> int:
-    """Trials toward the budget: finished or being run by a live worker."""
-    states = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.RUNNING)
-    return len(study.get_trials(deepcopy=False, states=states))
+    """Trials toward the budget: finished or being run by a worker."""
+    return storage_mod.counted(study)
 
 
 def fail_stale(study: optuna.Study) -> int:
-    """Trials left RUNNING by an interrupted run (no worker is live when a run starts): FAIL, not counted."""
-    stale = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
-    for trial in stale:
-        study._storage.set_trial_state_values(trial._trial_id, optuna.trial.TrialState.FAIL)
-    return len(stale)
+    """Trials left RUNNING by an interrupted run (only where no worker is live: a local run's start): FAIL,
+    not counted, each replaced by a waiting trial."""
+    return storage_mod.fail_running(study)
 
 
-def run_worker(problem: Problem, study: optuna.Study, lock: Path, progress: Any = None) -> int:
-    """Ask, evaluate and tell trials until the study holds the budget; returns how many this worker ran."""
+def _suggest_all(trial: optuna.Trial, distributions: dict[str, optuna.distributions.BaseDistribution]) -> None:
+    """What ``study.ask(fixed_distributions=...)`` does, with the public suggest methods."""
+    from optuna.distributions import CategoricalDistribution, FloatDistribution, IntDistribution
+
+    for name, dist in distributions.items():
+        if isinstance(dist, FloatDistribution):
+            trial.suggest_float(name, dist.low, dist.high, step=dist.step, log=dist.log)
+        elif isinstance(dist, IntDistribution):
+            trial.suggest_int(name, dist.low, dist.high, step=dist.step, log=dist.log)
+        elif isinstance(dist, CategoricalDistribution):
+            trial.suggest_categorical(name, dist.choices)
+        else:  # pragma: no cover - the search spaces build only these three
+            raise TypeError(f"{name}: unsupported distribution {dist!r}")
+
+
+def run_worker(problem: Problem, study: optuna.Study, stale_after_s: float = storage_mod.STALE_AFTER_S,
+               progress: Any = None) -> int:
+    """Claim, evaluate and tell the study's waiting trials until none waits and none runs (the budget is
+    the storage's: study/storage.py); returns how many this worker ran. A running trial whose heartbeat
+    is older than ``stale_after_s`` is a killed worker's: failed and replaced."""
     done = 0
     distributions = problem.distributions
     while True:
-        with locked(lock):  # count and create atomically: the budget is exact with any number of workers
-            if counted(study) >= problem.settings.trials:
+        storage_mod.fail_running(study, older_than_s=stale_after_s)
+        trial_id = storage_mod.claim(study)
+        if trial_id is None:
+            if storage_mod.running(study) == 0:
                 return done
-            trial = study.ask(fixed_distributions=distributions)
-        result = problem.evaluate(trial.params)
-        for key in ("constraint", "rejected", "cost_J", "hardware_limit_fraction", "rms_error_deg", "rms_delta_u",
-                    "episode_wall_s", "episodes"):
-            trial.set_user_attr(key, result[key])
-        trial.set_constraint("failure_rule", result["constraint"])  # <= 0 feasible; the sampler uses it
-        study.tell(trial, result["values"])
+            time.sleep(min(2.0, stale_after_s / 8))  # others still run: one of them may die and need a replacement
+            continue
+        trial = optuna.Trial(study, trial_id)
+        with storage_mod.Heartbeat(study, trial_id, stale_after_s / 4):
+            _suggest_all(trial, distributions)
+            result = problem.evaluate(trial.params)
+            for key in ("constraint", "rejected", "cost_J", "hardware_limit_fraction", "rms_error_deg",
+                        "rms_delta_u", "episode_wall_s", "episodes"):
+                trial.set_user_attr(key, result[key])
+            trial.set_constraint("failure_rule", result["constraint"])  # <= 0 feasible; the sampler uses it
+            study.tell(trial, result["values"])
         done += 1
         if progress is not None:
             progress(done)
@@ -383,37 +400,52 @@ def parse_targets(robot_names: Sequence[str], controllers: Sequence[str]) -> lis
 def run_study(problem: Problem, journal: Path, workers: int = 2, storage_url: str | None = None,
               fresh: bool = False, progress: bool = False) -> optuna.Study:
     """Run (or continue) ``problem``'s study to its budget with ``workers`` forked processes sharing its storage
-    (each samples with seed + its index; trials a killed run left RUNNING are failed first); returns the study.
-    ``progress``: a line with the study's trial count every 5 s."""
+    (each samples with seed + its index; trials a killed run left RUNNING are failed and replaced first, as no
+    worker is live when a local run starts); returns the study. ``progress``: a line with the study's trial
+    count every 5 s."""
     import multiprocessing
 
+    if workers < 1:
+        raise ConfigError(f"--workers {workers} is not allowed: expected an integer >= 1")
     if fresh:
         if storage_url:
             with contextlib.suppress(KeyError):
-                optuna.delete_study(study_name=problem.target.study_name, storage=storage_url)
+                optuna.delete_study(study_name=problem.target.study_name, storage=storage_for(storage_url, journal))
         Path(journal).unlink(missing_ok=True)
     study = open_study(problem.target, problem.settings, storage_for(storage_url, journal))
     stale = fail_stale(study)
     if stale and progress:
         print(f"  {problem.target.study_name}: {stale} trials of an interrupted run marked failed (not counted)")
-    lock = Path(journal).with_suffix(".lock")
-    if workers <= 1:
-        run_worker(problem, study, lock)
+    if workers == 1:
+        run_worker(problem, study)
         return study
 
     def work(index: int) -> None:
-        own = open_study(problem.target, problem.settings, storage_for(storage_url, journal), worker=index)
-        run_worker(problem, own, lock)
+        import signal
+
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole process group: the parent stops us
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        own = open_study(problem.target, problem.settings, storage_for(storage_url, journal), worker=index,
+                         local=False)
+        run_worker(problem, own)
 
     context = multiprocessing.get_context("fork")
     processes = [context.Process(target=work, args=(i,)) for i in range(workers)]
     for process in processes:
         process.start()
-    while any(p.is_alive() for p in processes):
+    try:
+        while any(p.is_alive() for p in processes):
+            for process in processes:
+                process.join(timeout=5.0 / len(processes))
+            if progress and any(p.is_alive() for p in processes):
+                print(f"  {problem.target.study_name}: {counted(study)}/{problem.settings.trials} trials", flush=True)
+    except BaseException:  # interrupted: stop the workers (their trials stay RUNNING; the next run fails them)
         for process in processes:
-            process.join(timeout=5.0 / len(processes))
-        if progress and any(p.is_alive() for p in processes):
-            print(f"  {problem.target.study_name}: {counted(study)}/{problem.settings.trials} trials", flush=True)
+            if process.is_alive():
+                process.terminate()
+        for process in processes:
+            process.join(timeout=10)
+        raise
     if any(p.exitcode for p in processes):
         raise RuntimeError(f"a worker of {problem.target.study_name} failed (exit codes "
                            f"{[p.exitcode for p in processes]})")

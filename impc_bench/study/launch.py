@@ -1,0 +1,168 @@
+"""Where a study's episodes run: local processes, or Slurm jobs through submitit (``--launcher slurm``).
+
+One object, two uses:
+- ``Launcher.map(fn, tasks)``: independent tasks (a benchmark's test episodes) in order; local: a
+  forked process pool; slurm: the tasks cut into contiguous chunks, one array job per chunk
+  (``submitit.AutoExecutor.map_array``), results gathered in the tasks' order. Every task is
+  deterministic (its own seed), so the results equal a local run's whatever the chunking.
+- ``Launcher.hydra_overrides()``: the same choice for the studies that are Hydra multiruns (reproduce,
+  robustness): the joblib launcher, or hydra-submitit-launcher's ``submitit_slurm``.
+
+Slurm needs the ``cluster`` extra (submitit, hydra-submitit-launcher) and ``sbatch`` on the PATH; the
+jobs run the same Python on a shared file system (the submitit folder, the results).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import multiprocessing
+import shutil
+import subprocess
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from impc_bench.config import ConfigError
+
+LAUNCHERS = ("local", "slurm")
+#: BLAS single-threaded in every job: the jobs are the parallelism
+SINGLE_THREADED_SETUP = ["export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 MPLBACKEND=Agg"]
+
+
+@dataclass(frozen=True)
+class Launcher:
+    kind: str = "local"
+    workers: int = 2  # local processes; on Slurm, array tasks running at once
+    partition: str | None = None  # None: the cluster's default partition
+    time_min: int = 60
+    cpus: int = 1
+    folder: Path = Path("outputs/slurm")  # submitit's logs and pickles (a shared file system)
+    chunks: int | None = None  # slurm: array tasks of a map (default 4 x workers)
+
+    def check(self) -> Launcher:
+        if self.kind not in LAUNCHERS:
+            raise ConfigError(f"--launcher {self.kind!r} is not allowed: expected one of {', '.join(LAUNCHERS)}")
+        if self.workers < 1:
+            raise ConfigError(f"--workers {self.workers} is not allowed: expected an integer >= 1")
+        if self.time_min < 1 or self.cpus < 1:
+            raise ConfigError(f"--slurm-time {self.time_min} / --slurm-cpus {self.cpus} are not allowed: expected "
+                              "integers >= 1")
+        if self.kind == "slurm":
+            try:
+                import hydra_plugins.hydra_submitit_launcher  # noqa: F401
+                import submitit  # noqa: F401
+            except ImportError:
+                raise ConfigError("--launcher slurm needs submitit and hydra-submitit-launcher: pip install "
+                                  "'impc-bench[cluster]'") from None
+            if shutil.which("sbatch") is None:
+                raise ConfigError("--launcher slurm needs Slurm's sbatch on the PATH (none found): run on a "
+                                  "cluster's login node, or use --launcher local")
+        return self
+
+    def map(self, fn: Callable[[Any], Any], tasks: Sequence[Any], progress: Callable[[int, int], None] | None = None,
+            local_chunksize: int | None = None) -> list[Any]:
+        """``[fn(t) for t in tasks]``, in parallel where the launcher says."""
+        if not tasks:
+            return []
+        if self.kind == "slurm":
+            return self._map_slurm(fn, list(tasks), progress)
+        context = multiprocessing.get_context("fork")
+        chunk = local_chunksize or max(1, len(tasks) // (8 * self.workers))
+        results = []
+        with concurrent.futures.ProcessPoolExecutor(max_workers=self.workers, mp_context=context) as pool:
+            for n, result in enumerate(pool.map(fn, tasks, chunksize=chunk), start=1):
+                results.append(result)
+                if progress is not None:
+                    progress(n, len(tasks))
+        return results
+
+    def executor(self, name: str) -> Any:
+        import submitit
+
+        executor = submitit.AutoExecutor(folder=str(Path(self.folder).resolve() / "%j"), cluster="slurm")
+        params: dict[str, Any] = {"timeout_min": self.time_min, "cpus_per_task": self.cpus, "name": name,
+                                  "slurm_array_parallelism": self.workers, "slurm_setup": SINGLE_THREADED_SETUP}
+        if self.partition:
+            params["slurm_partition"] = self.partition
+        executor.update_parameters(**params)
+        return executor
+
+    def _map_slurm(self, fn: Callable[[Any], Any], tasks: list[Any],
+                   progress: Callable[[int, int], None] | None) -> list[Any]:
+        count = max(1, min(len(tasks), self.chunks or 4 * self.workers))
+        bounds = [round(i * len(tasks) / count) for i in range(count + 1)]
+        pieces = [tasks[a:b] for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+        executor = self.executor("impc-bench")
+        jobs = executor.map_array(_run_chunk, [fn] * len(pieces), pieces)
+        print(f"  slurm: {len(tasks)} tasks in {len(jobs)} array jobs ({jobs[0].job_id.split('_')[0]}), logs in "
+              f"{self.folder}", flush=True)
+        results: list[list[Any] | None] = [None] * len(jobs)
+        done_tasks, gone_since, checked = 0, {}, 0.0
+        try:
+            while any(r is None for r in results):
+                # done = the result pickle exists (what submitit writes, also for an exception); not sacct, which
+                # clusters without accounting refuse
+                for i, job in enumerate(jobs):
+                    if results[i] is None and job.paths.result_pickle.exists():
+                        try:
+                            results[i] = job.result()
+                        except Exception as exc:  # the job's own traceback is in its log
+                            raise RuntimeError(f"slurm job {job.job_id} failed: {' '.join(str(exc).split())[:400]}"
+                                               f" (log: {job.paths.stderr})") from None
+                        done_tasks += len(pieces[i])
+                        if progress is not None:
+                            progress(done_tasks, len(tasks))
+                if time.monotonic() - checked > 10.0:  # a job that left the queue without a result was killed
+                    checked = time.monotonic()
+                    queued = _queued(jobs[0].job_id.split("_")[0])
+                    for i, job in enumerate(jobs):
+                        if results[i] is None and job.job_id not in queued:
+                            gone_since.setdefault(i, checked)
+                            if checked - gone_since[i] > 20.0 and not job.paths.result_pickle.exists():
+                                raise RuntimeError(f"slurm job {job.job_id} ended without a result (cancelled, out "
+                                                   f"of time or memory?); log: {job.paths.stderr}")
+                time.sleep(0.5)
+        except BaseException:  # interrupted or failed: nothing keeps running on the cluster for us
+            for job in jobs:
+                if not job.paths.result_pickle.exists():
+                    subprocess.run(["scancel", job.job_id], capture_output=True, check=False)
+            raise
+        return [item for piece in results for item in piece]  # type: ignore[union-attr]
+
+    def hydra_overrides(self) -> list[str]:
+        """The Hydra launcher of a multirun: joblib with ``workers`` jobs, or submitit on Slurm."""
+        if self.kind == "local":
+            return ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={self.workers}"]
+        out = ["hydra/launcher=submitit_slurm", f"hydra.launcher.timeout_min={self.time_min}",
+               f"hydra.launcher.cpus_per_task={self.cpus}", f"hydra.launcher.array_parallelism={self.workers}",
+               f"hydra.launcher.submitit_folder={Path(self.folder).resolve()}/%j"]  # the env (BLAS) is exported
+        if self.partition:
+            out.append(f"hydra.launcher.partition={self.partition}")
+        return out
+
+
+def _queued(array_id: str) -> set[str]:
+    """The ids of the array's jobs that Slurm still holds (pending or running), one per element."""
+    proc = subprocess.run(["squeue", "-h", "-r", "-o", "%i", "-j", array_id], capture_output=True, text=True,
+                          check=False)
+    return set(proc.stdout.split())
+
+
+def _run_chunk(fn: Callable[[Any], Any], chunk: list[Any]) -> list[Any]:
+    return [fn(task) for task in chunk]
+
+
+def add_arguments(parser: Any, workers_help: str = "parallel processes (local) or array tasks at once (slurm)",
+                  default_workers: int = 2) -> None:
+    """The launcher options every study command shares."""
+    parser.add_argument("--launcher", default="local", help="local (processes) or slurm (submitit jobs)")
+    parser.add_argument("--slurm-partition", default=None, help="Slurm partition (default: the cluster's default)")
+    parser.add_argument("--slurm-time", type=int, default=60, help="Slurm time limit per job [min]")
+    parser.add_argument("--slurm-cpus", type=int, default=1, help="CPUs per Slurm job")
+
+
+def from_arguments(args: Any, workers: int, folder: Path) -> Launcher:
+    return Launcher(kind=args.launcher, workers=workers, partition=args.slurm_partition, time_min=args.slurm_time,
+                    cpus=args.slurm_cpus, folder=folder).check()
