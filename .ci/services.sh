@@ -27,7 +27,7 @@ start() {
     fi
     pgrep -x munged >/dev/null || runuser -u munge -- /usr/sbin/munged
     local cpus mem
-    cpus=$(nproc)
+    cpus=$(( 2 * $(nproc) ))  # twice the cores (config_overrides): three array tasks run at once on a 2-core VM
     mem=$(( $(awk '/MemTotal/ {print $2}' /proc/meminfo) / 1024 / 2 ))
     cat > /etc/slurm/slurm.conf <<EOF
 ClusterName=impcci
@@ -49,6 +49,7 @@ SlurmdLogFile=$STATE/log/slurmd.log
 AccountingStorageType=accounting_storage/none
 JobAcctGatherType=jobacct_gather/none
 MpiDefault=none
+SlurmdParameters=config_overrides
 NodeName=localhost CPUs=$cpus RealMemory=$mem State=UNKNOWN
 PartitionName=$PARTITION Nodes=localhost Default=YES MaxTime=INFINITE State=UP OverSubscribe=NO
 EOF

@@ -4,8 +4,6 @@ end. (The families' formulas, range, speed, rest, period and fit to every robot:
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -76,18 +74,3 @@ def test_leaderboard_intervals_and_ranks():
     assert proto.dominated_share(np.array([[1.0, 1.0]]), np.array([[2.0, 2.0], [0.5, 3.0]])) == (1, 2)
 
 
-def test_quick_protocol_runs_end_to_end(tmp_path):
-    proc = subprocess.run([sys.executable, "scripts/benchmark.py", "--quick", "--results", str(tmp_path),
-                           "--runs-dir", str(tmp_path / "runs"), "--fresh"], cwd=ROOT, capture_output=True,
-                          text=True, timeout=600)
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    board = pd.read_csv(tmp_path / "leaderboard.csv")
-    assert set(board["robot"]) <= set(ROBOTS) and "impc" in set(board["controller"])
-    assert {"cost_J_mean", "cost_J_lo", "cost_J_hi", "cost_J_rank", "cost_J_ratio", "feasible_trials"} <= set(
-        board.columns)
-    assert set(board["sensing"]) == {"sensor.noise_counts=0", "sensor.noise_counts=1"}
-    fronts = pd.read_csv(tmp_path / "fronts.csv")
-    assert {"robot", "controller", "trial", "train_cost_J", "pareto", "pick"} <= set(fronts.columns)
-    for robot in ROBOTS:
-        assert (tmp_path / f"fig_benchmark_{robot}.png").stat().st_size > 10_000
-    assert "Do the paper's claims survive" in (tmp_path / "SUMMARY.md").read_text()

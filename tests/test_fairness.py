@@ -166,7 +166,7 @@ def test_every_float_setting_must_be_finite(key, value):
     (["tdc.kp=nan", "controller=tdc"], "tdc.kp", "finite"),
     (["tsmc.gain_max=0"], "tsmc.gain_max", "> 0"),
     (["tdc.gbar.5=3"], "tdc.gbar.5", "0..2"),
-    (["search=tdc"], "search", "scripts/tune.py"),
+    (["search=tdc"], "search", "impc-bench tune"),
 ])
 def test_new_settings_bad_input_one_line(tmp_path, args, key, allowed):
     proc = run_cli(tmp_path, *args)

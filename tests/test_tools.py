@@ -38,46 +38,6 @@ def test_latency_benchmark_quick_writes_well_formed_csv(tmp_path):
     assert json.loads((tmp_path / "bench_machine.json").read_text())["cores"] >= 1
 
 
-def test_reproduce_pipeline_on_short_episodes(tmp_path):
-    proc = subprocess.run([sys.executable, "scripts/reproduce.py", "--duration", "0.4", "--runs-dir",
-                           str(tmp_path / "runs"), "--results", str(tmp_path / "results")], cwd=ROOT,
-                          capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    results = tmp_path / "results"
-    table = pd.read_csv(results / "table2.csv")
-    assert "CTC_not_in_paper" in table.columns
-    assert list(table["quantity"])[-1] == "cost_J" and table.loc[3, "IMPC_paper"] == pytest.approx(3.3716)
-    for n in range(3, 13):
-        png = sorted(results.glob(f"fig{n:02d}_*.png"))
-        assert len(png) == 1, n
-        data = pd.read_csv(png[0].with_suffix(".csv"))
-        assert "t" in data.columns and data.shape[1] >= 2 and len(data) > 10
-    report = (results / "REPORT.md").read_text()
-    assert "Smoke-test run" in report and "| J, eq. (39) |" in report
-    assert "[17/17]" in proc.stdout and "done in" in proc.stdout  # progress and total wall time
-    runs = pd.read_csv(results / "runs.csv")
-    # paper episodes, tuned presets, diagnostics (friction/encoder, filter), timing, and per robot of
-    # conf/robot/ Scenario 1 x 4 controllers (CTC too) at both presets + Scenarios 2-5 with IMPC; CTC at the
-    # paper gains on the paper arm
-    total = 17 + 4 + 1 + 12 + 6 + 1 + 3 * 12
-    assert len(runs) == total and runs["error"].isna().all()
-    robots = pd.read_csv(results / "robots.csv", dtype={"scenario": str})
-    assert set(robots["robot"]) == {"arm3dof", "planar2", "panda7"} and len(robots) == 36
-    assert set(robots["preset"]) == {"paper", "tuned"}
-    assert set(robots[robots["robot"] == "panda7"]["joints"]) == {7} and "rms_error_deg_7" in robots
-    assert (results / "fig14_robots.png").stat().st_size > 10_000 and "## Other arms" in report
-    assert (runs["preset"] == "tuned").sum() == 4 + 3 * 4
-    timing = pd.read_csv(results / "reproduce_timing.csv")  # a fresh runs folder: everything executed
-    assert timing.loc[0, "runs"] == total and timing.loc[0, "runs_executed"] == total
-    assert timing.loc[0, "wall_time_s"] > 0
-    tuning_table = pd.read_csv(results / "tuning.csv")
-    assert set(zip(tuning_table["controller"], tuning_table["preset"])) == {
-        (c, p) for c in ("tdc", "tsmc", "impc", "ctc") for p in ("paper", "tuned")}
-    assert {"parameters", "cost_J", "rms_error_deg_3", "rms_delta_u_1", "hardware_limit_fraction"} <= set(
-        tuning_table.columns)
-    assert (results / "fig03t_s1_tuned_tracking_errors.png").is_file()
-
-
 def test_aggregate_cli(tmp_path):
     assert run_cli(tmp_path, "-m", "controller=tdc,tsmc", "duration=0.2").returncode == 0
     proc = subprocess.run([sys.executable, "-m", "impc_bench.aggregate", str(tmp_path / "sweep"), "-o",

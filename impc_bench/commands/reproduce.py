@@ -21,10 +21,13 @@ from pathlib import Path
 
 import pandas as pd
 
+from impc_bench.config import ConfigError
 from impc_bench.results.report import FILTER_DIAGNOSTICS_HZ
+from impc_bench.study import launch
 from impc_bench.study.multirun import SINGLE_THREADED, run_multirun
 from impc_bench.util.paths import CONF_DIR, work_dir
 
+QUICK_DURATION = 0.4  # [s] --quick: every episode this long
 SCENARIOS = ["6", "ts_sweep", "1", "3", "5", "2", "4"]  # longest first, for the two workers
 EPISODES = {"1": 3, "2": 1, "3": 1, "4": 1, "5": 1, "6": 6, "ts_sweep": 4}
 # Diagnostics for the report: Scenario 1 without friction and/or with an almost ideal encoder
@@ -34,12 +37,13 @@ FILTER_HZ = FILTER_DIAGNOSTICS_HZ  # sensing diagnostics: the velocity estimate 
 ROBOTS = sorted(p.stem for p in (CONF_DIR / "robot").glob("*.yaml"))
 
 
-def sweep(runs_dir: Path, subdir: str, overrides: list[str], jobs: int, redo: bool, duration: float | None,
-          expected: int, log_name: str | None = None) -> tuple[int, int]:
-    """Run one multirun on the joblib launcher; (exit code, number of runs it wrote, i.e. not reused)."""
+def sweep(runs_dir: Path, subdir: str, overrides: list[str], launcher: launch.Launcher, redo: bool,
+          duration: float | None, expected: int, log_name: str | None = None) -> tuple[int, int]:
+    """Run one multirun on the launcher (joblib, or submitit on Slurm); (exit code, number of runs it wrote,
+    i.e. not reused)."""
     extra = [f"duration={duration}"] if duration is not None else []
     log_name = log_name or subdir.split("_")[0]
-    return run_multirun(["hydra/launcher=joblib", f"hydra.launcher.n_jobs={jobs}", f"hydra.sweep.subdir={subdir}",
+    return run_multirun([*launcher.hydra_overrides(), f"hydra.sweep.subdir={subdir}",
                          "output.plots=false", f"output.skip_existing={'false' if redo else 'true'}", *overrides,
                          *extra], runs_dir, runs_dir / f"{log_name}_sweep.log", expected)
 
@@ -75,9 +79,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--retune", action="store_true",
                         help="rerun the equal-budget tuning (impc-bench tune) and the gbar procedure "
                              "(impc-bench tune-gbar) instead of reusing results/pareto.csv, conf/presets/")
+    parser.add_argument("--quick", action="store_true",
+                        help=f"every episode {QUICK_DURATION:g} s: the whole pipeline in a few minutes (a smoke test; "
+                             "the numbers then differ from the report's)")
     parser.add_argument("--duration", type=float, default=None,
                         help="episode length override (a quick smoke test; numbers then differ from the report)")
+    launch.add_arguments(parser)
     args = parser.parse_args(argv)
+    if args.quick:
+        args.duration = QUICK_DURATION if args.duration is None else args.duration
+    try:
+        if args.duration is not None and not args.duration > 0:
+            raise ConfigError(f"--duration {args.duration} is not allowed: expected seconds > 0")
+        launcher = launch.from_arguments(args, args.jobs, args.runs_dir / "slurm")
+    except ConfigError as exc:
+        print(f"impc-bench reproduce: error: {exc}", file=sys.stderr)
+        return 2
     t0 = time.time()
     rc = 0
     n_main = sum(EPISODES.values())
@@ -91,30 +108,30 @@ def main(argv: list[str] | None = None) -> int:
             rc |= subprocess.run(cmd, env=dict(os.environ, **SINGLE_THREADED)).returncode
     print("1/5 scenarios 1-6 and the Ts sweep")
     rc_main, executed = sweep(args.runs_dir, "scenario_${scenario.name}",
-                              ["scenario=" + ",".join(f"'{s}'" for s in SCENARIOS)], args.jobs, args.redo,
+                              ["scenario=" + ",".join(f"'{s}'" for s in SCENARIOS)], launcher, args.redo,
                               args.duration, n_main)
     rc |= rc_main
     print("2/5 Scenario 1 at the tuned presets (tuning=tuned, conf/presets/tuned_default.yaml)")
     rc_tuned, executed_tuned = sweep(args.runs_dir / "tuned", "${controllers.0}",
-                                     ["scenario='1'", "tuning=tuned", "controller=impc,tdc,tsmc,ctc"], args.jobs,
+                                     ["scenario='1'", "tuning=tuned", "controller=impc,tdc,tsmc,ctc"], launcher,
                                      args.redo, args.duration, 4, log_name="tuned")
     rc |= rc_tuned
     executed += executed_tuned
     print("   Scenario 1, computed torque with the nominal model (controller=ctc; not the paper's)")
-    rc_ctc, executed_ctc = sweep(args.runs_dir, "ctc", ["scenario='1'", "controller=ctc"], args.jobs, args.redo,
+    rc_ctc, executed_ctc = sweep(args.runs_dir, "ctc", ["scenario='1'", "controller=ctc"], launcher, args.redo,
                                  args.duration, 1, log_name="ctc")
     rc |= rc_ctc
     executed += executed_ctc
     print("3/5 diagnostics (Scenario 1: friction off, fine encoder, velocity low-pass)")
     rc_diagnostics, executed_diagnostics = sweep(
         args.runs_dir / "diagnostics", "fs${robot.friction_scale}_enc${sensor.encoder_counts_per_rev}",
-        ["scenario='1'", *DIAGNOSTICS], args.jobs, args.redo, args.duration, 12)
+        ["scenario='1'", *DIAGNOSTICS], launcher, args.redo, args.duration, 12)
     rc |= rc_diagnostics
     executed += executed_diagnostics
     rc_filter, executed_filter = sweep(
         args.runs_dir / "diagnostics", "filter${sensor.velocity_filter_hz}/${controllers.0}",
         ["scenario='1'", "controller=impc,tdc,tsmc", "sensor.velocity_filter_hz=" + ",".join(map(str, FILTER_HZ))],
-        args.jobs, args.redo, args.duration, 3 * len(FILTER_HZ), log_name="filter")
+        launcher, args.redo, args.duration, 3 * len(FILTER_HZ), log_name="filter")
     rc |= rc_filter
     executed += executed_filter
     print(f"robots: {', '.join(ROBOTS)} (Scenario 1 x 3 controllers, Scenarios 2-5 IMPC)")
@@ -126,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
              "${hydra:runtime.choices.robot}/s1_tuned/${controllers.0}"),
             (["scenario='2','3','4','5'", "controller=impc"], 4, "robots_s2-5", robot_subdir)):
         rc_robots, executed_robots = sweep(robots_dir, subdir, ["robot=" + ",".join(ROBOTS), *overrides],
-                                           args.jobs, args.redo, args.duration, count * len(ROBOTS), log_name=name)
+                                           launcher, args.redo, args.duration, count * len(ROBOTS), log_name=name)
         rc |= rc_robots
         executed += executed_robots
     print("4/5 Fig. 5 timing: Scenario 1 IMPC alone, serially (parallel jobs distort latency)")

@@ -4,10 +4,10 @@ and randomised plants, with 95 % confidence intervals over seeds.
     impc-bench robustness                 # full study (~5 min on 2 cores)
     impc-bench robustness --quick         # few levels and seeds, 2 s episodes (< 2 min)
     impc-bench robustness --controllers impc,tdc,tsmc,mypd --tuning paper
-    impc-bench robustness -- hydra/launcher=submitit_slurm hydra.launcher.partition=cpu
+    impc-bench robustness --launcher slurm --slurm-partition cpu   # every episode a Slurm array task
 
-Each factor is one Hydra multirun (so ``hydra/launcher=submitit_slurm`` after ``--`` takes it to a
-cluster unchanged), resumable: complete runs with the same config are reused (``--redo`` reruns).
+Each factor is one Hydra multirun (``--launcher slurm``, or ``hydra/launcher=submitit_slurm`` after ``--``,
+takes it to a cluster unchanged), resumable: complete runs with the same config are reused (``--redo`` reruns).
 Writes results/robustness.csv (factor, level, controller, runs, mean / std / 95 % t-interval of J and
 of the RMS error per joint, divergence rate, max torque) and results/robustness_*.png; REPORT.md's
 robustness section is written from that CSV by impc-bench reproduce.
@@ -24,6 +24,7 @@ from pathlib import Path
 import pandas as pd
 
 from impc_bench.config import ConfigError
+from impc_bench.study import launch
 from impc_bench.study.aggregate import collect, group_stats
 from impc_bench.study.multirun import run_multirun
 from impc_bench.study.plan import preflight
@@ -70,12 +71,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--redo", action="store_true")
     parser.add_argument("--runs-dir", type=Path, default=None)
     parser.add_argument("--results", type=Path, default=work_dir() / "results")
+    launch.add_arguments(parser)
     parser.add_argument("extra", nargs="*", help="after --: more overrides for every run (a launcher, plugin.cls=...)")
     args = parser.parse_args(argv)
     duration = args.duration or (2.0 if args.quick else 10.0)
     runs_dir = args.runs_dir or work_dir() / "outputs" / ("robustness_quick" if args.quick else "robustness")
-    launcher = [] if any(e.startswith("hydra/launcher=") for e in args.extra) else [
-        "hydra/launcher=joblib", f"hydra.launcher.n_jobs={args.jobs}"]
+    try:
+        chosen = launch.from_arguments(args, args.jobs, runs_dir / "slurm")
+    except ConfigError as exc:
+        print(f"impc-bench robustness: error: {exc}", file=sys.stderr)
+        return 2
+    launcher = [] if any(e.startswith("hydra/launcher=") for e in args.extra) else chosen.hydra_overrides()
     t0 = time.time()
     tables, failed = [], 0
     study = factors(args.quick, duration)

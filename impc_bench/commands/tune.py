@@ -35,7 +35,7 @@ from impc_bench.results.run_files import provenance
 from impc_bench.study import storage, tuning
 from impc_bench.study.storage import check_url
 from impc_bench.util.files import write_csv
-from impc_bench.util.paths import work_dir
+from impc_bench.util.paths import CHECKOUT_ROOT, work_dir
 
 
 def arguments(argv: list[str] | None = None) -> argparse.Namespace:
@@ -51,7 +51,9 @@ def arguments(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--fresh", action="store_true", help="delete existing studies first (else: continue them)")
     parser.add_argument("--runs-dir", type=Path, default=work_dir() / "outputs" / "tuning", help="journals and locks")
     parser.add_argument("--results", type=Path, default=work_dir() / "results")
-    parser.add_argument("--preset-dir", type=Path, default=tuning.PRESET_DIR)
+    parser.add_argument("--preset-dir", type=Path, default=default_preset_dir(),
+                        help="where tuned_<robot>.yaml go (default: conf/presets, which tuning=tuned reads, when run "
+                             "from the checkout's root; else ./presets, never into the installed package)")
     parser.add_argument("--collect-only", action="store_true", help="only read the studies and write the results")
     parser.add_argument("--worker", action="store_true", help="run as one worker of one study (Slurm array task)")
     parser.add_argument("--index", type=int, default=int(os.environ.get("SLURM_ARRAY_TASK_ID", 0)),
@@ -60,6 +62,13 @@ def arguments(argv: list[str] | None = None) -> argparse.Namespace:
                         help="a running trial whose heartbeat is older than this [s] is a killed worker's: "
                              "failed, not counted, and run again by another worker")
     return parser.parse_args(argv)
+
+
+def default_preset_dir() -> Path:
+    """The checkout's conf/presets when run from its root (the committed presets); ./presets otherwise."""
+    if CHECKOUT_ROOT is not None and work_dir().resolve() == CHECKOUT_ROOT.resolve():
+        return tuning.PRESET_DIR
+    return work_dir() / "presets"
 
 
 def settings_of(args: argparse.Namespace) -> tuning.Settings:
@@ -128,6 +137,9 @@ def main(argv: list[str] | None = None) -> int:
         problems = {t: tuning.Problem.build(t, settings) for t in targets}  # all refused before the first trial
         if args.collect_only:  # nothing is written unless every study is there
             for target in targets:
+                if not args.storage and not journal(args, target).is_file():
+                    raise ConfigError(f"--collect-only: no journal {journal(args, target)} (check --runs-dir or "
+                                      "--storage): nothing to collect")
                 tuning.read_study(target, settings, tuning.storage_for(args.storage, journal(args, target)))
     except ConfigError as exc:
         print(f"impc-bench tune: error: {exc}", file=sys.stderr)
