@@ -137,12 +137,28 @@ def test_help_lists_every_subcommand_and_a_wrong_one_is_one_line():
 
 
 PLUGIN = '''
-from impc_bench.controllers.tdc import TDC
+import numpy as np
+
+from impc_bench import Controller, ReferenceTable
 
 
-class Mine(TDC):
+class Mine(Controller):
     name = "mine"
-    search_space = {"omega_n": "interval(5, 20)"}
+    search_space = {"kp": "interval(5.0, 50.0)"}
+
+    def __init__(self, params, ts, horizon, limits, n_joints=3):
+        super().__init__(params, ts, horizon, limits, n_joints)
+        self.kp = float(dict(params).get("kp", 20.0))
+        self.reference = None
+
+    def reset(self, reference, q0):
+        self.reference = reference
+
+    def step(self, k, q, qd, u_prev):
+        i = k + ReferenceTable.OFFSET
+        np.multiply(self.kp, self.reference.q[i] - q, out=self.torque)
+        self.torque -= 0.5 * qd
+        return self.torque
 '''
 
 

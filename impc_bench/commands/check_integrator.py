@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -54,17 +55,22 @@ def integrate(model, q0, qd0, torques, integrator: str, step: float) -> tuple[np
 
 
 def main(argv: list[str] | None = None) -> int:
+    import argparse
+
     import mujoco
 
-    from impc_bench.sim.robot import load_model
+    from impc_bench.sim.robot import load_model, model_file
     from impc_bench.study.compose import make_cfg
     from impc_bench.study.episode import run_episode
     from impc_bench.study.plan import resolve_runs
     from impc_bench.util.files import write_csv
 
+    parser = argparse.ArgumentParser(prog="impc-bench check-integrator", description=__doc__.strip().split("\n")[0])
+    parser.add_argument("--results", type=Path, default=work_dir() / "results", help="where integrator_check.csv goes")
+    args = parser.parse_args(argv)
     cfg = make_cfg("controller=impc", "duration=8")
     recorded = run_episode(cfg, resolve_runs(cfg)[0]).signals
-    model = load_model(cfg.robot.model_path)
+    model = load_model(model_file(cfg.robot.model_path))
     mujoco.mj_setConst(model, mujoco.MjData(model))
     count = 2.0 * np.pi / (cfg.sensor.encoder_counts_per_rev * cfg.sensor.gear_ratio)
     starts = range(0, len(recorded["torque"]) - WINDOW_STEPS + 1, WINDOW_STEPS)
@@ -91,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
                      "max_velocity_error_rad_s": dqd, "physics_wall_us_per_ms": 1e6 * wall / (simulated * 1e3)})
         print(f"  {integrator:12s} {step * 1e3:5.2f} ms: max |dq| {dq:.2e} rad ({dq / count:6.2f} counts), "
               f"max |dqd| {dqd:.2e} rad/s, physics {rows[-1]['physics_wall_us_per_ms']:.1f} us per ms", flush=True)
-    write_csv(work_dir() / "results" / "integrator_check.csv", pd.DataFrame(rows))
+    write_csv(args.results / "integrator_check.csv", pd.DataFrame(rows))
     return 0
 
 
