@@ -7,6 +7,8 @@ runs:
   - 0.05733
   - 0.07229
   - 0.01377
+  duration: 30.0
+  ts: 0.001
 - scenario: '1'
   controller: tdc
   cost_J: 38.46
@@ -14,6 +16,8 @@ runs:
   - 0.06904
   - 0.06863
   - 0.06878
+  duration: 30.0
+  ts: 0.001
 - scenario: '1'
   controller: tsmc
   cost_J: 888.1
@@ -21,6 +25,8 @@ runs:
   - 0.01752
   - 0.05323
   - 0.1559
+  duration: 30.0
+  ts: 0.001
 - scenario: '2'
   controller: impc
   cost_J: 66.85
@@ -28,6 +34,8 @@ runs:
   - 1.265
   - 21.71
   - 0.01346
+  duration: 30.0
+  ts: 0.001
 - scenario: '5'
   controller: impc
   cost_J: 115.2
@@ -35,6 +43,8 @@ runs:
   - 1.264
   - 20.95
   - 19.3
+  duration: 30.0
+  ts: 0.001
 - robot: planar2
   scenario: '1'
   controller: impc
@@ -42,6 +52,8 @@ runs:
   rms_error_deg:
   - 0.01947
   - 0.005599
+  duration: 30.0
+  ts: 0.001
 - robot: planar2
   scenario: '1'
   controller: tdc
@@ -49,6 +61,8 @@ runs:
   rms_error_deg:
   - 0.01071
   - 0.01395
+  duration: 30.0
+  ts: 0.001
 - robot: planar2
   scenario: '1'
   controller: tsmc
@@ -56,6 +70,8 @@ runs:
   rms_error_deg:
   - 0.01071
   - 0.01395
+  duration: 30.0
+  ts: 0.001
 - robot: panda7
   scenario: '1'
   controller: impc
@@ -68,6 +84,8 @@ runs:
   - 0.0231
   - 0.01659
   - 0.008389
+  duration: 30.0
+  ts: 0.001
 - robot: panda7
   scenario: '1'
   controller: tdc
@@ -80,6 +98,8 @@ runs:
   - 0.0904
   - 0.02272
   - 0.01175
+  duration: 30.0
+  ts: 0.001
 - robot: panda7
   scenario: '1'
   controller: tsmc
@@ -92,6 +112,8 @@ runs:
   - 0.04302
   - 0.0394
   - 0.01901
+  duration: 30.0
+  ts: 0.001
 relations:
 - type: cost_ratio
   scenario: '1'

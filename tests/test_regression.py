@@ -77,3 +77,69 @@ def test_regress_cli_exit_codes(tmp_path, capsys):
     summary["cost_J"] = 0.5
     (run / "summary.json").write_text(json.dumps(summary))
     assert regress.main([str(tmp_path / "runs"), "--thresholds", str(tmp_path / "t.yaml")]) == 0
+
+
+def _summary(cost: float, **changes) -> dict:
+    return {"scenario": "1", "variant": "main", "controller": "tdc", "cost_J": cost, "diverged": False,
+            "rms_error_deg": [0.01, 0.01, 0.01], "completed": True, "duration": 30.0, "ts": 0.001, **changes}
+
+
+def _folder(tmp_path, summaries: dict[str, dict]):
+    for name, summary in summaries.items():
+        (tmp_path / "runs" / name).mkdir(parents=True)
+        (tmp_path / "runs" / name / "summary.json").write_text(json.dumps(summary))
+    thresholds = {"runs": [{"scenario": "1", "controller": "tdc", "cost_J": 1.0, "rms_error_deg": [0.069] * 3,
+                            "duration": 30.0, "ts": 0.001}]}
+    (tmp_path / "t.yaml").write_text(yaml.safe_dump(thresholds))
+    return [str(tmp_path / "runs"), "--thresholds", str(tmp_path / "t.yaml")]
+
+
+def test_a_regressed_seed_among_good_ones_fails(tmp_path, capsys):
+    """Every run of an entry is checked, not the first: one regressed seed of four breaks the check."""
+    good = {f"seed{i}": _summary(0.5, seed=i) for i in range(3)}
+    bad = _summary(0.5, seed=3, rms_error_deg=[0.77, 0.01, 0.01])
+    assert regress.main(_folder(tmp_path, {**good, "seed3": bad})) == 1
+    out = capsys.readouterr().out
+    assert "rms_error_deg joint 1" in out and "seed3" in out and "4 runs checked" in out
+
+
+@pytest.mark.parametrize("bogus", [{"diverged": "no"}, {"cost_J": "0.5"}, {"rms_error_deg": ["0.01", 0.01, 0.01]},
+                                   {"error": "RuntimeError: boom", "diverged": None}])
+def test_a_bogus_summary_beside_a_good_one_is_refused(tmp_path, capsys, bogus):
+    assert regress.main(_folder(tmp_path, {"a_bogus": _summary(0.5, **bogus), "b_good": _summary(0.5)})) == 1
+    out = capsys.readouterr().out
+    assert "a valid summary" in out and "a_bogus" in out
+
+
+def test_runs_of_another_duration_are_refused_in_one_line(tmp_path, capsys):
+    assert regress.main(_folder(tmp_path, {"short": _summary(0.5, duration=3.0)})) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "duration=3.0 (thresholds: 30.0)" in err[0]
+
+
+def test_present_only_never_counts_an_entry_without_a_run(tmp_path, capsys):
+    args = _folder(tmp_path, {"other": _summary(0.5, controller="impc")})
+    assert regress.main([*args, "--present-only"]) == 1  # nothing matched: nothing held
+    assert "no run matches" in capsys.readouterr().out
+    thresholds = yaml.safe_load((tmp_path / "t.yaml").read_text())
+    thresholds["runs"].append({**thresholds["runs"][0], "controller": "impc"})
+    thresholds["runs"].append({**thresholds["runs"][0], "controller": "tsmc"})
+    (tmp_path / "t.yaml").write_text(yaml.safe_dump(thresholds))
+    assert regress.main([*args, "--present-only"]) == 0
+    out = capsys.readouterr().out
+    assert "1 bounds on 1 runs" in out and "2 bounds skipped: no run" in out
+
+
+def test_write_thresholds_with_runs_missing_writes_nothing(tmp_path, capsys):
+    args = _folder(tmp_path, {"other": _summary(0.5, controller="impc")})
+    before = (tmp_path / "t.yaml").read_text()
+    assert regress.main([*args, "--write-thresholds"]) == 2
+    assert "no runs for 1 entries" in capsys.readouterr().err and (tmp_path / "t.yaml").read_text() == before
+
+
+def test_write_thresholds_takes_the_worst_seed_and_pins_the_settings(tmp_path):
+    args = _folder(tmp_path, {"a": _summary(0.5), "b": _summary(0.8, rms_error_deg=[0.02, 0.01, 0.03])})
+    assert regress.main([*args, "--write-thresholds"]) == 0
+    (entry,) = yaml.safe_load((tmp_path / "t.yaml").read_text())["runs"]
+    assert entry["cost_J"] == pytest.approx(0.96) and entry["rms_error_deg"] == [0.024, 0.012, 0.036]
+    assert entry["duration"] == 30.0 and entry["ts"] == 0.001

@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 import yaml
 
@@ -78,84 +79,162 @@ def _name(robot: str, scenario: Any, variant: str, controller: str) -> str:
     return f"{robot}:{scenario}/{variant}/{controller} (paper preset)"
 
 
-def check(runs: pd.DataFrame, thresholds: dict[str, Any], present_only: bool = False) -> list[tuple[str, str, str]]:
-    """(what, limit, measured) for every broken bound or relation; empty when all hold. ``present_only``:
-    a bound or relation whose run is not among ``runs`` is skipped instead of reported missing."""
-    broken: list[tuple[str, str, str]] = []
+#: what an entry of the thresholds file may pin; a run that differs in one of them is refused
+SETTINGS = ("duration", "ts", "horizon")
+#: a summary's fields as the check reads them: booleans, numbers (or None where a run gave none)
+_NUMERIC_PREFIXES = ("cost_J", "rms_error_deg_", "max_abs_torque_")
 
-    def one(scenario, variant, controller, robot=PAPER_ROBOT) -> pd.Series | None:
+
+class SettingsMismatch(ThresholdsError):
+    """Runs that match an entry but were made with other settings (a 3 s run against 30 s bounds)."""
+
+
+def summary_problem(row: pd.Series) -> str | None:
+    """Why a run's summary cannot be read as one (the schema: ``diverged`` a boolean, J and the per-joint
+    numbers numbers or missing, no run error), or None."""
+    error = row.get("error")
+    if isinstance(error, str) and error:
+        return f"the run failed ({error[:80]})"
+    diverged = row.get("diverged")
+    if not isinstance(diverged, (bool, np.bool_)):
+        return f"diverged={diverged!r} is not a boolean"
+    for column, value in row.items():
+        if str(column).startswith(_NUMERIC_PREFIXES) and not (
+                value is None or (isinstance(value, (int, float, np.integer, np.floating))
+                                  and not isinstance(value, (bool, np.bool_)))):
+            return f"{column}={value!r} is not a number"
+    return None
+
+
+def check(runs: pd.DataFrame, thresholds: dict[str, Any], present_only: bool = False,
+          counts: dict[str, int] | None = None) -> list[tuple[str, str, str]]:
+    """(what, limit, measured) for every broken bound or relation; empty when all hold. Every run that
+    matches an entry is checked (all seeds; ``counts``: how many per entry). A summary that breaks the
+    schema is a broken entry (never read as a pass); runs whose duration, ts or horizon differ from what
+    the entry pins raise ``SettingsMismatch``. ``present_only``: a bound or relation without any run is
+    skipped (and not counted in ``counts``) instead of reported missing."""
+    broken: list[tuple[str, str, str]] = []
+    mismatched: list[str] = []
+    counts = {} if counts is None else counts
+
+    def matching(scenario, variant, controller, robot=PAPER_ROBOT, pinned: dict | None = None) -> pd.DataFrame:
+        name = _name(robot, scenario, variant, controller)
         rows = _select(runs, scenario, variant, controller, robot)
+        for key, wanted in (pinned or {}).items():
+            if key not in rows:
+                continue
+            values = pd.to_numeric(rows[key], errors="coerce")
+            off = rows[~np.isclose(values, float(wanted), rtol=1e-9, atol=0.0)]
+            for _, row in off.iterrows():
+                mismatched.append(f"{name} {row.get('run_dir', '?')} has {key}={row[key]} (thresholds: {wanted})")
+            rows = rows.drop(off.index)
         if rows.empty:
             if not present_only:
-                broken.append((_name(robot, scenario, variant, controller), "a run", "missing"))
-            return None
-        return rows.iloc[0]
+                broken.append((name, "a run", "missing"))
+            return rows
+        good = []
+        for index, row in rows.iterrows():
+            problem = summary_problem(row)
+            if problem:
+                broken.append((f"{name} {row.get('run_dir', '')}".rstrip(), "a valid summary", problem))
+            else:
+                good.append(index)
+        counts[name] = counts.get(name, 0) + len(rows)
+        return rows.loc[good]
 
     for entry in thresholds.get("runs", []):
         robot = entry.get("robot", PAPER_ROBOT)
-        row = one(entry["scenario"], entry.get("variant", "main"), entry["controller"], robot)
-        if row is None:
-            continue
+        pinned = {key: entry[key] for key in SETTINGS if key in entry}
+        rows = matching(entry["scenario"], entry.get("variant", "main"), entry["controller"], robot, pinned)
         name = _name(robot, entry["scenario"], entry.get("variant", "main"), entry["controller"])
-        if bool(row.get("diverged")):
-            broken.append((f"{name} diverged", "False", "True"))
-        if "cost_J" in entry and not row["cost_J"] <= entry["cost_J"]:
-            broken.append((f"{name} cost_J", f"<= {entry['cost_J']:.4g}", f"{row['cost_J']:.4g}"))
-        for j, bound in enumerate(entry.get("rms_error_deg", []), start=1):
-            value = row[f"rms_error_deg_{j}"]
-            if not value <= bound:
-                broken.append((f"{name} rms_error_deg joint {j}", f"<= {bound:.4g}", f"{value:.4g}"))
+        for _, row in rows.iterrows():
+            where = f" [{row['run_dir']}]" if len(rows) > 1 and "run_dir" in row else ""
+            if bool(row["diverged"]):
+                broken.append((f"{name}{where} diverged", "False", "True"))
+            if "cost_J" in entry and not (pd.notna(row["cost_J"]) and row["cost_J"] <= entry["cost_J"]):
+                broken.append((f"{name}{where} cost_J", f"<= {entry['cost_J']:.4g}", f"{row['cost_J']:.4g}"))
+            for j, bound in enumerate(entry.get("rms_error_deg", []), start=1):
+                value = row.get(f"rms_error_deg_{j}")
+                if not (pd.notna(value) and value <= bound):
+                    broken.append((f"{name}{where} rms_error_deg joint {j}", f"<= {bound:.4g}", f"{value:.4g}"))
     for rel in thresholds.get("relations", []):
         kind = rel["type"]
-        if kind == "cost_ratio":  # better's J below factor x each worse's J
-            best = one(rel["scenario"], "main", rel["better"])
+        if kind == "cost_ratio":  # better's J below factor x each worse's J, on every pair of their runs
+            best = matching(rel["scenario"], "main", rel["better"])
             for worse in rel["worse"]:
-                other = one(rel["scenario"], "main", worse)
-                if best is not None and other is not None and not best["cost_J"] < rel["factor"] * other["cost_J"]:
+                other = matching(rel["scenario"], "main", worse)
+                if best.empty or other.empty:
+                    continue
+                highest, lowest = best["cost_J"].astype(float).max(), other["cost_J"].astype(float).min()
+                if not highest < rel["factor"] * lowest:
                     broken.append((f"scenario {rel['scenario']}: J {rel['better']} < {rel['factor']} x J {worse}",
-                                   f"< {rel['factor'] * other['cost_J']:.4g}", f"{best['cost_J']:.4g}"))
+                                   f"< {rel['factor'] * lowest:.4g}", f"{highest:.4g}"))
         elif kind == "max_torque":
             for scenario in rel["scenarios"]:
-                row = one(scenario, "main", rel["controller"])
-                if row is None:
+                rows = matching(scenario, "main", rel["controller"])
+                if rows.empty:
                     continue
-                peak = max(row[c] for c in row.index if c.startswith("max_abs_torque_") and pd.notna(row[c]))
+                columns = [c for c in rows.columns if str(c).startswith("max_abs_torque_")]
+                peak = float(np.nanmax(rows[columns].astype(float).to_numpy()))
                 if not peak <= rel["limit"] + 1e-9:
                     broken.append((f"scenario {scenario}: max abs torque", f"<= {rel['limit']}", f"{peak:.6g}"))
-        elif kind == "increasing":
-            values = []
+        elif kind == "increasing":  # every run of a variant below every run of the next
+            spans = []
             for variant in rel["order"]:
-                row = one(rel["scenario"], variant, rel["controller"])
-                values.append(None if row is None else float(row[rel["metric"]]))
-            if None not in values and not all(a < b for a, b in zip(values, values[1:])):
+                rows = matching(rel["scenario"], variant, rel["controller"])
+                spans.append(None if rows.empty else (float(rows[rel["metric"]].min()),
+                                                      float(rows[rel["metric"]].max())))
+            if None not in spans and not all(a[1] < b[0] for a, b in zip(spans, spans[1:])):
                 broken.append((f"{rel['scenario']}: {rel['metric']} increasing over {rel['order']}", "increasing",
-                               ", ".join(f"{v:.4g}" for v in values)))
+                               ", ".join(f"{lo:.4g}" if lo == hi else f"{lo:.4g}..{hi:.4g}" for lo, hi in spans)))
         else:
             raise ThresholdsError(f"unknown relation type {kind!r}: expected cost_ratio, max_torque or increasing")
+    if mismatched:
+        more = f" (and {len(mismatched) - 1} more)" if len(mismatched) > 1 else ""
+        raise SettingsMismatch(f"runs made with other settings than the thresholds': {mismatched[0]}{more}; "
+                               "rerun them at the thresholds' settings, or pass other --thresholds")
     return broken
 
 
 def measured_thresholds(runs: pd.DataFrame, template: dict[str, Any]) -> dict[str, Any]:
-    """``template`` with every run's bounds replaced by the measured value times (1 + margin)."""
+    """``template`` with every run's bounds replaced by the worst measured value over its runs (all seeds)
+    times (1 + margin), and the settings the runs were made with (``SETTINGS``) pinned."""
     from impc_bench.study.aggregate import joint_columns
 
     margin = float(template.get("margin", 0.2))
     out = dict(template)
-    entries = []
+    entries, missing = [], []
     for entry in template.get("runs", []):
-        row = _select(runs, entry["scenario"], entry.get("variant", "main"), entry["controller"],
-                      entry.get("robot", PAPER_ROBOT)).iloc[0]
+        robot = entry.get("robot", PAPER_ROBOT)
+        rows = _select(runs, entry["scenario"], entry.get("variant", "main"), entry["controller"], robot)
+        if rows.empty:
+            missing.append(_name(robot, entry["scenario"], entry.get("variant", "main"), entry["controller"]))
+            continue
+        bad = [summary_problem(row) for _, row in rows.iterrows()]
+        if any(bad):
+            raise ThresholdsError(f"--write-thresholds: a summary cannot be read: {next(b for b in bad if b)}")
         new = dict(entry)
-        new["cost_J"] = float(f"{row['cost_J'] * (1 + margin):.4g}")
-        new["rms_error_deg"] = [float(f"{row[c] * (1 + margin):.4g}") for c in joint_columns(row.index, "rms_error_deg")
-                                if pd.notna(row[c])]
+        for key in SETTINGS:
+            values = rows[key].dropna().unique() if key in rows else []
+            if len(values) == 1:
+                new[key] = values[0].item() if hasattr(values[0], "item") else values[0]
+            elif len(values) > 1:
+                raise ThresholdsError(f"--write-thresholds: the runs of "
+                                      f"{_name(robot, entry['scenario'], entry.get('variant', 'main'), entry['controller'])}"
+                                      f" differ in {key} ({sorted(values)})")
+        new["cost_J"] = float(f"{rows['cost_J'].astype(float).max() * (1 + margin):.4g}")
+        new["rms_error_deg"] = [float(f"{rows[c].astype(float).max() * (1 + margin):.4g}")
+                                for c in joint_columns(rows.columns, "rms_error_deg") if rows[c].notna().any()]
         entries.append(new)
+    if missing:
+        raise ThresholdsError(f"--write-thresholds: no runs for {len(missing)} entries ({missing[0]}"
+                              f"{', ...' if len(missing) > 1 else ''}); nothing written")
     out["runs"] = entries
     return out
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m impc_bench.regress", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="impc-bench regress", description=__doc__.split("\n")[0])
     parser.add_argument("runs", type=Path, help="runs.csv, a folder holding runs.csv, or a folder of run folders")
     parser.add_argument("--thresholds", type=Path, default=DEFAULT_THRESHOLDS)
     parser.add_argument("--write-thresholds", action="store_true",
@@ -164,30 +243,41 @@ def main(argv: list[str] | None = None) -> int:
                         help="check only the bounds and relations whose runs are present (e.g. one scenario)")
     args = parser.parse_args(argv)
     if not args.runs.exists():
-        print(f"impc_bench.regress: error: {args.runs} does not exist", file=sys.stderr)
+        print(f"impc-bench regress: error: {args.runs} does not exist", file=sys.stderr)
         return 2
     try:
         thresholds = read_thresholds(args.thresholds)
         runs = load_runs(args.runs)
         if runs.empty or not {"scenario", "variant", "controller"} <= set(runs.columns):
-            print(f"impc_bench.regress: error: no runs with summaries in {args.runs}", file=sys.stderr)
+            print(f"impc-bench regress: error: no runs with summaries in {args.runs}", file=sys.stderr)
             return 2
         if args.write_thresholds:
             args.thresholds.write_text(yaml.safe_dump(measured_thresholds(runs, thresholds), sort_keys=False))
             print(f"thresholds written to {args.thresholds}")
             return 0
-        broken = check(runs, thresholds, present_only=args.present_only)
+        counts: dict[str, int] = {}
+        broken = check(runs, thresholds, present_only=args.present_only, counts=counts)
     except (ThresholdsError, KeyError, TypeError) as exc:
         reason = str(exc) if isinstance(exc, ThresholdsError) else f"a malformed entry ({type(exc).__name__}: {exc})"
-        print(f"impc_bench.regress: error: {reason}", file=sys.stderr)
+        print(f"impc-bench regress: error: {reason}", file=sys.stderr)
         return 2
     except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
-        print(f"impc_bench.regress: error: {args.runs}: {' '.join(str(exc).split())}", file=sys.stderr)
+        print(f"impc-bench regress: error: {args.runs}: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
+    total = len(thresholds.get("runs", [])) + len(thresholds.get("relations", []))
+    entries = [e for e in thresholds.get("runs", [])]
+    held = sum(_name(e.get("robot", PAPER_ROBOT), e["scenario"], e.get("variant", "main"), e["controller"]) in counts
+               for e in entries)
+    for name, n in counts.items():
+        print(f"  {name}: {n} run{'s' * (n != 1)} checked")
+    if not broken and not counts:
+        print(f"regression check FAILED: no run matches any of the {total} bounds and relations ({args.thresholds})")
+        return 1
     if not broken:
-        n = len(thresholds.get("runs", [])) + len(thresholds.get("relations", []))
-        scope = " (those whose runs are present)" if args.present_only else ""
-        print(f"regression check passed: {n} bounds and relations{scope} hold ({args.thresholds})")
+        skipped = len(entries) - held
+        scope = f"; {skipped} bounds skipped: no run (--present-only)" if skipped else ""
+        print(f"regression check passed: {held} bounds on {sum(counts.values())} runs and the relations whose runs "
+              f"are present hold{scope} ({args.thresholds})")
         return 0
     width = max(len(b[0]) for b in broken)
     print(f"regression check FAILED: {len(broken)} broken ({args.thresholds})")
