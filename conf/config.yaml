@@ -22,7 +22,8 @@ hydra:
     sweep_report:
       _target_: impc_bench.callbacks.SweepReport
   run:
-    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_scenario${scenario.name}
+    # unique even for runs started in the same second: microseconds and the process id (docs/cli.md)
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}_${impc_pid:}_scenario${scenario.name}
   sweep:
-    dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}_${impc_pid:}
     subdir: ${hydra.job.num}_${hydra.job.override_dirname}

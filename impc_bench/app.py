@@ -54,6 +54,20 @@ def log_to_file(message: str) -> None:
             handler.handle(record)
 
 
+def refuse_foreign_record(run_dir: Path, previous: dict[str, Any] | None, spec: RunSpec) -> None:
+    """A ConfigError when ``run_dir`` holds the record of another run (another controller, scenario or
+    variant), so that two runs never mix their files. The same run again (its parameters changed, or
+    ``output.skip_existing`` rerunning a stale record) replaces its own record whole."""
+    if previous is None:
+        return
+    same = all(str(previous.get(key)) == str(getattr(spec, key)) for key in ("controller", "scenario", "variant")
+               if key in previous)
+    if not same:
+        raise ConfigError(f"hydra.run.dir={run_dir} is not allowed: it holds another run's record (summary.json of "
+                          f"{previous.get('controller', '?')}, config hash {previous.get('config_hash', '?')}); "
+                          "choose a new folder (the default is unique per run) or remove that one")
+
+
 def run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> list[dict[str, Any]]:
     import pandas as pd
 
@@ -69,6 +83,9 @@ def run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> lis
 
         total = sum(int(round(cfg.duration / r.ts)) for r in runs)
         bar = tqdm(total=total, unit="step", unit_scale=True, desc="episodes", leave=False)
+    for spec in runs:  # before anything runs: no run writes over another run's record
+        run_dir = out_dir if single else out_dir / spec.label
+        refuse_foreign_record(run_dir, outputs.read_summary(run_dir), spec)
     for spec in runs:
         run_dir = out_dir if single else out_dir / spec.label
         if bar is not None:

@@ -13,9 +13,11 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 from test_cli import run_cli
 
 from impc_bench import ConfigError, simulate
+from impc_bench.study import regress
 from impc_bench.testing import check_controller
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -383,10 +385,15 @@ def test_regress_fails_in_one_line(tmp_path, run_folders, what):
     assert len(_lines(proc.stderr)) == 1
 
 
-def test_regress_present_only_and_labels(run_folders):
+def test_regress_present_only_and_labels(run_folders, tmp_path):
+    # short runs against the 30 s thresholds: refused in one line, never "passed"
     proc = _tool("-m", "impc_bench.regress", str(run_folders), "--present-only")
-    assert proc.returncode == 0, proc.stdout
-    everything = _tool("-m", "impc_bench.regress", str(run_folders))
+    assert proc.returncode == 2 and "has duration=0.1 (thresholds: 30.0)" in proc.stderr, proc.stdout + proc.stderr
+    thresholds = yaml.safe_load(regress.DEFAULT_THRESHOLDS.read_text())
+    for entry in thresholds["runs"]:
+        entry["duration"] = 0.1
+    (tmp_path / "short.yaml").write_text(yaml.safe_dump(thresholds))
+    everything = _tool("-m", "impc_bench.regress", str(run_folders), "--thresholds", str(tmp_path / "short.yaml"))
     assert everything.returncode == 1 and "arm3dof:1/main/impc (paper preset)" in everything.stdout
 
 

@@ -9,6 +9,7 @@ knows no controller.
 from __future__ import annotations
 
 import math
+import os
 import re
 from typing import Any
 
@@ -56,8 +57,12 @@ def schema() -> type:
 
 
 def register_configs() -> None:
+    from omegaconf import OmegaConf
+
     from impc_bench.controllers.registry import entry_points
 
+    if not OmegaConf.has_resolver("impc_pid"):  # the process id in run and sweep folder names: unique folders
+        OmegaConf.register_new_resolver("impc_pid", lambda: str(os.getpid()), use_cache=True)
     store = ConfigStore.instance()
     store.store(name="base_config", node=schema())
     for name in entry_points():  # controller=<plugin name> like a built-in

@@ -219,9 +219,8 @@ def measured_thresholds(runs: pd.DataFrame, template: dict[str, Any]) -> dict[st
             if len(values) == 1:
                 new[key] = values[0].item() if hasattr(values[0], "item") else values[0]
             elif len(values) > 1:
-                raise ThresholdsError(f"--write-thresholds: the runs of "
-                                      f"{_name(robot, entry['scenario'], entry.get('variant', 'main'), entry['controller'])}"
-                                      f" differ in {key} ({sorted(values)})")
+                label = _name(robot, entry["scenario"], entry.get("variant", "main"), entry["controller"])
+                raise ThresholdsError(f"--write-thresholds: the runs of {label} differ in {key} ({sorted(values)})")
         new["cost_J"] = float(f"{rows['cost_J'].astype(float).max() * (1 + margin):.4g}")
         new["rms_error_deg"] = [float(f"{rows[c].astype(float).max() * (1 + margin):.4g}")
                                 for c in joint_columns(rows.columns, "rms_error_deg") if rows[c].notna().any()]
