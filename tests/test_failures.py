@@ -68,9 +68,12 @@ def test_a_nan_torque_is_a_diverged_record_with_exit_0(tmp_path):
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())  # valid JSON
     assert summary["diverged"] and summary["divergence_reason"] == "non-finite torque from the controller"
     assert summary["diverged_at_s"] == pytest.approx(0.05)
-    assert summary["cost_J"] is None and "cost_J" in summary["non_finite"]
+    # the NaN command never reached the plant: its step is recorded with the held torque, J stays a number
+    assert summary["cost_J"] is not None and summary["cost_J"] > 0 and "non_finite" not in summary
     frame = pd.read_csv(tmp_path / "run" / "timeseries.csv")
-    assert len(frame) == 51 and frame["torque_1"].isna().iloc[-1]
+    assert len(frame) == 51 and not frame["torque_1"].isna().any()
+    assert (frame.iloc[-1][["torque_1", "torque_2", "torque_3"]].to_numpy() == frame.iloc[-2][
+        ["torque_1", "torque_2", "torque_3"]].to_numpy()).all()
 
 
 def test_json_safe_writes_null_and_lists_the_keys(tmp_path):

@@ -45,3 +45,67 @@ def test_a_run_refuses_a_folder_holding_another_runs_record(tmp_path):
                            timeout=300)
     assert again.returncode == 0 and json.loads((folder / "summary.json").read_text())["config"]["tdc"][
         "omega_n"] == 12  # the same run with other parameters replaces its own record
+
+
+# settings mean what they say ------------------------------------------------------------------------------
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from conftest import make_cfg  # noqa: E402
+
+from impc_bench import Controller, ReferenceTable, simulate  # noqa: E402
+from impc_bench.config import ConfigError  # noqa: E402
+from impc_bench.study.plan import resolve_runs  # noqa: E402
+
+
+@pytest.mark.parametrize(("overrides", "needle"), [
+    (["ts=0.2", "duration=0.5"], "duration=0.5 is not allowed: expected a whole multiple of ts=0.2 (e.g. 0.4 or 0.6)"),
+    (["duration=0.0015"], "duration=0.0015 is not allowed: expected a whole multiple of ts=0.001"),
+    (["reference=multisine", "reference.multisine.harmonics=1000"], "reference.multisine.harmonics=1000 is not "
+                                                                     "allowed: expected an integer in [1, 5]"),
+    (["plant.divergence_velocity=-1"], "plant.divergence_velocity=-1"),
+    (["sensor.estimator=kalman", "sensor.velocity_filter_hz=0", "sensor.kalman_jerk=1e300"], "sensor.kalman_jerk"),
+    (["reference=waypoints", "reference.waypoints.count=100000"], "reference.waypoints.count=100000 is not allowed"),
+])
+def test_settings_that_would_be_clamped_or_ignored_are_refused(overrides, needle):
+    with pytest.raises(ConfigError, match=None) as caught:
+        resolve_runs(make_cfg(*overrides))
+    assert needle in str(caught.value) and "\n" not in str(caught.value)
+
+
+def test_a_duration_that_is_a_multiple_of_ts_runs_exactly_that_long():
+    run = simulate("tdc", duration=0.4, ts=0.002, overrides={"output.plots": False})
+    assert run.summary["simulated_s"] == pytest.approx(0.4) and len(run.timeseries) == 200
+
+
+class Huge(Controller):
+    """A finite torque far beyond any limit: clipped by the hardware limit, never a 'non-finite' divergence."""
+    name = "huge"
+
+    def reset(self, reference: ReferenceTable, q0: np.ndarray) -> None:
+        pass
+
+    def step(self, k, q, qd, u_prev):
+        self.torque[:] = 1e308
+        return self.torque
+
+
+class Writer(Huge):
+    """Writes into the runner's q: refused, naming the rule."""
+    def step(self, k, q, qd, u_prev):
+        q += 1.0
+        return self.torque
+
+
+def test_a_finite_huge_torque_is_clipped_not_a_divergence():
+    run = simulate(Huge, duration=0.05, overrides={"output.plots": False})
+    assert run.summary["divergence_reason"] != "non-finite torque from the controller"
+    assert run.summary["max_abs_torque"][0] <= 5.0 + 1e-12  # the hardware limit
+
+
+def test_a_controller_that_writes_into_its_inputs_fails_naming_them():
+    from impc_bench.sim.episode import ControllerContractError
+
+    with pytest.raises(ControllerContractError, match="changed an argument in place at step 0: q, qd and u_prev "
+                                                      "are read-only"):
+        simulate(Writer, duration=0.05, overrides={"output.plots": False})

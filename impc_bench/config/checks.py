@@ -20,6 +20,9 @@ from impc_bench.config.schema import (
     JointLimits,
 )
 
+#: reference.waypoints.count per period: beyond this the draw's preflight takes minutes, and no arm can follow it
+MAX_WAYPOINTS = 1000
+
 
 def require(ok: bool, key: str, allowed: str, value: Any) -> None:
     if not ok:
@@ -103,9 +106,12 @@ def check_settings(cfg: Any, n: int) -> None:
     require(ms.base_period > 0, "reference.multisine.base_period", "a number > 0 (seconds)", ms.base_period)
     require(ms.max_frequency_hz * ms.base_period >= 1, "reference.multisine.max_frequency_hz",
             "at least 1 / reference.multisine.base_period (one harmonic)", ms.max_frequency_hz)
-    require(ms.harmonics >= 1, "reference.multisine.harmonics", "an integer >= 1", ms.harmonics)
+    top = max(1, int(math.floor(float(ms.max_frequency_hz) * float(ms.base_period) + 1e-9)))
+    require(1 <= ms.harmonics <= top, "reference.multisine.harmonics",
+            f"an integer in [1, {top}] (the whole harmonics up to max_frequency_hz x base_period)", ms.harmonics)
     require(ms.ramp > 0, "reference.multisine.ramp", "a number > 0 (seconds)", ms.ramp)
-    require(wp.count >= 1, "reference.waypoints.count", "an integer >= 1", wp.count)
+    require(1 <= wp.count <= MAX_WAYPOINTS, "reference.waypoints.count", f"an integer in [1, {MAX_WAYPOINTS}]",
+            wp.count)
     require(wp.rest >= 0, "reference.waypoints.rest", "a number >= 0 (seconds)", wp.rest)
     require(wp.min_move > 0, "reference.waypoints.min_move", "a number > 0 (seconds)", wp.min_move)
     robot = cfg.robot
@@ -145,7 +151,12 @@ def check_settings(cfg: Any, n: int) -> None:
             "a cut-off > 0 Hz with sensor.estimator=lowpass", sensor.velocity_filter_hz)
     require(sensor.estimator != "kalman" or sensor.velocity_filter_hz == 0, "sensor.velocity_filter_hz",
             "0 with sensor.estimator=kalman (the filter replaces the low-pass)", sensor.velocity_filter_hz)
-    require(sensor.kalman_jerk > 0, "sensor.kalman_jerk", "a number > 0 (rad s^-3 Hz^-1/2)", sensor.kalman_jerk)
+    require(0 < sensor.kalman_jerk <= 1e9, "sensor.kalman_jerk", "a number in (0, 1e9] (rad s^-3 Hz^-1/2)",
+            sensor.kalman_jerk)
+    require(cfg.plant.divergence_velocity > 0, "plant.divergence_velocity", "a number > 0 (rad/s)",
+            cfg.plant.divergence_velocity)
+    require(cfg.plant.divergence_position > 0, "plant.divergence_position", "a number > 0 (rad)",
+            cfg.plant.divergence_position)
     coulomb = ("velocity", "reference", "none")
     require(cfg.ctc.coulomb in coulomb, "ctc.coulomb", f"one of {coulomb}", cfg.ctc.coulomb)
     require(cfg.ctc.model in CTC_MODELS, "ctc.model", f"one of {CTC_MODELS}", cfg.ctc.model)

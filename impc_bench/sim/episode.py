@@ -190,6 +190,12 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
     next_event = events[0][0] if events else -1
     # q_now, qd_now: what the controller receives (sensor.estimator); q_enc: the encoder (recorded as q_meas)
     q_now, qd_now, q_enc, q_sim, qd_sim = plant.q_seen, plant.qd_meas, plant.q_meas, plant.q_true, plant.qd_true
+    # what the controller gets: read-only views of the runner's own arrays (a write raises; the plant and the
+    # recorder keep their numbers)
+    q_arg, qd_arg, u_arg = q_now.view(), qd_now.view(), applied.view()
+    for view in (q_arg, qd_arg, u_arg):
+        view.flags.writeable = False
+    failed_at = None  # the step at which the run diverged
     minimum, maximum, isfinite = np.minimum, np.maximum, math.isfinite
     ndarray, float64, shape = np.ndarray, np.float64, (n,)
     wall_start = time.perf_counter()
@@ -210,8 +216,8 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
                 t0 = clock()
                 # the controller reads the reference table at k (or, periodic, at k's phase):
                 # ReferenceTable.index inlined, a method call per step costs more
-                command = step(k if period is None or k < wrap else begin + (k - begin) % period, q_now, qd_now,
-                               applied)
+                command = step(k if period is None or k < wrap else begin + (k - begin) % period, q_arg, qd_arg,
+                               u_arg)
                 step_time[i] = clock() - t0
                 status[i] = controller.status
                 iterations[i] = controller.iterations
@@ -220,9 +226,13 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
                     command = conform(command, n, k)
                 # before the hardware limit (which would turn inf into a valid torque) and before MuJoCo
                 # sees it (it would zero and warn)
-                if not isfinite(sum(command.tolist())):
-                    torque_rec[i] = command
+                values = command.tolist()
+                if not isfinite(sum(values)) and not all(map(isfinite, values)):  # per element: 1e308 is finite
                     failure = "non-finite torque from the controller"
+                    failed_at = k
+                    # the command is refused: the step is recorded with the torque the actuator holds (the last
+                    # applied), so J and the rest stay numbers over the recorded steps
+                    torque_rec[i] = delayed[k % delay] if delay else applied
                     break
                 minimum(command, hardware, out=applied)  # the actuator's hardware limit
                 maximum(applied, hardware_low, out=applied)
@@ -240,9 +250,15 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
                     advance(applied)
                 failure = check()
                 if failure is not None:
+                    failed_at = k
                     break
                 if progress is not None and k % 1000 == 999:
                     progress(1000)
+        except ValueError as exc:
+            if "read-only" in str(exc):
+                raise ControllerContractError(f"the controller changed an argument in place at step {start + i}: "
+                                              "q, qd and u_prev are read-only (copy them to change them)") from None
+            raise
         except KeyboardInterrupt as exc:
             if not interrupts.by_signal(exc):  # raised by the controller, not by Ctrl-C or SIGTERM
                 raise ControllerContractError(f"the controller raised KeyboardInterrupt at step {start + i}") from None
@@ -273,7 +289,7 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
     whole = _concatenate(kept)
     result = EpisodeResult(spec=spec, t=whole.t, signals=whole.signals, step_time_ns=whole.step_time_ns,
                            status=whole.status, iterations=whole.iterations, slack_used=whole.slack_used)
-    result.summary = summarise(cfg, spec, accumulator, failure, completed, wall)
+    result.summary = summarise(cfg, spec, accumulator, failure, completed, wall, failed_at)
     result.summary["controller_class"] = f"{type(controller).__module__}:{type(controller).__qualname__}"
     result.summary["seed"] = int(cfg.seed)
     if plant.randomized is not None:
@@ -282,7 +298,7 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
 
 
 def summarise(cfg: Any, spec: RunSpec, acc: metrics.EpisodeMetrics, failure: str | None, completed: bool,
-              wall_time_s: float) -> dict[str, Any]:
+              wall_time_s: float, failed_at: int | None = None) -> dict[str, Any]:
     lim = spec.limits
     simulated = acc.steps * spec.ts
     summary: dict[str, Any] = {
@@ -315,7 +331,8 @@ def summarise(cfg: Any, spec: RunSpec, acc: metrics.EpisodeMetrics, failure: str
             "torque": metrics.limit_excess(acc.max_abs["torque"], np.asarray(lim.torque)).tolist(),
         },
         "diverged": failure is not None,
-        "diverged_at_s": (acc.steps - 1) * spec.ts if failure is not None else None,
+        "diverged_at_s": (failed_at if failed_at is not None else acc.steps - 1) * spec.ts
+        if failure is not None else None,
         "divergence_reason": failure,
         # False only when the run was interrupted; a diverged episode is a complete record
         "completed": bool(completed),

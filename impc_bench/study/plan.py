@@ -124,6 +124,10 @@ def resolve_runs(cfg: Any) -> list[RunSpec]:
         step = cfg.plant.physics_timestep
         require(is_multiple(ts, step), "ts", f"an integer multiple of plant.physics_timestep={step}", ts)
         require(ts <= cfg.duration, "ts", f"at most duration={cfg.duration}", ts)
+        steps = round(cfg.duration / ts)  # the episode is a whole number of control periods, never silently another
+        require(abs(steps * ts - cfg.duration) <= 1e-9 * max(1.0, cfg.duration), "duration",
+                f"a whole multiple of ts={ts:g} (e.g. {max(steps, 1) * ts:g} or {(max(steps, 1) + 1) * ts:g})",
+                cfg.duration)
         start = list(cfg.reference.offset)  # q_ref(0): the arm starts there, at rest
         require(all(abs(s) < p for s, p in zip(start, limits.position)), "reference.offset",
                  f"a start pose strictly inside |q_i| < {_short(limits.position)} rad (the scenario's position "
