@@ -60,6 +60,19 @@ def run_spec(cfg: Any, spec: RunSpec, run_dir: Path | None = None, progress: Cal
     return outputs.write_run(result, run_dir, cfg, plots=plots, csv_written=True)
 
 
+def _literal(value: Any) -> Any:
+    """A parameter value as OmegaConf stores it verbatim: ``${...}`` in strings escaped (no interpolation)."""
+    if hasattr(value, "tolist"):  # numpy arrays and scalars: their Python values
+        value = value.tolist()
+    if isinstance(value, str):
+        return value.replace("${", "\\${")
+    if isinstance(value, Mapping):
+        return {str(k): _literal(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_literal(v) for v in value]
+    return value
+
+
 def _override_list(overrides: Mapping[str, Any] | list[str] | None) -> list[str]:
     if overrides is None:
         return []
@@ -71,7 +84,7 @@ def _override_list(overrides: Mapping[str, Any] | list[str] | None) -> list[str]
     return list(overrides)
 
 
-def simulate(controller: str | type, scenario: str | int = "1", horizon: int | None = None,
+def simulate(controller: str | type, scenario: str | int | None = None, horizon: int | None = None,
              duration: float | None = None, ts: float | None = None, params: Mapping[str, Any] | None = None,
              overrides: Mapping[str, Any] | list[str] | None = None, output_dir: str | Path | None = None,
              tuning: str | None = None) -> SimulationResult:
@@ -79,19 +92,32 @@ def simulate(controller: str | type, scenario: str | int = "1", horizon: int | N
 
     ``controller``: a registered name (``"impc"``, ``"tdc"``, ``"tsmc"``, an installed plugin's name) or
     a ``Controller`` subclass (any class, also one defined in a notebook; run as ``controller=plugin``
-    with ``params`` as its parameter mapping). ``overrides``: any CLI key, as a mapping
-    (``{"robot.payload_mass": 0.3}``) or as ``["key=value", ...]``. ``output_dir``: also write the
-    run's files there, as the CLI does. Bad settings raise ``ConfigError`` with the CLI's message.
+    with ``params`` as its parameter mapping, values passed as given: None, booleans, strings, no
+    interpolation). ``scenario``: default "1". ``overrides``: any other CLI key, as a mapping
+    (``{"robot.payload_mass": 0.3}``) or as ``["key=value", ...]``; a key that is also a keyword argument
+    here is a ``ConfigError`` (say it once). ``output_dir``: also write the run's files there, as the CLI
+    does. Bad settings raise ``ConfigError`` with the CLI's message.
     """
     from impc_bench.controllers import Controller, register_class
 
-    args = [f"scenario={scenario}"]
+    extra = _override_list(overrides)
+    given = {"controller": controller, "scenario": scenario, "horizon": horizon, "duration": duration, "ts": ts,
+             "tuning": tuning}
+    if isinstance(controller, type):
+        given.update({"plugin.cls": controller, "plugin.params": params})
+    for word in extra:
+        key = word.split("=", 1)[0].lstrip("+~")
+        root = key.split(".")[0] if not key.startswith("plugin.") else ".".join(key.split(".")[:2])
+        for name in {key, root}:
+            if given.get(name) is not None:
+                raise ConfigError(f"overrides[{key!r}] is not allowed beside the keyword argument {name}=: give "
+                                  "each setting once")
+    args = [f"scenario={'1' if scenario is None else scenario}"]
     if isinstance(controller, type):
         if not issubclass(controller, Controller):
             raise ConfigError(f"controller={controller!r} is not allowed: expected a subclass of "
                               "impc_bench.Controller or a registered name")
         args += ["controller=plugin", f"plugin.cls={register_class(controller)}"]
-        args += [f"plugin.params.{k}={v}" for k, v in (params or {}).items()]
     else:
         if params:
             raise ConfigError("params is only for a controller class; for a registered controller use "
@@ -102,12 +128,17 @@ def simulate(controller: str | type, scenario: str | int = "1", horizon: int | N
             args.append(f"{key}={value}")
     from impc_bench.study.compose import compose_config
 
-    cfg = compose_config(args + _override_list(overrides))
+    cfg = compose_config(args + extra)
+    if isinstance(controller, type) and params:  # as given: no string conversion, no interpolation
+        OmegaConf.update(cfg, "plugin.params", {str(k): _literal(v) for k, v in params.items()}, merge=True,
+                         force_add=True)
     runs = resolve_runs(cfg)
     if len(runs) != 1:
         raise ConfigError(f"scenario={scenario!r} is not allowed here: it has {len(runs)} runs (variants); "
                           "simulate runs one episode")
     run_dir = Path(output_dir) if output_dir is not None else None
+    if run_dir is not None and run_dir.exists() and not run_dir.is_dir():  # before simulating, not after
+        raise ConfigError(f"output_dir={str(run_dir)!r} is not allowed: it is a file, expected a folder")
     summary, frame = run_spec(cfg, runs[0], run_dir=run_dir, plots=bool(cfg.output.plots))
     return SimulationResult(summary=summary, timeseries=frame, config=OmegaConf.create(
         OmegaConf.to_container(cfg, resolve=True)), output_dir=run_dir)

@@ -109,3 +109,43 @@ def test_a_controller_that_writes_into_its_inputs_fails_naming_them():
     with pytest.raises(ControllerContractError, match="changed an argument in place at step 0: q, qd and u_prev "
                                                       "are read-only"):
         simulate(Writer, duration=0.05, overrides={"output.plots": False})
+
+
+# the API's arguments are not overridden ------------------------------------------------------------------
+
+class Recorder(Huge):
+    seen: dict = {}
+
+    def __init__(self, params, ts, horizon, limits, n_joints=3):
+        super().__init__(params, ts, horizon, limits, n_joints)
+        Recorder.seen = {key: params[key] for key in params}
+
+    def step(self, k, q, qd, u_prev):
+        self.torque[:] = 0.0
+        return self.torque
+
+
+@pytest.mark.parametrize(("kwargs", "overrides", "key"), [
+    ({"controller": "tdc"}, {"controller": "impc"}, "controller"),
+    ({"controller": "tdc", "duration": 0.05}, {"duration": 0.1}, "duration"),
+    ({"controller": "tdc", "ts": 0.001, "duration": 0.05}, ["ts=0.002"], "ts"),
+    ({"controller": "tdc", "tuning": "paper", "duration": 0.05}, {"tuning": "tuned"}, "tuning"),
+    ({"controller": "tdc", "scenario": "1", "duration": 0.05}, {"scenario": "3"}, "scenario"),
+])
+def test_a_keyword_and_an_override_of_the_same_key_is_one_error(kwargs, overrides, key):
+    with pytest.raises(ConfigError, match=f"keyword argument {key}="):
+        simulate(**kwargs, overrides=overrides)
+
+
+def test_params_keep_their_python_types():
+    params = {"v": None, "flag": "true", "on": True, "home": "${oc.env:HOME}", "gains": np.array([1.0, 2.0])}
+    simulate(Recorder, duration=0.01, params=params, overrides={"output.plots": False})
+    seen = Recorder.seen
+    assert seen["v"] is None and seen["flag"] == "true" and seen["on"] is True
+    assert seen["home"] == "${oc.env:HOME}" and list(seen["gains"]) == [1.0, 2.0]
+
+
+def test_an_output_dir_that_is_a_file_is_refused_before_simulating(tmp_path):
+    (tmp_path / "afile").write_text("x")
+    with pytest.raises(ConfigError, match="output_dir=.* is a file"):
+        simulate("tdc", duration=0.01, output_dir=tmp_path / "afile")
