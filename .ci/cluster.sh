@@ -3,8 +3,8 @@
 # PostgreSQL server on localhost (.ci/services.sh), then four checks against them:
 #   1. `impc-bench tune --worker` as a 3-task Slurm array on PostgreSQL: exactly N trials, numbered
 #      0..N-1, no parameters duplicated;
-#   2. the same with one array task killed mid-trial (scancel) and the array resubmitted: the study still
-#      ends at exactly N complete trials, the killed trial FAIL and not counted;
+#   2. the same with one array task cancelled mid-trial (scancel: SIGTERM) and the array resubmitted: the
+#      study still ends at exactly N complete trials, the cancelled trial FAIL and not counted;
 #   3. a Hydra submitit_slurm multirun of 2 jobs, collected by `impc-bench aggregate`;
 #   4. `impc-bench benchmark --quick --launcher slurm`: its leaderboard equals the local one.
 # Then the services stop. Run from the repository root with the venv of .ci/run (.venv).
@@ -73,25 +73,28 @@ wait_for "$job"
 cat tdc_*.out | grep '^worker' | sed 's/^/  /'
 check_study default-tdc 0
 
-step "2/4 the same with task 1 killed mid-trial (scancel), then the array resubmitted"
+step "2/4 the same with task 1 cancelled mid-trial (scancel), then the array resubmitted"
 worker_script tsmc
 job=$(sbatch --parsable --array=0-2 --partition=$PARTITION -o "tsmc_%a.out" worker_tsmc.sh)
-"$PY" - "$STORAGE" <<'EOF'  # until task 1's worker runs a trial (its job has started one)
+"$PY" - "$STORAGE" <<'EOF'  # until task 1's worker is in the middle of a trial
 import sys, time
 import optuna
-from impc_bench.study.storage import normalized_url
+from impc_bench.study.storage import WORKER_ATTR, normalized_url
 deadline = time.time() + 120
 while time.time() < deadline:
     try:
         study = optuna.load_study(study_name="default-tsmc", storage=normalized_url(sys.argv[1]))
-        if len(study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))) >= 2:
+        mine = [t for t in study.get_trials(states=(optuna.trial.TrialState.RUNNING,))
+                if (t.system_attrs.get(WORKER_ATTR) or {}).get("slurm_task") == "1"]
+        done = len(study.get_trials(states=(optuna.trial.TrialState.COMPLETE,)))
+        if mine and done >= 2 and time.time() - mine[0].datetime_start.timestamp() > 0.1:
             break
     except KeyError:
         pass
-    time.sleep(0.2)
+    time.sleep(0.05)
 EOF
-scancel --signal=KILL "${job}_1"  # a hard kill (a lost node): no chance to tell the storage
-step "  killed task ${job}_1"
+scancel "${job}_1"  # SIGTERM, as Slurm sends it: the worker fails its trial, which another worker runs again
+step "  cancelled task ${job}_1 mid-trial"
 wait_for "$job"
 job2=$(sbatch --parsable --array=0-2 --partition=$PARTITION -o "tsmc_again_%a.out" worker_tsmc.sh)
 wait_for "$job2"
@@ -102,11 +105,12 @@ import optuna
 from impc_bench.study.storage import normalized_url
 study = optuna.load_study(study_name="default-tsmc", storage=normalized_url(sys.argv[1]))
 fail = study.get_trials(states=(optuna.trial.TrialState.FAIL,))
-print(f"  the killed worker left {len(fail)} trial(s) behind")
+print(f"  the cancelled worker left {len(fail)} failed trial(s): {[t.number for t in fail]}")
 open("killed_count", "w").write(str(len(fail)))
 EOF
 check_study default-tsmc "$(cat killed_count)"
-[ "$(cat killed_count)" -ge 1 ] || { echo "cluster: the kill hit no trial" >&2; exit 1; }
+[ "$(cat killed_count)" -eq 1 ] || { echo "cluster: expected exactly the cancelled trial failed" >&2; exit 1; }
+grep -q "interrupted (SIGTERM)" tsmc_1.out || { echo "cluster: task 1 did not stop on SIGTERM" >&2; cat tsmc_1.out; exit 1; }
 
 step "3/4 a Hydra submitit_slurm multirun of 2 jobs, collected by aggregate"
 "$BENCH" run -m hydra/launcher=submitit_slurm hydra.launcher.partition=$PARTITION hydra.launcher.timeout_min=10 \

@@ -50,14 +50,21 @@ def run_spec(cfg: Any, spec: RunSpec, run_dir: Path | None = None, progress: Cal
     if run_dir is None:
         result = run_episode(cfg, spec, progress=progress)
         return outputs.finished_summary(result, cfg), outputs.timeseries_frame(result)
+    from impc_bench.util import interrupts
+
     writer = outputs.TimeseriesWriter(Path(run_dir) / "timeseries.csv", cfg.output.record_every)
     try:
         result = run_episode(cfg, spec, progress=progress, sink=writer)
-        writer.close()
     except BaseException:
         writer.discard()
         raise
-    return outputs.write_run(result, run_dir, cfg, plots=plots, csv_written=True)
+    # the record is written whole, plots included; a signal meanwhile is held, then ends the caller's loop
+    with interrupts.held() as caught:
+        writer.close()
+        written = outputs.write_run(result, run_dir, cfg, plots=plots, csv_written=True)
+    if caught.signum is not None:
+        raise interrupts.Interrupted(caught.signum)
+    return written
 
 
 def _literal(value: Any) -> Any:

@@ -12,7 +12,7 @@ from typing import Any
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from impc_bench.config import ConfigError, RunSpec
 from impc_bench.study.compose import register_configs
@@ -107,11 +107,20 @@ def run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> lis
                                                    plots=cfg.output.plots)
         except ConfigError:
             raise
-        except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM outside the loop (writing, plotting): a valid record
+        except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM outside the loop: a valid record, never a lost one
             with interrupts.deferred():
-                summary = {"controller": spec.controller, "scenario": spec.scenario, "variant": spec.variant,
-                           "completed": False, "interrupted": str(exc) or "SIGINT"}
-                outputs.write_json(run_dir / "summary.json", summary)
+                written = outputs.read_summary(run_dir)
+                if written is not None and written.get("config_hash") == outputs.config_hash(cfg, spec.label) \
+                        and "rms_error_deg" in written:
+                    summary = written  # the run's whole record was written before the signal was let through
+                    summary["interrupted_after"] = str(exc) or "SIGINT"
+                else:  # before any step was recorded: the configuration, hash and provenance, no metrics
+                    summary = {"controller": spec.controller, "scenario": spec.scenario, "variant": spec.variant,
+                               "completed": False, "interrupted": str(exc) or "SIGINT", "simulated_s": 0.0,
+                               "config_hash": outputs.config_hash(cfg, spec.label),
+                               "provenance": outputs.provenance(),
+                               "config": OmegaConf.to_container(cfg, resolve=True)}
+                    outputs.write_json(run_dir / "summary.json", summary)
         except Exception as exc:  # a broken run (a plugin's exception too) is recorded, never lost
             reason = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
             log.error("run %s failed: %s (traceback in the log file)", spec.label, reason)

@@ -149,3 +149,32 @@ def test_an_output_dir_that_is_a_file_is_refused_before_simulating(tmp_path):
     (tmp_path / "afile").write_text("x")
     with pytest.raises(ConfigError, match="output_dir=.* is a file"):
         simulate("tdc", duration=0.01, output_dir=tmp_path / "afile")
+
+
+# interrupts keep what was recorded ------------------------------------------------------------------------
+
+import signal  # noqa: E402
+import time  # noqa: E402
+
+import pandas as pd  # noqa: E402
+
+
+def test_sigterm_while_chunks_are_written_keeps_every_recorded_step(tmp_path):
+    """A long run written in 0.5 s chunks, terminated: exit 143, the CSV holds every recorded step, and the
+    summary carries the config, its hash, provenance and the metrics of those steps."""
+    folder = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "impc_bench", f"hydra.run.dir={folder}", "controller=tdc",
+                             "duration=60", "output.chunk_seconds=0.5", "output.plots=false"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and not list(folder.glob(".timeseries.csv*")):
+        time.sleep(0.05)
+    time.sleep(1.0)  # several chunks written
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err[-2000:]
+    summary = json.loads((folder / "summary.json").read_text())
+    assert summary["completed"] is False and summary["config_hash"] and summary["provenance"] and summary["config"]
+    assert summary["rms_error_deg"] and summary["simulated_s"] > 0.5
+    frame = pd.read_csv(folder / "timeseries.csv")
+    assert len(frame) == round(summary["simulated_s"] / 0.001) and not list(folder.glob(".timeseries.csv*"))

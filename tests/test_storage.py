@@ -175,3 +175,32 @@ def test_the_local_launcher_keeps_the_tasks_order():
     overrides = launch.Launcher(kind="slurm", workers=3, partition="cpu", time_min=7).hydra_overrides()
     assert "hydra/launcher=submitit_slurm" in overrides and "hydra.launcher.partition=cpu" in overrides
     assert "hydra.launcher.array_parallelism=3" in overrides and "hydra.launcher.timeout_min=7" in overrides
+
+
+def test_sigterm_to_a_worker_fails_its_trial_at_once_and_another_run_completes_the_budget(tmp_path):
+    """scancel / preemption send SIGTERM: the worker fails its own trial (not counted), enqueues its
+    replacement and exits 143; the next worker completes the budget without waiting for a heartbeat."""
+    args = [str(BIN / "impc-bench"), "tune", "--worker", "--robots", "default", "--controllers", "tdc", "--trials",
+            "3", "--duration", "3", "--runs-dir", str(tmp_path)]
+    env = dict(os.environ, MPLBACKEND="Agg")
+    journal = tmp_path / "journal" / "default-tdc.log"
+    worker = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if journal.is_file():
+            study = optuna.load_study(study_name="default-tdc", storage=storage.open_storage(None, journal))
+            if storage.running(study):
+                break
+        time.sleep(0.05)
+    time.sleep(0.3)  # inside the episode
+    worker.send_signal(signal.SIGTERM)
+    _, err = worker.communicate(timeout=60)
+    assert worker.returncode == 143 and "interrupted (SIGTERM)" in err, err[-2000:]
+    study = optuna.load_study(study_name="default-tdc", storage=storage.open_storage(None, journal))
+    (failed,) = study.get_trials(states=(TrialState.FAIL,))
+    assert not study.get_trials(states=(TrialState.RUNNING,))
+    again = subprocess.run(args, env=env, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr[-2000:]
+    study = optuna.load_study(study_name="default-tdc", storage=storage.open_storage(None, journal))
+    complete = study.get_trials(states=(TrialState.COMPLETE,))
+    assert len(complete) == 3 and [t.user_attrs.get(storage.REPLACES_ATTR) for t in complete].count(failed.number) == 1

@@ -95,6 +95,10 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"impc-bench reproduce: error: {exc}", file=sys.stderr)
         return 2
+    if launcher.kind == "slurm":
+        print(f"slurm: every sweep's runs are jobs of hydra-submitit-launcher (partition "
+              f"{launcher.partition or 'default'}, {launcher.workers} at once; the Fig. 5 timing run stays local); "
+              f"submitit logs in {launcher.folder}", flush=True)
     t0 = time.time()
     rc = 0
     n_main = sum(EPISODES.values())

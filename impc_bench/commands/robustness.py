@@ -82,6 +82,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"impc-bench robustness: error: {exc}", file=sys.stderr)
         return 2
     launcher = [] if any(e.startswith("hydra/launcher=") for e in args.extra) else chosen.hydra_overrides()
+    if chosen.kind == "slurm":
+        print(f"slurm: every run a job of hydra-submitit-launcher (partition {chosen.partition or 'default'}, "
+              f"{chosen.workers} at once); submitit logs in {chosen.folder}", flush=True)
     t0 = time.time()
     tables, failed = [], 0
     study = factors(args.quick, duration)

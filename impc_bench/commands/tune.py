@@ -49,7 +49,8 @@ def arguments(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--workers", type=int, default=2, help="processes sharing each study")
     parser.add_argument("--storage", default=None, help="Optuna RDB URL (default: a journal file per study)")
     parser.add_argument("--fresh", action="store_true", help="delete existing studies first (else: continue them)")
-    parser.add_argument("--runs-dir", type=Path, default=work_dir() / "outputs" / "tuning", help="journals and locks")
+    parser.add_argument("--runs-dir", type=Path, default=work_dir() / "outputs" / "tuning",
+                        help="the journals, one per study (default ./outputs/tuning)")
     parser.add_argument("--results", type=Path, default=work_dir() / "results")
     parser.add_argument("--preset-dir", type=Path, default=default_preset_dir(),
                         help="where tuned_<robot>.yaml go (default: conf/presets, which tuning=tuned reads, when run "
@@ -119,7 +120,8 @@ def main(argv: list[str] | None = None) -> int:
         if not args.stale_after > 0:
             raise ConfigError(f"--stale-after {args.stale_after} is not allowed: expected seconds > 0")
         if args.storage:
-            args.storage = check_url(args.storage)  # one line, exit 2: a missing driver, a bad URL, no answer
+            # one line, exit 2: a missing driver, a bad URL, no answer
+            args.storage = check_url(args.storage, must_exist=args.collect_only)
         if args.worker:
             if len(targets) != 1:
                 raise ConfigError(f"--worker runs one study: expected one robot and one controller, got "
@@ -151,8 +153,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{i}/{len(targets)} {target.study_name}: " + ("collecting" if args.collect_only else
               f"{settings.trials} trials, {args.workers} workers"), flush=True)
         problem = problems[target]
-        costs.append(tune_one(args, problem))
-        study = tuning.read_study(target, settings, tuning.storage_for(args.storage, journal(args, target)))
+        try:
+            costs.append(tune_one(args, problem))
+            study = tuning.read_study(target, settings, tuning.storage_for(args.storage, journal(args, target)))
+        except ConfigError as exc:
+            print(f"impc-bench tune: error: {exc}", file=sys.stderr)
+            return 2
         table = tuning.trials_table(study, target, settings)
         paper = pd.DataFrame([tuning.paper_row(problem)])
         tables.append(pd.concat([table, paper], ignore_index=True))

@@ -278,7 +278,10 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
             accumulator.add(chunk.signals, chunk.step_time_ns, chunk.status, chunk.slack_used,
                             table.qd[off + table.index(start + used)])
             if sink is not None:
-                sink(chunk)
+                with interrupts.held() as caught:  # a signal while the chunk is written: written whole, then stop
+                    sink(chunk)
+                if caught.signum is not None:
+                    completed = False
                 kept.append(chunk.rows(stride).copy())
             else:
                 kept.append(chunk.copy() if size < n_steps else chunk)

@@ -23,6 +23,8 @@ fails every RUNNING trial at its start at once, as before.
 
 from __future__ import annotations
 
+import os
+import socket
 import threading
 import time
 from pathlib import Path
@@ -35,6 +37,7 @@ from impc_bench.config import ConfigError
 
 BUDGET_ATTR = "budget"
 HEARTBEAT_ATTR = "impc_bench:heartbeat"
+WORKER_ATTR = "impc_bench:worker"
 REPLACES_ATTR = "replaces_trial"
 #: a running trial whose heartbeat is older than this is a killed worker's [s] (config: --stale-after)
 STALE_AFTER_S = 120.0
@@ -54,9 +57,10 @@ def normalized_url(url: str) -> str:
     return url
 
 
-def check_url(url: str, timeout_s: float = 10.0) -> str:
+def check_url(url: str, timeout_s: float = 10.0, must_exist: bool = False) -> str:
     """The normalised URL, after checking that it parses, that its driver imports and that the database
-    answers; a one-line ``ConfigError`` otherwise."""
+    answers; a one-line ``ConfigError`` otherwise. ``must_exist``: an SQLite file must be there already
+    (reading a study must not create a database)."""
     from sqlalchemy import create_engine, text
     from sqlalchemy.engine import make_url
     from sqlalchemy.exc import ArgumentError, NoSuchModuleError, SQLAlchemyError
@@ -77,6 +81,12 @@ def check_url(url: str, timeout_s: float = 10.0) -> str:
         package = DRIVER_PACKAGES.get(driver, driver)
         raise ConfigError(f"--storage {shown!r}: its driver {driver!r} is not installed; pip install "
                           f"'{package}'") from None
+    if parsed.get_backend_name() == "sqlite":
+        if parsed.database in (None, "", ":memory:"):
+            raise ConfigError(f"--storage {shown!r} is not allowed: an in-memory SQLite database is not shared "
+                              "between workers (nor kept); expected a file, sqlite:///studies.db")
+        if must_exist and not Path(parsed.database).is_file():
+            raise ConfigError(f"--storage {shown!r}: no database file {parsed.database} (nothing to collect)")
     connect_args = {"connect_timeout": int(max(1, timeout_s))} if parsed.get_backend_name() == "postgresql" else {}
     try:
         engine = create_engine(parsed, connect_args=connect_args)
@@ -196,6 +206,17 @@ def fail_running(study: optuna.Study, older_than_s: float | None = None) -> int:
     return failed
 
 
+def fail_running_trial(study: optuna.Study, trial: optuna.Trial) -> None:
+    """The worker's own trial, interrupted: FAIL at once (not counted) and one replacement enqueued, so no
+    other worker has to wait for its heartbeat to go stale."""
+    try:
+        changed = study._storage.set_trial_state_values(trial._trial_id, state=TrialState.FAIL)
+    except optuna.exceptions.UpdateFinishedTrialError:
+        changed = False
+    if changed:
+        study.enqueue_trial({}, user_attrs={REPLACES_ATTR: trial.number}, skip_if_exists=False)
+
+
 def claim(study: optuna.Study) -> int | None:
     """A waiting trial's id, now RUNNING and ours (the storage's atomic state change), or None."""
     storage = study._storage
@@ -203,6 +224,9 @@ def claim(study: optuna.Study) -> int | None:
         try:
             if storage.set_trial_state_values(trial._trial_id, state=TrialState.RUNNING):
                 storage.set_trial_system_attr(trial._trial_id, HEARTBEAT_ATTR, time.time())
+                storage.set_trial_system_attr(trial._trial_id, WORKER_ATTR, {  # who runs it (diagnosis, CI)
+                    "host": socket.gethostname(), "pid": os.getpid(),
+                    "slurm_task": os.environ.get("SLURM_ARRAY_TASK_ID")})
                 return trial._trial_id
         except optuna.exceptions.UpdateFinishedTrialError:
             continue

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import signal
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -181,10 +182,15 @@ class Problem:
         for cfg in self.configured(params):
             try:
                 (spec,) = resolve_runs(cfg)
-                summaries.append(run_episode(cfg, spec).summary)
+                summary = run_episode(cfg, spec).summary
             except (ConfigError, Exception) as exc:  # a failed trial is data: recorded, infeasible
                 error = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
                 break
+            if not summary.get("completed", True):  # the episode stopped on SIGINT / SIGTERM: not a result
+                from impc_bench.util import interrupts
+
+                raise interrupts.Interrupted(interrupts.received() or signal.SIGINT)
+            summaries.append(summary)
         wall = time.perf_counter() - t0
         reasons = [r for r in (rejection(s, self.settings.max_saturated_fraction) for s in summaries) if r]
         rejected = error or (reasons[0] if reasons else None)
@@ -282,7 +288,11 @@ def run_worker(problem: Problem, study: optuna.Study, stale_after_s: float = sto
         trial = optuna.Trial(study, trial_id)
         with storage_mod.Heartbeat(study, trial_id, stale_after_s / 4):
             _suggest_all(trial, distributions)
-            result = problem.evaluate(trial.params)
+            try:
+                result = problem.evaluate(trial.params)
+            except KeyboardInterrupt:  # SIGTERM (scancel, preemption) or Ctrl-C: fail and replace the trial now
+                storage_mod.fail_running_trial(study, trial)
+                raise
             for key in ("constraint", "rejected", "cost_J", "hardware_limit_fraction", "rms_error_deg",
                         "rms_delta_u", "episode_wall_s", "episodes"):
                 trial.set_user_attr(key, result[key])

@@ -66,3 +66,34 @@ def deferred() -> Iterator[None]:
         yield
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+class Held:
+    """What ``held()`` caught: the signal that arrived while the block ran (consumed), or None."""
+
+    signum: int | None = None
+
+
+@contextlib.contextmanager
+def held() -> Iterator[Held]:
+    """Hold SIGINT and SIGTERM back while the block runs (a chunk or a record is written whole), then
+    *consume* one that arrived meanwhile instead of raising: the caller reads ``.signum`` and stops
+    cleanly (the signal is also what ``received()`` reports). Only where ``install`` was called and in
+    the main thread (where signals are delivered); elsewhere a plain block."""
+    import threading
+
+    caught = Held()
+    if not installed() or threading.current_thread() is not threading.main_thread():
+        yield caught
+        return
+    mask = {signal.SIGINT, signal.SIGTERM}
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, mask)
+    try:
+        yield caught
+    finally:
+        pending = signal.sigpending() & mask
+        if pending:
+            for _ in pending:
+                caught.signum = signal.sigwait(mask)
+            _state["signal"] = caught.signum
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
