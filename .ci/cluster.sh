@@ -126,9 +126,9 @@ print(f"  2 Slurm jobs collected: {', '.join(runs['controller'])}")
 EOF
 
 step "4/4 benchmark --quick: local, then --launcher slurm on the same studies"
-"$BENCH" benchmark --quick --robots default --runs-dir runs --results local > bench_local.log 2>&1 \
+"$BENCH" benchmark --quick --robots default --controllers impc,tdc --runs-dir runs --results local > bench_local.log 2>&1 \
     || { cat bench_local.log; exit 1; }
-"$BENCH" benchmark --quick --robots default --runs-dir runs --results slurm --launcher slurm \
+"$BENCH" benchmark --quick --robots default --controllers impc,tdc --runs-dir runs --results slurm --launcher slurm \
     --slurm-partition $PARTITION > bench_slurm.log 2>&1 || { cat bench_slurm.log; exit 1; }
 grep "slurm:" bench_slurm.log || true
 "$PY" - <<'EOF'

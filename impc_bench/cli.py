@@ -55,8 +55,12 @@ def _run(argv: list[str]) -> int:
 
     interrupts.install()
     sys.argv = [sys.argv[0], *argv]
-    from impc_bench.app import cli
-
+    try:
+        from impc_bench.app import cli
+    except ImportError:  # a signal inside an extension module's initialisation surfaces as its ImportError
+        if interrupts.received() is None:
+            raise
+        raise interrupts.Interrupted(interrupts.received()) from None
     cli()
     return 0
 

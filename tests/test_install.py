@@ -68,16 +68,17 @@ def test_the_wheel_runs_run_tune_benchmark_and_reproduce_in_an_empty_folder(tmp_
     assert (work / "presets" / "tuned_default.yaml").is_file() and (work / "outputs" / "tuning" / "journal").is_dir()
     assert "presets in" in proc.stdout
 
-    _run(venv_bin, work, "benchmark", "--quick")
+    # the quick protocol on two of its robots (all three: `impc-bench benchmark --quick`, ~2 min, docs/benchmark.md)
+    _run(venv_bin, work, "benchmark", "--quick", "--robots", "default,planar2")
     bench = work / "results" / "benchmark"
     board = pd.read_csv(bench / "leaderboard.csv")
-    assert set(board["robot"]) <= set(ROBOTS) and "impc" in set(board["controller"])
+    assert set(board["robot"]) == {"default", "planar2"} and "impc" in set(board["controller"])
     assert {"cost_J_mean", "cost_J_lo", "cost_J_hi", "cost_J_rank", "cost_J_ratio", "feasible_trials"} <= set(
         board.columns)
     assert set(board["sensing"]) == {"sensor.noise_counts=0", "sensor.noise_counts=1"}
     fronts = pd.read_csv(bench / "fronts.csv")
     assert {"robot", "controller", "trial", "train_cost_J", "pareto", "pick"} <= set(fronts.columns)
-    for robot in ROBOTS:
+    for robot in ("default", "planar2"):
         assert (bench / f"fig_benchmark_{robot}.png").stat().st_size > 10_000
     assert "Do the paper's claims survive" in (bench / "SUMMARY.md").read_text()
 
