@@ -19,7 +19,8 @@ t0=$(date +%s)
 step() { echo "cluster [$(( $(date +%s) - t0 )) s] $*"; }
 
 SERVICES="$PWD/.ci/services.sh"
-.venv/bin/pip install --quiet -e '.[cluster]' > "$WORK/pip.log" 2>&1 || { cat "$WORK/pip.log"; exit 1; }
+"$PY" -c "import psycopg, submitit, hydra_plugins.hydra_submitit_launcher" 2>/dev/null \
+    || .venv/bin/pip install --quiet -e '.[cluster]' > "$WORK/pip.log" 2>&1 || { cat "$WORK/pip.log"; exit 1; }
 trap 'bash "$SERVICES" stop; rm -rf "$WORK"' EXIT
 bash "$SERVICES" start | tee "$WORK/services.log"
 STORAGE=$(sed -n 's/^services: storage //p' "$WORK/services.log")

@@ -131,10 +131,19 @@ def test_help_lists_every_subcommand_and_a_wrong_one_is_one_line():
         assert f"  {name} " in proc.stdout
     bad = subprocess.run([str(BIN / "impc-bench"), "tunes"], capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "'tunes'" in bad.stderr
-    for name in SUBCOMMANDS:  # every subcommand answers --help (argparse's or Hydra's)
+    for name in ("run", "tune"):  # the console script end to end: Hydra's help and argparse's
         sub = subprocess.run([str(BIN / "impc-bench"), name, "--help"], capture_output=True, text=True, timeout=120)
         text = (sub.stdout + sub.stderr).lower()
         assert sub.returncode == 0 and ("usage" in text or "powered by hydra" in text), name
+
+
+@pytest.mark.parametrize("name", [n for n in __import__("impc_bench.cli").cli.SUBCOMMANDS if n != "run"])
+def test_every_subcommand_answers_help(name, capsys):
+    from impc_bench.cli import command
+
+    with pytest.raises(SystemExit) as done:
+        command(name)(["--help"])
+    assert done.value.code == 0 and f"usage: impc-bench {name}" in capsys.readouterr().out
 
 
 PLUGIN = '''

@@ -136,7 +136,7 @@ def collect(root: Path, config_keys: list[str] | tuple[str, ...] = ()) -> pd.Dat
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m impc_bench.aggregate", description=__doc__.split("\n")[1])
+    parser = argparse.ArgumentParser(prog="impc-bench aggregate", description=__doc__.split("\n")[1])
     parser.add_argument("root", type=Path, help="folder holding run folders (a Hydra sweep dir, results, ...)")
     parser.add_argument("-o", "--output", type=Path, default=None, help="CSV to write (default: <root>/runs.csv)")
     parser.add_argument("--by", default=None, help="comma-separated keys (e.g. controller,robot.payload_mass): "

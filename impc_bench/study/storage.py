@@ -206,15 +206,16 @@ def fail_running(study: optuna.Study, older_than_s: float | None = None) -> int:
     return failed
 
 
-def fail_running_trial(study: optuna.Study, trial: optuna.Trial) -> None:
+def fail_running_trial(study: optuna.Study, trial_id: int) -> None:
     """The worker's own trial, interrupted: FAIL at once (not counted) and one replacement enqueued, so no
-    other worker has to wait for its heartbeat to go stale."""
+    other worker has to wait for its heartbeat to go stale. A trial already finished is left as it is."""
     try:
-        changed = study._storage.set_trial_state_values(trial._trial_id, state=TrialState.FAIL)
+        changed = study._storage.set_trial_state_values(trial_id, state=TrialState.FAIL)
     except optuna.exceptions.UpdateFinishedTrialError:
         changed = False
     if changed:
-        study.enqueue_trial({}, user_attrs={REPLACES_ATTR: trial.number}, skip_if_exists=False)
+        number = study._storage.get_trial(trial_id).number
+        study.enqueue_trial({}, user_attrs={REPLACES_ATTR: number}, skip_if_exists=False)
 
 
 def claim(study: optuna.Study) -> int | None:

@@ -275,29 +275,38 @@ def run_worker(problem: Problem, study: optuna.Study, stale_after_s: float = sto
     """Claim, evaluate and tell the study's waiting trials until none waits and none runs (the budget is
     the storage's: study/storage.py); returns how many this worker ran. A running trial whose heartbeat
     is older than ``stale_after_s`` is a killed worker's: failed and replaced."""
+    from impc_bench.util import interrupts
+
     done = 0
     distributions = problem.distributions
     while True:
-        storage_mod.fail_running(study, older_than_s=stale_after_s)
-        trial_id = storage_mod.claim(study)
-        if trial_id is None:
-            if storage_mod.running(study) == 0:
-                return done
-            time.sleep(min(2.0, stale_after_s / 8))  # others still run: one of them may die and need a replacement
-            continue
-        trial = optuna.Trial(study, trial_id)
-        with storage_mod.Heartbeat(study, trial_id, stale_after_s / 4):
-            _suggest_all(trial, distributions)
-            try:
+        trial_id = None
+        try:
+            # storage operations whole: a signal is let through only between them (a journal's lock file, an
+            # RDB transaction are never cut), and inside the episode
+            with interrupts.deferred():
+                storage_mod.fail_running(study, older_than_s=stale_after_s)
+                trial_id = storage_mod.claim(study)
+            if trial_id is None:
+                if storage_mod.running(study) == 0:
+                    return done
+                time.sleep(min(2.0, stale_after_s / 8))  # others still run: one may die and need a replacement
+                continue
+            trial = optuna.Trial(study, trial_id)
+            with storage_mod.Heartbeat(study, trial_id, stale_after_s / 4):
+                _suggest_all(trial, distributions)
                 result = problem.evaluate(trial.params)
-            except KeyboardInterrupt:  # SIGTERM (scancel, preemption) or Ctrl-C: fail and replace the trial now
-                storage_mod.fail_running_trial(study, trial)
-                raise
-            for key in ("constraint", "rejected", "cost_J", "hardware_limit_fraction", "rms_error_deg",
-                        "rms_delta_u", "episode_wall_s", "episodes"):
-                trial.set_user_attr(key, result[key])
-            trial.set_constraint("failure_rule", result["constraint"])  # <= 0 feasible; the sampler uses it
-            study.tell(trial, result["values"])
+                with interrupts.deferred():
+                    for key in ("constraint", "rejected", "cost_J", "hardware_limit_fraction", "rms_error_deg",
+                                "rms_delta_u", "episode_wall_s", "episodes"):
+                        trial.set_user_attr(key, result[key])
+                    trial.set_constraint("failure_rule", result["constraint"])  # <= 0 feasible; TPE uses it
+                    study.tell(trial, result["values"])
+        except KeyboardInterrupt:  # SIGTERM (scancel, preemption) or Ctrl-C: fail and replace our trial now
+            if trial_id is not None:
+                with interrupts.deferred():
+                    storage_mod.fail_running_trial(study, trial_id)
+            raise
         done += 1
         if progress is not None:
             progress(done)
