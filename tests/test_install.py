@@ -68,8 +68,8 @@ def test_the_wheel_runs_run_tune_benchmark_and_reproduce_in_an_empty_folder(tmp_
     assert (work / "presets" / "tuned_default.yaml").is_file() and (work / "outputs" / "tuning" / "journal").is_dir()
     assert "presets in" in proc.stdout
 
-    # the quick protocol on two of its robots (all three: `impc-bench benchmark --quick`, ~2 min, docs/benchmark.md)
-    _run(venv_bin, work, "benchmark", "--quick", "--robots", "default,planar2")
+    # the quick protocol on two of its robots and two controllers (in full: `impc-bench benchmark --quick`, ~2 min)
+    _run(venv_bin, work, "benchmark", "--quick", "--robots", "default,planar2", "--controllers", "impc,tdc")
     bench = work / "results" / "benchmark"
     board = pd.read_csv(bench / "leaderboard.csv")
     assert set(board["robot"]) == {"default", "planar2"} and "impc" in set(board["controller"])

@@ -167,8 +167,8 @@ def test_sigterm_while_chunks_are_written_keeps_every_recorded_step(tmp_path):
                              "duration=60", "output.chunk_seconds=0.5", "output.plots=false"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
-    while time.time() < deadline and not list(folder.glob(".timeseries.csv*")):
-        time.sleep(0.05)
+    while time.time() < deadline and not any(p.stat().st_size > 0 for p in folder.glob(".timeseries.csv*")):
+        time.sleep(0.05)  # the first chunk is written: the loop runs
     time.sleep(1.0)  # several chunks written
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
