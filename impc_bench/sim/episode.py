@@ -201,10 +201,15 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
     wall_start = time.perf_counter()
     start = 0
     while start < n_steps:
-        length = min(size, n_steps - start)
-        rows = off + table.index(np.arange(start, start + length))
-        rec["q_ref"][:length] = table.q[rows]
-        rec["qd_ref"][:length] = table.qd[rows]
+        # between the steps' loops a signal is held (the chunk's bookkeeping is never cut) and then stops the run
+        with interrupts.held() as between:
+            length = min(size, n_steps - start)
+            rows = off + table.index(np.arange(start, start + length))
+            rec["q_ref"][:length] = table.q[rows]
+            rec["qd_ref"][:length] = table.qd[rows]
+        if between.signum is not None:
+            completed = False
+            break
         i = -1
         try:
             for i, k in enumerate(range(start, start + length)):
@@ -272,20 +277,20 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
                                           f"{start + i}") from None
         # an episode interrupted at its very first step still records that step (as it always did)
         used = max(i + 1, 1) if start == 0 else i + 1
-        if used > 0:
-            chunk = Chunk(start, (start + np.arange(used)) * ts, {name: a[:used] for name, a in rec.items()},
-                          step_time[:used], status[:used], iterations[:used], slack[:used])
-            accumulator.add(chunk.signals, chunk.step_time_ns, chunk.status, chunk.slack_used,
-                            table.qd[off + table.index(start + used)])
-            if sink is not None:
-                with interrupts.held() as caught:  # a signal while the chunk is written: written whole, then stop
+        with interrupts.held() as caught:  # the chunk's metrics and file whole; a signal meanwhile then stops the run
+            if used > 0:
+                chunk = Chunk(start, (start + np.arange(used)) * ts, {name: a[:used] for name, a in rec.items()},
+                              step_time[:used], status[:used], iterations[:used], slack[:used])
+                accumulator.add(chunk.signals, chunk.step_time_ns, chunk.status, chunk.slack_used,
+                                table.qd[off + table.index(start + used)])
+                if sink is not None:
                     sink(chunk)
-                if caught.signum is not None:
-                    completed = False
-                kept.append(chunk.rows(stride).copy())
-            else:
-                kept.append(chunk.copy() if size < n_steps else chunk)
-        start += used
+                    kept.append(chunk.rows(stride).copy())
+                else:
+                    kept.append(chunk.copy() if size < n_steps else chunk)
+            start += used
+        if caught.signum is not None:
+            completed = False
         if failure is not None or not completed:
             break
     wall = time.perf_counter() - wall_start

@@ -26,6 +26,9 @@ class Interrupted(KeyboardInterrupt):
 
 def _handler(signum: int, frame: object) -> None:
     _state["signal"] = signum
+    if _state.get("holding"):  # inside held(): noted, raised (or acted on) when the block ends
+        _state["held"] = signum
+        return
     raise Interrupted(signum)
 
 
@@ -59,14 +62,11 @@ def by_signal(exc: BaseException) -> bool:
 @contextlib.contextmanager
 def deferred() -> Iterator[None]:
     """Hold SIGINT and SIGTERM back while the block runs (the last file of an interrupted run is written
-    whole); a signal that arrived meanwhile is delivered when it ends."""
-    mask = {signal.SIGINT, signal.SIGTERM}
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, mask)
-    try:
+    whole); a signal that arrived meanwhile is raised when it ends."""
+    with held() as caught:
         yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
-
+    if caught.signum is not None:
+        raise Interrupted(caught.signum)
 
 class Held:
     """What ``held()`` caught: the signal that arrived while the block ran (consumed), or None."""
@@ -77,13 +77,24 @@ class Held:
 @contextlib.contextmanager
 def held() -> Iterator[Held]:
     """Hold SIGINT and SIGTERM back while the block runs (a chunk or a record is written whole), then
-    *consume* one that arrived meanwhile instead of raising: the caller reads ``.signum`` and stops
-    cleanly (the signal is also what ``received()`` reports). Only where ``install`` was called and in
-    the main thread (where signals are delivered); elsewhere a plain block."""
+    report one that arrived meanwhile instead of raising: the caller reads ``.signum`` and stops cleanly
+    (the signal is also what ``received()`` reports). With ``install`` the handler itself notes the signal
+    (also one whose Python-level handler was already pending when the block began); without it (a
+    notebook, a script) the signals are blocked in the main thread and consumed at the end."""
     import threading
 
     caught = Held()
-    if not installed() or threading.current_thread() is not threading.main_thread():
+    if installed():
+        outer = bool(_state.get("holding"))
+        _state["holding"] = True
+        try:
+            yield caught
+        finally:
+            _state["holding"] = outer
+            if not outer and _state.get("held") is not None:
+                caught.signum, _state["held"] = _state["held"], None  # type: ignore[assignment]
+        return
+    if threading.current_thread() is not threading.main_thread():
         yield caught
         return
     mask = {signal.SIGINT, signal.SIGTERM}
@@ -92,8 +103,6 @@ def held() -> Iterator[Held]:
         yield caught
     finally:
         pending = signal.sigpending() & mask
-        if pending:
-            for _ in pending:
-                caught.signum = signal.sigwait(mask)
-            _state["signal"] = caught.signum
+        for _ in pending:
+            caught.signum = signal.sigwait(mask)
         signal.pthread_sigmask(signal.SIG_SETMASK, previous)
