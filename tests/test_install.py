@@ -15,7 +15,6 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 BIN = Path(sys.executable).parent
-ROBOTS = ("default", "planar2", "panda7")
 
 
 def _env(venv_bin: Path) -> dict[str, str]:

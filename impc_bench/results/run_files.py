@@ -19,7 +19,7 @@ from omegaconf import OmegaConf
 from impc_bench.sim.episode import VECTOR_SIGNALS, Chunk, EpisodeResult
 from impc_bench.sim.robot import model_file
 from impc_bench.util.files import json_ready, read_json, temporary_beside, write_csv, write_json
-from impc_bench.util.paths import PACKAGE_ROOT
+from impc_bench.util.paths import CHECKOUT_ROOT, PACKAGE_ROOT
 
 TRACKED_PACKAGES = ("impc-bench", "mujoco", "numpy", "scipy", "daqp", "proxsuite", "qpsolvers", "quadprog",
                     "pandas", "matplotlib", "hydra-core", "omegaconf")
@@ -71,13 +71,15 @@ def provenance() -> dict[str, Any]:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             versions[name] = None
-    try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=PACKAGE_ROOT, capture_output=True, text=True,
-                                timeout=5).stdout.strip() or None
-        dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=PACKAGE_ROOT,
-                                    capture_output=True, text=True, timeout=5).stdout.strip())
-    except (OSError, subprocess.SubprocessError):
-        commit, dirty = None, None
+    commit, dirty = None, None
+    if CHECKOUT_ROOT is not None:  # installed from a wheel: the version above says what ran, not a git repo around it
+        try:
+            commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=CHECKOUT_ROOT, capture_output=True, text=True,
+                                    timeout=5).stdout.strip() or None
+            dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=CHECKOUT_ROOT,
+                                        capture_output=True, text=True, timeout=5).stdout.strip())
+        except (OSError, subprocess.SubprocessError):
+            commit, dirty = None, None
     return {"versions": versions, "git_commit": commit, "git_dirty": dirty}
 
 

@@ -154,8 +154,7 @@ def _run_chunk(fn: Callable[[Any], Any], chunk: list[Any]) -> list[Any]:
     return [fn(task) for task in chunk]
 
 
-def add_arguments(parser: Any, workers_help: str = "parallel processes (local) or array tasks at once (slurm)",
-                  default_workers: int = 2) -> None:
+def add_arguments(parser: Any) -> None:
     """The launcher options every study command shares."""
     parser.add_argument("--launcher", default="local", help="local (processes) or slurm (submitit jobs)")
     parser.add_argument("--slurm-partition", default=None, help="Slurm partition (default: the cluster's default)")

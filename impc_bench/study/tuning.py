@@ -446,7 +446,10 @@ def run_study(problem: Problem, journal: Path, workers: int = 2, storage_url: st
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
         own = open_study(problem.target, problem.settings, storage_for(storage_url, journal), worker=index,
                          local=False)
-        run_worker(problem, own)
+        try:
+            run_worker(problem, own)
+        except KeyboardInterrupt:  # the parent's terminate() while a storage write held it: its trial is failed
+            raise SystemExit(143) from None
 
     context = multiprocessing.get_context("fork")
     processes = [context.Process(target=work, args=(i,)) for i in range(workers)]

@@ -68,6 +68,7 @@ def deferred() -> Iterator[None]:
     if caught.signum is not None:
         raise Interrupted(caught.signum)
 
+
 class Held:
     """What ``held()`` caught: the signal that arrived while the block ran (consumed), or None."""
 
