@@ -31,11 +31,11 @@ wait_for() {  # until Slurm holds none of these jobs
     while [ -n "$(squeue -h -j "$1" 2>/dev/null)" ]; do sleep 1; done
 }
 
-worker_script() {  # $1: the controller whose study the array shares
+worker_script() {  # $1: the controller whose study the array shares; $2: its trials' episode length [s]
     cat > "worker_$1.sh" <<EOF
 #!/usr/bin/env bash
 cd "$WORK"
-exec "$BENCH" tune --worker --robots default --controllers $1 --trials $N --duration 0.5 --storage '$STORAGE' \
+exec "$BENCH" tune --worker --robots default --controllers $1 --trials $N --duration $2 --storage '$STORAGE' \
     --stale-after 8
 EOF
 }
@@ -68,14 +68,14 @@ EOF
 }
 
 step "1/4 a 3-task array of tune workers sharing one PostgreSQL study ($N trials)"
-worker_script tdc
+worker_script tdc 0.5
 job=$(sbatch --parsable --array=0-2 --partition=$PARTITION -o "tdc_%a.out" worker_tdc.sh)
 wait_for "$job"
 cat tdc_*.out | grep '^worker' | sed 's/^/  /'
 check_study default-tdc 0
 
 step "2/4 the same with task 1 cancelled mid-trial (scancel), then the array resubmitted"
-worker_script tsmc
+worker_script tsmc 2  # trials of 2 s: the cancel lands inside one, not at its end
 job=$(sbatch --parsable --array=0-2 --partition=$PARTITION -o "tsmc_%a.out" worker_tsmc.sh)
 "$PY" - "$STORAGE" <<'EOF'  # until task 1's worker is in the middle of a trial
 import sys, time

@@ -60,6 +60,8 @@ EOF
         sleep 0.5
     done
     scontrol update nodename=localhost state=resume >/dev/null 2>&1 || true
+    sinfo -h -o %T 2>/dev/null | grep -qE '^(idle|mixed|allocated)' \
+        || { echo "services: slurm did not come up; see $STATE/log/" >&2; exit 1; }
     sinfo -h -o "%P %T %c" | sed 's/^/services: slurm partition, state, cpus: /'
     pg_ctlcluster 15 main start 2>/dev/null || pg_ctlcluster 15 main status >/dev/null
     for _ in $(seq 1 40); do runuser -u postgres -- pg_isready -q && break; sleep 0.25; done
@@ -74,6 +76,10 @@ stop() {
     scancel --user="$(id -un)" 2>/dev/null || true
     pkill -x slurmd 2>/dev/null || true
     pkill -x slurmctld 2>/dev/null || true
+    for _ in $(seq 1 40); do  # gone before a next start looks for them
+        pgrep -x slurmd >/dev/null || pgrep -x slurmctld >/dev/null || break
+        sleep 0.25
+    done
     runuser -u postgres -- psql -q -c "DROP DATABASE IF EXISTS $DB" >/dev/null 2>&1 || true
     pg_ctlcluster 15 main stop 2>/dev/null || true
     pkill -x munged 2>/dev/null || true
