@@ -181,7 +181,7 @@ def test_sigterm_to_a_worker_fails_its_trial_at_once_and_another_run_completes_t
     """scancel / preemption send SIGTERM: the worker fails its own trial (not counted), enqueues its
     replacement and exits 143; the next worker completes the budget without waiting for a heartbeat."""
     args = [str(BIN / "impc-bench"), "tune", "--worker", "--robots", "default", "--controllers", "tdc", "--trials",
-            "3", "--duration", "3", "--runs-dir", str(tmp_path)]
+            "3", "--duration", "30", "--runs-dir", str(tmp_path)]  # a trial ~1.7 s: the signal lands inside one
     env = dict(os.environ, MPLBACKEND="Agg")
     journal = tmp_path / "journal" / "default-tdc.log"
     worker = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
