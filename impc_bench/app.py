@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import os
 import signal
 import sys
 import traceback
@@ -151,6 +152,30 @@ def run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> lis
 
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    # a sweep's job in a pool worker (joblib's loky, submitit): the CLI's signal handling is this job's for
+    # its duration, so that a signal the sweep's parent passes on (callbacks.py) ends it with its record
+    in_worker = not interrupts.installed_here()
+    if not in_worker:
+        run_job(cfg)
+        return
+    previous = interrupts.install()
+    hydra_cfg = HydraConfig.get()
+    pool = "joblib" in str(hydra_cfg.launcher.get("_target_", ""))
+    marker = Path(hydra_cfg.runtime.output_dir) / interrupts.RUNNING_MARKER
+    try:
+        marker.parent.mkdir(parents=True, exist_ok=True)
+        marker.write_text(str(os.getpid()))  # the parent signals this pid and waits while the file exists
+        # then (the order closes the race with the parent's marker scan): dispatched after the sweep stopped?
+        if (Path(hydra_cfg.sweep.dir) / interrupts.STOPPING_MARKER).exists():
+            raise interrupts.Interrupted(signal.SIGTERM)
+        run_job(cfg)  # an interrupt ends the job with its record written and goes back to the pool as its error
+    finally:
+        # between jobs a pool worker ignores signals: the parent stops the pool once the records are written
+        interrupts.uninstall((signal.SIG_IGN, signal.SIG_IGN) if pool else previous)
+        marker.unlink(missing_ok=True)
+
+
+def run_job(cfg: DictConfig) -> None:
     hydra_cfg = HydraConfig.get()
     out_dir = Path(hydra_cfg.runtime.output_dir)
     multirun = hydra_cfg.mode == RunMode.MULTIRUN
@@ -200,7 +225,11 @@ def cli() -> None:
         argv = sys.argv[1:]
         if not any(flag in argv for flag in _INFO_FLAGS):
             preflight(argv, multirun=any(flag in argv for flag in ("-m", "--multirun")))
-        main()
+        try:
+            main()
+        finally:
+            if interrupts.received() is None:
+                interrupts.finished()  # a signal from here on: exit 130 / 143 at once, nothing is left to write
     except ConfigError as exc:
         print(f"impc_bench: error: {exc}", file=sys.stderr)
         sys.exit(2)

@@ -1,4 +1,5 @@
-"""Hydra callback: at the end of a multirun, a table of which jobs failed and why."""
+"""Hydra callback: a sweep's jobs keep their records when the sweep is stopped, and at the end of a
+multirun, a table of which jobs failed and why."""
 
 from __future__ import annotations
 
@@ -13,8 +14,27 @@ log = logging.getLogger("impc_bench")
 
 
 class SweepReport(Callback):
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        """A signal to the sweep's parent is passed on to its running jobs, which write their records;
+        the parent waits for them before it exits 130 / 143 (util/interrupts.py)."""
+        from impc_bench.study.launch import cancel_sweep_jobs
+        from impc_bench.util import interrupts
+
+        target = str(config.hydra.launcher.get("_target_", ""))
+        if "joblib" in target:
+            interrupts.ignore_signals_in_joblib_workers()
+        if "joblib" in target or target.endswith("LocalLauncher"):  # pool workers: our child processes
+            sweep_dir = Path(str(config.hydra.sweep.dir))
+            interrupts.set_forwarder(lambda signum: interrupts.forward_to_children(signum, sweep_dir))
+        elif target.endswith("SlurmLauncher"):  # Slurm jobs: scancel sends SIGTERM, KillWait later SIGKILL
+            folder = Path(str(config.hydra.launcher.submitit_folder)).parent
+            interrupts.set_forwarder(lambda signum: cancel_sweep_jobs(folder))
+
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         from impc_bench.study.aggregate import collect
+        from impc_bench.util import interrupts
+
+        interrupts.set_forwarder(None)
 
         root = Path(config.hydra.sweep.dir)
         if not root.is_dir():

@@ -4,6 +4,7 @@ writes into a folder that holds another run's record."""
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -178,3 +179,78 @@ def test_sigterm_while_chunks_are_written_keeps_every_recorded_step(tmp_path):
     assert summary["rms_error_deg"] and summary["simulated_s"] > 0.5
     frame = pd.read_csv(folder / "timeseries.csv")
     assert len(frame) == round(summary["simulated_s"] / 0.001) and not list(folder.glob(".timeseries.csv*"))
+
+
+def _sweep_until_running(tmp_path: Path, n_jobs: int, jobs: int) -> tuple[subprocess.Popen, Path]:
+    """A joblib sweep of long TDC runs, returned once ``jobs`` of them run (their first chunks are written)."""
+    seeds = ",".join(str(i) for i in range(jobs + 1))  # one job more than run at once: it must never start
+    proc = subprocess.Popen([sys.executable, "-m", "impc_bench", "-m", "hydra/launcher=joblib",
+                             f"hydra.launcher.n_jobs={n_jobs}", "controller=tdc", "duration=600",
+                             "output.plots=false", "output.chunk_seconds=1", f"seed={seeds}"], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.time() + 180
+    while time.time() < deadline and sum(p.stat().st_size > 0 for p in tmp_path.glob(
+            "multirun/*/*/*/.timeseries.csv*")) < jobs:
+        time.sleep(0.05)  # each episode loop runs: its first chunk is written
+    (sweep,) = tmp_path.glob("multirun/*/*")
+    return proc, sweep
+
+
+def _assert_every_started_job_kept_its_record(sweep: Path, jobs: int) -> None:
+    summaries = [json.loads(p.read_text()) for p in sweep.glob("*/summary.json")]
+    assert len(summaries) == jobs, sorted(p.name for p in sweep.iterdir())
+    for summary in summaries:  # a job stopped before its first step has its config, hash and provenance only
+        assert summary["completed"] is False and summary["config_hash"] and summary["provenance"]
+        assert summary["simulated_s"] == 0 or summary["rms_error_deg"]
+    assert sum(s["simulated_s"] > 0 for s in summaries) >= 2  # the two whose episodes were seen running
+    assert not list(sweep.glob("*/.impc-running")) and not list(sweep.glob("*/.timeseries.csv*"))
+
+
+def test_sigterm_to_a_joblib_sweep_lets_every_running_job_write_its_record(tmp_path):
+    """`kill <sweep>` reaches only the parent: it passes the signal on to the running jobs, waits for their
+    records, and exits 143; the job not yet started never starts."""
+    proc, sweep = _sweep_until_running(tmp_path, n_jobs=2, jobs=2)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143 and "interrupted (SIGTERM)" in err, err[-2000:]
+    _assert_every_started_job_kept_its_record(sweep, 2)
+
+
+def test_ctrl_c_to_a_joblib_sweep_with_an_idle_worker_keeps_every_record(tmp_path):
+    """Ctrl-C reaches the whole process group, also a pool worker with no job (whose death would make
+    the pool kill the busy ones): every running job writes its record, the sweep exits 130."""
+    proc, sweep = _sweep_until_running(tmp_path, n_jobs=4, jobs=2)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "interrupted (SIGINT)" in err, err[-2000:]
+    summaries = list(sweep.glob("*/summary.json"))
+    assert len(summaries) in (2, 3), "\n".join(sorted(str(p) for p in sweep.rglob("*")))  # 3 seeds, 4 workers: all three may have started
+    _assert_every_started_job_kept_its_record(sweep, len(summaries))
+
+
+def test_sigterm_to_tune_fails_and_replaces_each_workers_trial(tmp_path):
+    """The forked workers of `impc-bench tune` stop with the parent: their trials are failed at once and
+    replaced (none left RUNNING), the study is kept, exit 143."""
+    import optuna
+
+    from impc_bench.study import storage
+
+    proc = subprocess.Popen([str(Path(sys.executable).parent / "impc-bench"), "tune", "--robots", "default",
+                             "--controllers", "tdc", "--trials", "40", "--duration", "30", "--workers", "2",
+                             "--runs-dir", str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    journal = tmp_path / "journal" / "default-tdc.log"
+    deadline = time.time() + 180
+    while time.time() < deadline:
+        if journal.is_file():
+            study = optuna.load_study(study_name="default-tdc", storage=storage.open_storage(None, journal))
+            if storage.running(study) == 2 and len(study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))):
+                break
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143 and "interrupted (SIGTERM)" in err, err[-2000:]
+    study = optuna.load_study(study_name="default-tdc", storage=storage.open_storage(None, journal))
+    states = [t.state for t in study.trials]
+    assert optuna.trial.TrialState.RUNNING not in states and states.count(optuna.trial.TrialState.FAIL) == 2
+    waiting = states.count(optuna.trial.TrialState.WAITING)
+    assert waiting + states.count(optuna.trial.TrialState.COMPLETE) == 40  # the budget: failed ones replaced

@@ -143,6 +143,22 @@ class Launcher:
         return out
 
 
+def cancel_sweep_jobs(folder: Path, wait_s: float | None = None) -> None:
+    """A Hydra submitit_slurm sweep stopped: scancel its jobs (their folders under ``folder``, named by
+    job id), which sends SIGTERM to each running job (it writes its record, app.py) and SIGKILL after
+    Slurm's KillWait; wait until Slurm holds none of them or ``wait_s`` passed."""
+    from impc_bench.util import interrupts
+
+    wait_s = interrupts.FORWARD_WAIT_S if wait_s is None else wait_s
+    ids = sorted({entry.name.split("_")[0] for entry in Path(folder).glob("*") if entry.name.split("_")[0].isdigit()})
+    if not ids:
+        return
+    subprocess.run(["scancel", *ids], capture_output=True, check=False)
+    deadline = time.monotonic() + wait_s
+    while time.monotonic() < deadline and any(_queued(job) for job in ids):
+        time.sleep(0.5)
+
+
 def _queued(array_id: str) -> set[str]:
     """The ids of the array's jobs that Slurm still holds (pending or running), one per element."""
     proc = subprocess.run(["squeue", "-h", "-r", "-o", "%i", "-j", array_id], capture_output=True, text=True,

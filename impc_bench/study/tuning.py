@@ -442,8 +442,10 @@ def run_study(problem: Problem, journal: Path, workers: int = 2, storage_url: st
     def work(index: int) -> None:
         import signal
 
+        from impc_bench.util import interrupts
+
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole process group: the parent stops us
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        interrupts.raise_on_sigterm()  # the parent's terminate(): our trial is failed and replaced at once
         own = open_study(problem.target, problem.settings, storage_for(storage_url, journal), worker=index,
                          local=False)
         try:
@@ -461,7 +463,7 @@ def run_study(problem: Problem, journal: Path, workers: int = 2, storage_url: st
                 process.join(timeout=5.0 / len(processes))
             if progress and any(p.is_alive() for p in processes):
                 print(f"  {problem.target.study_name}: {counted(study)}/{problem.settings.trials} trials", flush=True)
-    except BaseException:  # interrupted: stop the workers (their trials stay RUNNING; the next run fails them)
+    except BaseException:  # interrupted: stop the workers (each fails and replaces its trial; the study is kept)
         for process in processes:
             if process.is_alive():
                 process.terminate()

@@ -10,10 +10,18 @@ user code (a controller), and the episode loop records it as that run's failure 
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
-from collections.abc import Iterator
+import sys
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
 
-_state: dict[str, int | bool | None] = {"installed": False, "signal": None}
+_state: dict[str, Any] = {"installed": False, "signal": None}
+
+#: how long a sweep's parent waits for its running jobs to write their records after passing a signal on
+FORWARD_WAIT_S = 60.0
 
 
 class Interrupted(KeyboardInterrupt):
@@ -23,24 +31,74 @@ class Interrupted(KeyboardInterrupt):
         super().__init__(signal.Signals(signum).name)
         self.signum = signum
 
+    def __reduce__(self) -> tuple[type, tuple[int]]:
+        # pickled by a pool worker back to the sweep's parent: an unpicklable one breaks the pool (loky kills
+        # every other worker, records unwritten)
+        return (Interrupted, (self.signum,))
+
 
 def _handler(signum: int, frame: object) -> None:
     _state["signal"] = signum
     if _state.get("holding"):  # inside held(): noted, raised (or acted on) when the block ends
         _state["held"] = signum
         return
+    if _state.get("finished"):  # every record is written; only the interpreter's shutdown is left
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(exit_code(signum))
+    forwarder = _state.pop("forwarder", None)
+    if forwarder is not None:  # a sweep's parent: its jobs write their records before it stops
+        _state["holding"] = True  # a second signal meanwhile is noted, not raised inside the wait
+        try:
+            forwarder(signum)
+        except Exception as exc:  # the parent still stops; the jobs' own handlers still ran
+            print(f"impc_bench: passing the signal on to the sweep's jobs failed: {exc}", file=sys.stderr)
+        finally:
+            _state["holding"] = False
+            _state["held"] = None
     raise Interrupted(signum)
 
 
-def install() -> None:
-    """SIGINT and SIGTERM raise ``Interrupted`` from now on (in the main thread)."""
-    signal.signal(signal.SIGINT, _handler)
-    signal.signal(signal.SIGTERM, _handler)
+def install() -> tuple[Any, Any]:
+    """SIGINT and SIGTERM raise ``Interrupted`` from now on (in the main thread); returns the handlers
+    it replaced."""
+    previous = signal.signal(signal.SIGINT, _handler), signal.signal(signal.SIGTERM, _handler)
     _state["installed"] = True
+    _state["pid"] = os.getpid()
+    return previous
+
+
+def raise_on_sigterm() -> None:
+    """SIGTERM raises ``Interrupted`` in this process (a forked worker, whatever its parent installed)."""
+    signal.signal(signal.SIGTERM, _handler)
 
 
 def installed() -> bool:
     return bool(_state["installed"])
+
+
+def installed_here() -> bool:
+    """Whether ``install`` ran in this process (a forked child inherits the flag, not the need)."""
+    return bool(_state["installed"]) and _state.get("pid") == os.getpid()
+
+
+def uninstall(previous: tuple[Any, Any]) -> None:
+    """Put back the handlers ``install`` returned (a sweep's worker between its jobs)."""
+    signal.signal(signal.SIGINT, previous[0])
+    signal.signal(signal.SIGTERM, previous[1])
+    _state["installed"] = False
+
+
+def finished() -> None:
+    """Every record is written: a signal from now on (during the interpreter's shutdown, while a pool
+    joins its threads) exits at once with 130 / 143 instead of a traceback and exit 0."""
+    _state["finished"] = True
+
+
+def set_forwarder(forwarder: Callable[[int], None] | None) -> None:
+    """What a sweep's parent does with a signal before it raises ``Interrupted``: pass it on to the
+    running jobs and wait while they write their records (``forward_to_children``, or scancel)."""
+    _state["forwarder"] = forwarder
 
 
 def received() -> int | None:
@@ -107,3 +165,75 @@ def held() -> Iterator[Held]:
         for _ in pending:
             caught.signum = signal.sigwait(mask)
         signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state not in ("Z", "X")
+
+
+#: a sweep job's marker in its run folder while it runs in a pool worker (its pid): what the parent waits on
+RUNNING_MARKER = ".impc-running"
+
+
+def ignore_in_pool_worker() -> None:
+    """A pool worker's initializer: SIGINT and SIGTERM ignored until a job installs its handlers (app.py).
+    Ctrl-C at a terminal reaches every process of the group; an idle worker that died of it would make the
+    pool kill the busy ones before they write their records."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
+def ignore_signals_in_joblib_workers() -> None:
+    """Give joblib's loky pool (Hydra's joblib launcher makes it, with no initializer option)
+    ``ignore_in_pool_worker`` as its workers' initializer."""
+    import joblib._parallel_backends as backends
+    import joblib.executor as executor
+
+    original = executor.get_memmapping_executor
+    if getattr(original, "_impc_wrapped", False):
+        return
+
+    def with_initializer(n_jobs: int, **kwargs: Any) -> Any:
+        if kwargs.get("initializer") is None:
+            kwargs["initializer"] = ignore_in_pool_worker
+        return original(n_jobs, **kwargs)
+
+    with_initializer._impc_wrapped = True  # type: ignore[attr-defined]
+    executor.get_memmapping_executor = with_initializer
+    backends.get_memmapping_executor = with_initializer
+
+
+#: in a sweep folder once its parent was stopped: a job that starts after it does not run
+STOPPING_MARKER = ".impc-stopping"
+
+
+def forward_to_children(signum: int, sweep_dir: Path, wait_s: float = FORWARD_WAIT_S) -> None:
+    """SIGTERM to every running job of the sweep (the pids in its ``RUNNING_MARKER`` files: a pool worker
+    between jobs is left alone, since its death would make the pool kill the others), also to one that
+    starts meanwhile; wait until none runs or ``wait_s`` passed. SIGTERM whatever came here: a job ends
+    on both alike."""
+    sweep_dir = Path(sweep_dir)
+    with contextlib.suppress(OSError):
+        (sweep_dir / STOPPING_MARKER).write_text(str(signum))
+    signalled: set[int] = set()
+    deadline = time.monotonic() + wait_s
+    while time.monotonic() < deadline:
+        running = {pid for pid in map(_marker_pid, sweep_dir.glob(f"*/{RUNNING_MARKER}")) if _alive(pid)}
+        if not running:
+            return
+        for pid in running - signalled:
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGTERM)
+            signalled.add(pid)
+        time.sleep(0.05)
+
+
+def _marker_pid(marker: Path) -> int:
+    try:
+        return int(marker.read_text().strip() or 0)
+    except (OSError, ValueError):
+        return 0
