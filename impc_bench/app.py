@@ -223,6 +223,7 @@ def cli() -> None:
     try:
         sys.argv[1:] = flags_first(open_free_mappings(quote_numeric_groups(sys.argv[1:])))
         argv = sys.argv[1:]
+        check_flags(argv)
         if not any(flag in argv for flag in _INFO_FLAGS):
             preflight(argv, multirun=any(flag in argv for flag in ("-m", "--multirun")))
         try:
@@ -244,6 +245,26 @@ def cli() -> None:
         print(f"impc_bench: interrupted ({'SIGTERM' if code == 143 else 'SIGINT'}); every started run has a "
               "summary.json (completed: false where it stopped)", file=sys.stderr)
         sys.exit(code)
+
+
+def check_flags(argv: list[str]) -> None:
+    """Hydra's own flags, refused in one line where Hydra would print a traceback: more than one mode,
+    a rerun file or a config name that does not exist."""
+    modes = {flag for flag in argv if flag in ("-m", "--multirun", "-c", "--cfg", "-i", "--info", "-sc",
+                                                "--shell-completion")}
+    kinds = {{"-m": "--multirun", "-c": "--cfg", "-i": "--info", "-sc": "--shell-completion"}.get(f, f) for f in modes}
+    if len(kinds) > 1:
+        raise ConfigError(f"{' and '.join(sorted(kinds))} together are not allowed: expected one of --multirun, "
+                          "--cfg, --info, --shell-completion (--cfg job shows one job's config, without -m)")
+    for i, flag in enumerate(argv):
+        value = argv[i + 1] if i + 1 < len(argv) else None
+        if flag == "--experimental-rerun" and (value is None or not Path(value).is_file()):
+            raise ConfigError(f"--experimental-rerun {value} is not allowed: expected a run's "
+                              ".hydra/config.pickle file (written with hydra.job.flags.save_config_pickle)")
+        if flag in ("--config-name", "-cn"):
+            names = sorted(p.stem for p in CONF_DIR.glob("*.yaml") if p.stem != "regression")  # that one: bounds
+            if value not in names and not any(a in argv for a in ("--config-path", "-cp", "--config-dir", "-cd")):
+                raise ConfigError(f"--config-name {value} is not allowed: expected one of {', '.join(names)}")
 
 
 #: flags that only print (help, the config, info): no override check, nothing runs

@@ -65,6 +65,10 @@ def main(argv: list[str] | None = None) -> int:
         targets = [tuning.Target(r, c, prefix) for r in robots for c in controllers]
         settings = protocol.settings()
         problems = {t: tuning.Problem.build(t, settings) for t in targets}  # every target refused up front
+        for problem in {t.robot: p for t, p in problems.items()}.values():  # every test episode kind, per robot
+            for reference in protocol.test:
+                for sensing in protocol.test_sensing:
+                    proto.test_config(problem, reference, sensing, protocol.test_duration)
         runs_dir = args.runs_dir or work_dir() / "outputs" / "benchmark" / (protocol.name + ("-quick" * args.quick))
         launcher = launch.from_arguments(args, args.workers, runs_dir / "slurm")
         if args.storage:
@@ -110,6 +114,16 @@ def main(argv: list[str] | None = None) -> int:
             for sensing in protocol.test_sensing:
                 for trial, params in points:
                     tasks.append((target, settings, trial, params, reference, sensing, protocol.test_duration))
+    for target in problems:  # a result, not a crash: the controller is reported and left out of the test
+        mine = trials[(trials["robot"] == target.robot) & (trials["controller"] == target.label)]
+        if not mine["pareto"].astype(bool).any():
+            print(f"impc-bench benchmark: {target.robot}/{target.label}: no feasible trial among {len(mine)} "
+                  f"(max_saturated_fraction={settings.max_saturated_fraction}); not tested", file=sys.stderr)
+    if not tasks:
+        print(f"impc-bench benchmark: error: protocol {protocol.name}: no controller has a feasible trial, so nothing "
+              "can be tested; expected a larger budget or max_saturated_fraction (the studies are kept)",
+              file=sys.stderr)
+        return 2
     print(f"test: {len(tasks)} episodes (front points x {len(protocol.test)} references x "
           f"{len(protocol.test_sensing)} sensing levels)", flush=True)
     start = time.time()

@@ -88,6 +88,15 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.time()
     tables, failed = [], 0
     study = factors(args.quick, duration)
+    own = {"seed": "the seeds of each level", "duration": "--duration", "tuning": "--tuning",
+           "controller": "--controllers"}
+    own.update({key: f"the {factor.name} factor's levels" for factor in study for key in factor.sweeps})
+    for extra in args.extra:
+        key = extra.split("=", 1)[0].lstrip("+~")
+        if key in own:  # the study's own sweep would silently override it, and the record would say otherwise
+            print(f"impc-bench robustness: error: -- {extra} is not allowed: the study sets {key} itself "
+                  f"({own[key]})", file=sys.stderr)
+            return 2
     try:  # every controller, preset and extra override checked before the first sweep starts
         preflight([f"controller={args.controllers}", f"tuning={args.tuning}", f"duration={duration}",
                    *study[0].overrides(), *args.extra], multirun=True)

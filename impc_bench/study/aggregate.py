@@ -11,6 +11,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -119,6 +120,50 @@ def group_stats(runs: pd.DataFrame, by: list[str], metrics: tuple[str, ...] | No
     return pd.DataFrame(rows)
 
 
+#: the error text of a summary.json that breaks the schema (``summary_problem``)
+INVALID_SUMMARY = "not a run summary"
+
+#: a run summary's typed fields (the record app.py and api.py write; docs/outputs.md)
+_SUMMARY_TEXT = ("controller", "scenario", "variant", "robot", "config_hash")
+_SUMMARY_FLAGS = ("completed", "diverged")
+_SUMMARY_NUMBERS = ("cost_J", "simulated_s", "duration", "ts", "hardware_limit_fraction", "wall_time_s",
+                    "real_time_factor", "diverged_at_s", "qp_failures", "deadline_misses", "slack_steps")
+_SUMMARY_LISTS = ("rms_error_deg", "rms_error_true_deg", "max_abs_error_deg", "max_abs_torque", "rms_delta_u",
+                  "max_abs_position", "max_abs_velocity", "hardware_limit_fraction_per_joint")
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def summary_problem(summary: Any) -> str | None:
+    """Why ``summary`` (a parsed summary.json) is not a run's record, or None: an object with a
+    ``controller`` and a boolean ``completed`` (or a failed job's ``error`` text), text fields text,
+    flags booleans, numbers numbers (or null), per-joint fields lists of numbers (or nulls). A number
+    stored as a string is refused, never read."""
+    if not isinstance(summary, dict):
+        return f"a JSON {type(summary).__name__}, expected an object"
+    if "error" in summary:
+        return None if isinstance(summary["error"], str) else f"error={summary['error']!r} is not text"
+    for key in ("controller", "completed"):
+        if key not in summary:
+            return f"no {key!r} field"
+    for key in _SUMMARY_TEXT:
+        if key in summary and not isinstance(summary[key], str):
+            return f"{key}={summary[key]!r} is not text"
+    for key in _SUMMARY_FLAGS:
+        if key in summary and not isinstance(summary[key], bool):
+            return f"{key}={summary[key]!r} is not a boolean"
+    for key in _SUMMARY_NUMBERS:
+        if summary.get(key) is not None and not _is_number(summary[key]):
+            return f"{key}={summary[key]!r} is not a number"
+    for key in _SUMMARY_LISTS:
+        value = summary.get(key)
+        if value is not None and not (isinstance(value, list) and all(v is None or _is_number(v) for v in value)):
+            return f"{key}={value!r} is not a list of numbers"
+    return None
+
+
 def collect(root: Path, config_keys: list[str] | tuple[str, ...] = ()) -> pd.DataFrame:
     """One row per summary.json below ``root`` (the path of its folder in column ``run_dir``), plus a
     column per dotted config key asked for."""
@@ -127,6 +172,11 @@ def collect(root: Path, config_keys: list[str] | tuple[str, ...] = ()) -> pd.Dat
         summary = read_json(path) if path.is_file() else None
         if not isinstance(summary, dict):  # not JSON, not an object ([1, 2], null, "hello"), a folder
             rows.append({"run_dir": str(path.parent.relative_to(root)), "error": "unreadable summary.json",
+                         "completed": False})
+            continue
+        problem = summary_problem(summary)
+        if problem is not None:  # valid JSON of another schema, numbers as strings: refused, never read
+            rows.append({"run_dir": str(path.parent.relative_to(root)), "error": f"{INVALID_SUMMARY}: {problem}",
                          "completed": False})
             continue
         row = {"run_dir": str(path.parent.relative_to(root)), **flatten(summary)}
@@ -151,9 +201,15 @@ def main(argv: list[str] | None = None) -> int:
     if frame.empty:
         print(f"impc_bench.aggregate: error: no summary.json below {args.root}", file=sys.stderr)
         return 1
-    unreadable = frame[frame.get("error", pd.Series(dtype=object)).eq("unreadable summary.json")]
-    for run_dir in unreadable["run_dir"]:
-        print(f"impc_bench.aggregate: skipped {run_dir}: unreadable summary.json", file=sys.stderr)
+    errors = frame.get("error", pd.Series(index=frame.index, dtype=object)).astype(str)
+    unreadable = frame[errors.eq("unreadable summary.json") | errors.str.startswith(INVALID_SUMMARY)]
+    if len(unreadable) == len(frame):
+        first = unreadable.iloc[0]
+        print(f"impc_bench.aggregate: error: no valid run summary below {args.root} ({len(frame)} summary.json; "
+              f"{first['run_dir']}: {first['error']})", file=sys.stderr)
+        return 2
+    for run_dir, why in zip(unreadable["run_dir"], unreadable["error"]):
+        print(f"impc_bench.aggregate: skipped {run_dir}: {why}", file=sys.stderr)
     frame = frame.drop(unreadable.index)
     unknown = [key for key in by if key not in frame.columns or frame[key].isna().all()]
     if unknown:

@@ -97,6 +97,14 @@ def _free_mapping(schema: Any, key: str) -> bool:
     return False
 
 
+def _mapping_itself(schema: Any, key: str) -> bool:
+    """Whether ``key`` is a Dict[str, Any] field itself (``plugin.params={kp: 5}`` sets it whole)."""
+    from omegaconf import OmegaConf
+
+    node = OmegaConf.select(schema, key)
+    return OmegaConf.is_dict(node) and node._metadata.object_type is dict
+
+
 #: at most this many values of one sweep are composed and resolved before it starts (the rest are typed)
 MAX_CHECKED_VALUES = 64
 
@@ -154,6 +162,10 @@ def parse_override(word: str) -> Any:
     except HydraException as exc:
         reason = next((line for line in str(exc).splitlines()[1:] if line.strip() and "hydra.cc" not in line),
                       str(exc).splitlines()[0])
+        if not word.isascii():  # Hydra's grammar takes letters beyond ASCII only inside quotes
+            key, _, value = word.partition("=")
+            raise ConfigError(f"{word!r} is not a valid override: a value with characters beyond ASCII must be "
+                              f"quoted: {key}='{value}'") from None
         raise ConfigError(f"{word!r} is not a valid override: expected key=value ({reason.strip()})") from None
 
 
@@ -257,6 +269,12 @@ def check_override_values(argv: list[str], lengths: Any = None) -> str | None:
             continue
         if _free_mapping(structure, key):
             continue  # plugin.params.* (a free mapping handed to a plugin): any key
+        if _mapping_itself(structure, key):  # plugin.params={kp: 5}: the mapping whole
+            bad = [v for v in values or [] if not isinstance(v, dict)]
+            if bad:
+                return (f"{key}={bad[0]!r} is not allowed: expected a mapping, {key}={{name: value, ...}}, or one "
+                        f"entry, {key}.name=value")
+            continue
         if override.type != OverrideType.CHANGE:
             return (f"{word!r} is not allowed: '+'/'++' adds a key the configuration does not have; set an "
                     f"existing key with {key}=value (keys: {top_level})")
@@ -276,14 +294,21 @@ def check_override_values(argv: list[str], lengths: Any = None) -> str | None:
         for value in values or []:
             if not _finite(value):
                 return f"{key}={value!r} is not allowed: expected a finite number"
-            if OmegaConf.is_list(node):
-                continue  # an element: its type is the list's, Hydra converts it
+            if OmegaConf.is_list(node):  # an element: a number where the list holds numbers
+                numeric = len(node) > 0 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in node)
+                if numeric and (isinstance(value, bool) or not isinstance(value, (int, float))):
+                    return f"{key}={value!r} is not allowed: expected a number (an element of {parent})"
+                continue
             trial = OmegaConf.structured(full_schema)
             _open_none_parents(trial, key)
             try:
                 OmegaConf.update(trial, key, value, merge=True)
             except OmegaConfBaseException as exc:
                 reason = str(exc).splitlines()[0]
+                kind = re.search(r"could not be converted to (Integer|Float|Boolean)|(is not a valid bool)", reason)
+                if kind:
+                    reason = {"Integer": "expected an integer", "Float": "expected a number",
+                              "Boolean": "expected true or false"}[kind.group(1) or "Boolean"]
                 return f"{key}={value!r} is not allowed: {reason}"
     return None
 
@@ -334,7 +359,8 @@ def open_free_mappings(argv: list[str]) -> list[str]:
     fixed = []
     for arg in argv:
         key = arg.split("=", 1)[0]
-        if "=" in arg and not arg.startswith(("+", "~", "-")) and "." in key and _free_mapping(structure, key):
+        if "=" in arg and not arg.startswith(("+", "~", "-")) and "." in key and (
+                _free_mapping(structure, key) or _mapping_itself(structure, key)):
             arg = "++" + arg
         fixed.append(arg)
     return fixed

@@ -191,11 +191,70 @@ def _check_output_dir(argv: list[str], multirun: bool) -> None:
                           f"written ({exc.strerror or exc})") from None
 
 
+#: a job name names the job's log file: a path component has at most 255 bytes
+MAX_JOB_NAME = 200
+
+
+def _check_hydra(argv: list[str], multirun: bool) -> None:
+    """The ``hydra.*`` overrides and ``hydra/...`` choices, composed with Hydra's own config and the
+    folders and job name resolved: a ConfigError (one line naming the key and what is allowed) where
+    Hydra would fail later with a multi-line report."""
+    import re
+
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.errors import HydraException
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    from impc_bench.util.paths import CONF_DIR
+
+    words = [w for w in compose.override_words(argv) if w.split("=", 1)[0].lstrip("+~").startswith("hydra")]
+    if not words:
+        return
+    compose.register_configs()
+    if GlobalHydra.instance().is_initialized():
+        GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            cfg = hydra_compose("config", overrides=words, return_hydra_config=True)
+    except (HydraException, OmegaConfBaseException) as exc:
+        text = " ".join(str(exc).split())
+        missing = re.search(r"Could not find '([^']+)/([^'/]+)'.*?Available options in '[^']+':(.*?)(?: Config search"
+                            r" path|$)", text)
+        if missing:
+            raise ConfigError(f"{missing.group(1)}={missing.group(2)} is not allowed: expected one of "
+                              f"{', '.join(missing.group(3).split())}") from None
+        key = re.search(r"override '([^']+)'", text)
+        if key:
+            raise ConfigError(f"{key.group(1)} is not allowed: Hydra has no such setting (docs/cli.md lists the "
+                              "hydra.* settings this tool uses)") from None
+        raise ConfigError(f"{' '.join(words)} is not allowed: {text[:200]}") from None
+    for key in ("hydra.sweep.dir",) if multirun else ("hydra.run.dir",):  # a sweep's subdir needs its job
+        try:
+            OmegaConf.select(cfg, key, throw_on_missing=True)
+        except OmegaConfBaseException as exc:
+            reason = " ".join(str(exc).split("\n")[0].split())
+            raise ConfigError(f"{key} is not allowed as given: {reason}") from None
+    name = str(cfg.hydra.job.name)
+    if len(name.encode()) > MAX_JOB_NAME:
+        raise ConfigError(f"hydra.job.name is not allowed with {len(name.encode())} bytes: expected at most "
+                          f"{MAX_JOB_NAME} (it names the job's log file)")
+    launcher = cfg.hydra.launcher
+    if "joblib" in str(launcher.get("_target_", "")):
+        n_jobs = launcher.get("n_jobs")
+        if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs == 0:
+            raise ConfigError(f"hydra.launcher.n_jobs={n_jobs} is not allowed: expected an integer >= 1, or "
+                              "negative (-1: every core, -2: all but one)")
+
+
 def preflight(argv: list[str], multirun: bool) -> None:
     """Everything the CLI can refuse before Hydra starts: each override (``check_overrides``), a sweep
     without ``-m``, and every run of every sweep value resolved (``study.plan.resolve_runs``), so a bad
     value stops the sweep before its first job (exit 2) instead of failing jobs one by one."""
     compose.check_overrides(argv)
+    _check_hydra(argv, multirun)
     _check_output_dir(argv, multirun)
     sweeps = [w for w in compose.override_words(argv)
               if not w.startswith("hydra") and compose.parse_override(w).is_sweep_override()]

@@ -98,6 +98,8 @@ class Protocol:
                 objectives=tuple(data.get("objectives", tuning.OBJECTIVE_COLUMNS)),
                 max_saturated_fraction=float(data.get("max_saturated_fraction", 0.01)),
                 pick=str(data.get("pick", "min_cost_J")), path=path)
+        except ConfigError:
+            raise
         except (KeyError, TypeError, ValueError) as exc:
             raise ConfigError(f"{where} is not allowed: expected robots, controllers, budget, train and test with "
                               f"references, duration and sensing (missing or malformed: {exc})") from None
@@ -109,6 +111,12 @@ class Protocol:
         unknown = [r for r in self.robots if r not in tuning.robots()]
         if unknown:
             raise ConfigError(f"{where} robots={unknown} is not allowed: expected names from {tuning.robots()}")
+        for name, refs in (("train", self.train), ("test", self.test)):
+            labels = [r.label for r in refs]
+            repeated = sorted({label for label in labels if labels.count(label) > 1})
+            if repeated:  # a repeated reference is the same episode twice: a zero-width "interval"
+                raise ConfigError(f"{where} {name} references are not allowed: {repeated} appear more than once; "
+                                  "expected each reference once (another seed for another episode)")
         shared = sorted({r.label for r in self.train} & {r.label for r in self.test})
         if shared:
             raise ConfigError(f"{where} is not allowed: the training and test references must be disjoint, both "
@@ -142,13 +150,20 @@ class Protocol:
 
 
 def _reference(item: Any, where: str) -> ReferenceSpec:
+    given = item
     if isinstance(item, str):
         family, _, seed = item.partition(":")
-        item = {"family": family, "seed": int(seed or 0)}
+        item = {"family": family, "seed": seed or 0}
+        if isinstance(item["seed"], str) and item["seed"].isdigit():
+            item["seed"] = int(item["seed"])
     if not isinstance(item, Mapping) or item.get("family") not in REFERENCE_FAMILIES:
-        raise ConfigError(f"{where} reference {item!r} is not allowed: expected family one of {REFERENCE_FAMILIES} "
+        raise ConfigError(f"{where} reference {given!r} is not allowed: expected family one of {REFERENCE_FAMILIES} "
                           "(and a seed)")
-    return ReferenceSpec(str(item["family"]), int(item.get("seed", 0)))
+    seed = item.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"{where} reference {given!r} is not allowed: expected its seed an integer >= 0 (got "
+                          f"{seed!r})")
+    return ReferenceSpec(str(item["family"]), seed)
 
 
 def _sensing(item: Any) -> tuple[str, ...]:
@@ -181,24 +196,42 @@ def test_metrics(summary: Mapping[str, Any]) -> dict[str, float]:
 _COMPOSED: dict[tuple[str, ...], Any] = {}
 
 
-def evaluate_point(problem: tuning.Problem, params: dict[str, Any], reference: ReferenceSpec,
-                   sensing: tuple[str, ...], duration: float) -> dict[str, float]:
-    """One (parameters, test reference, sensing level) episode, through the CLI's path."""
+def test_config(problem: tuning.Problem, reference: ReferenceSpec, sensing: tuple[str, ...],
+                duration: float) -> Any:
+    """The composed configuration of one test episode kind (cached per process: one composition per
+    reference and sensing level, not per point); ConfigError for a bad reference or sensing setting."""
     from impc_bench.study.compose import compose_config
-    from impc_bench.study.episode import run_episode
     from impc_bench.study.plan import resolve_runs
 
     target = problem.target
     base = (f"robot={target.robot}", "scenario=1", *target.overrides, f"duration={duration}",
             f"seed={problem.settings.seed}", "tuning=paper", "output.plots=false", "output.progress=false",
             *reference.overrides, *sensing)
-    if base not in _COMPOSED:  # one composition per test episode kind and process, not per point
-        _COMPOSED[base] = compose_config(list(base))
-    test_problem = tuning.Problem(target, problem.settings, [_COMPOSED[base]], problem.space)
+    if base not in _COMPOSED:
+        try:
+            cfg = compose_config(list(base))
+            resolve_runs(cfg)
+        except ConfigError as exc:
+            raise ConfigError(f"test reference {reference.label} with sensing {sensing_label(sensing)}: "
+                              f"{exc}") from None
+        _COMPOSED[base] = cfg
+    return _COMPOSED[base]
+
+
+def evaluate_point(problem: tuning.Problem, params: dict[str, Any], reference: ReferenceSpec,
+                   sensing: tuple[str, ...], duration: float) -> dict[str, float]:
+    """One (parameters, test reference, sensing level) episode, through the CLI's path."""
+    from impc_bench.study.episode import run_episode
+    from impc_bench.study.plan import resolve_runs
+
+    test_problem = tuning.Problem(problem.target, problem.settings,
+                                  [test_config(problem, reference, sensing, duration)], problem.space)
     (cfg,) = test_problem.configured(params)
     try:
         (spec,) = resolve_runs(cfg)
         return test_metrics(run_episode(cfg, spec).summary)
+    except ConfigError:  # a bad setting is the protocol's error, never a controller's divergence
+        raise
     except Exception as exc:  # a failed test episode is a result: no numbers, counted as diverged
         return {**{m: math.nan for m in TEST_METRICS}, "diverged": True, "error": f"{type(exc).__name__}: {exc}"}
 

@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 import yaml
 
+from impc_bench.study.aggregate import INVALID_SUMMARY
 from impc_bench.util.paths import CONF_DIR
 
 DEFAULT_THRESHOLDS = CONF_DIR / "regression.yaml"
@@ -247,6 +248,13 @@ def main(argv: list[str] | None = None) -> int:
     try:
         thresholds = read_thresholds(args.thresholds)
         runs = load_runs(args.runs)
+        errors = runs.get("error", pd.Series(index=runs.index, dtype=object)).astype(str)
+        invalid = runs[errors.str.startswith(INVALID_SUMMARY) | errors.eq("unreadable summary.json")]
+        if not invalid.empty:  # a bogus record is refused, never read as a pass or left out quietly
+            first = invalid.iloc[0]
+            print(f"impc-bench regress: error: {first['run_dir']}/summary.json is refused: {first['error']} "
+                  f"({len(invalid)} of {len(runs)} summaries)", file=sys.stderr)
+            return 2
         if runs.empty or not {"scenario", "variant", "controller"} <= set(runs.columns):
             print(f"impc-bench regress: error: no runs with summaries in {args.runs}", file=sys.stderr)
             return 2

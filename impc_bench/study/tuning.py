@@ -86,6 +86,9 @@ class Settings:
         if unknown or len(self.objectives) < 1:
             raise ConfigError(f"objectives={list(self.objectives)!r} is not allowed: expected names from "
                               f"{sorted(OBJECTIVES)}")
+        if not 0.0 <= self.max_saturated_fraction <= 1.0:
+            raise ConfigError(f"max_saturated_fraction={self.max_saturated_fraction} is not allowed: expected a "
+                              "fraction of steps in [0, 1]")
         if self.trials < 1 or self.duration <= 0 or self.startup_trials < 0:
             raise ConfigError("trials, duration, startup_trials are not allowed: expected trials >= 1, "
                               "duration > 0, startup_trials >= 0")
