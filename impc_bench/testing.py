@@ -153,18 +153,26 @@ def check_controller(controller: type[Controller] | Controller, params: Mapping[
                 out[i] = np.asarray(torque, dtype=float).reshape(-1)[:instance.n_joints]
         return out
 
-    # 2) state across reset: the same instance, reset, given the same inputs, gives the same torques
+    def differs(a: np.ndarray, b: np.ndarray) -> bool:  # a NaN where the other run has the same NaN is equal
+        return a.shape == b.shape and not np.allclose(a, b, rtol=0, atol=1e-9, equal_nan=True)
+
+    def gap(a: np.ndarray, b: np.ndarray) -> float:
+        return float(np.nanmax(np.abs(a - b))) if np.isfinite(a - b).any() else float("nan")
+
     try:
-        again = replay(instance)
-        if again.shape == outputs.shape and not np.allclose(again, outputs, rtol=0, atol=1e-9):
-            step = int(np.argmax(np.abs(again - outputs).max(axis=1) > 1e-9))
-            problems.append(f"state kept across reset: after reset, the same inputs give another torque from step "
-                            f"{step} on (max difference {np.abs(again - outputs).max():.3g} N m)")
-        # 3) determinism: a fresh instance gives the same torques as the first one
+        # 2) determinism first: a fresh instance gives the same torques as the first one. A controller that
+        # is not (random, timing-dependent) cannot be judged on reset: its replay differs whatever it keeps
         fresh = replay(build())
-        if fresh.shape == outputs.shape and not np.allclose(fresh, outputs, rtol=0, atol=1e-9):
+        if differs(fresh, outputs):
             problems.append(f"different output for identical input: a fresh instance differs by up to "
-                            f"{np.abs(fresh - outputs).max():.3g} N m")
+                            f"{gap(fresh, outputs):.3g} N m (the state-across-reset check is skipped)")
+        else:
+            # 3) state across reset: the same instance, reset, given the same inputs, gives the same torques
+            again = replay(instance)
+            if differs(again, outputs):
+                step = int(np.argmax(~np.isclose(again, outputs, rtol=0, atol=1e-9, equal_nan=True).all(axis=1)))
+                problems.append(f"state kept across reset: after reset, the same inputs give another torque from "
+                                f"step {step} on (max difference {gap(again, outputs):.3g} N m)")
         # 4) memory per step: after reset and a warm-up, what the remaining steps retain
         instance.reset(table, q0.copy())
         warm = min(200, len(calls) // 2)

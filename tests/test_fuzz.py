@@ -1,0 +1,239 @@
+"""Fuzz suite (issue 31, part 7): for each class of bad input the adversarial pass found, a table of
+cases and generated ones, so that the next pass finds new things, not these.
+
+Classes: CLI overrides and Hydra flags (one line, the key named, exit 2, before Hydra starts), every
+subcommand's flags, run summaries of another schema, protocol files, settings that would be clamped or
+ignored, and API keyword arguments against overrides. Signals are tested with real processes and real
+signals in test_nothing_lost.py and test_storage.py.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import signal
+from pathlib import Path
+
+import pytest
+import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from impc_bench.config import ConfigError
+from impc_bench.study import plan
+from impc_bench.study.aggregate import summary_problem
+
+FUZZ = settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+
+def _refused(argv: list[str], multirun: bool = False) -> str:
+    """The one-line ConfigError the CLI prints for ``argv`` (its checks before Hydra starts)."""
+    from impc_bench.app import check_flags
+    from impc_bench.study.compose import flags_first, open_free_mappings, quote_numeric_groups
+
+    argv = flags_first(open_free_mappings(quote_numeric_groups(argv)))
+    with pytest.raises(ConfigError) as caught:
+        check_flags(argv)
+        plan.preflight(argv, multirun=multirun or "-m" in argv)
+    message = str(caught.value)
+    assert "\n" not in message and "Traceback" not in message, message
+    return message
+
+
+# --- class 1: overrides and Hydra's own flags --------------------------------------------------------------
+
+HYDRA_CASES = [
+    (["-m", "seed=0,1", "--cfg", "job"], "--cfg and --multirun"),
+    (["-m", "hydra/launcher=joblib", "hydra.launcher.n_jobs=0", "seed=0,1"], "hydra.launcher.n_jobs=0"),
+    (["hydra.run.dir=${oc.env:IMPC_SURELY_UNSET_VARIABLE}/x"], "hydra.run.dir"),
+    (["hydra.job.name=" + "a" * 300], "hydra.job.name"),
+    (["--experimental-rerun", "/nonexistent/config.pickle"], "--experimental-rerun"),
+    (["hydra.nosuch=1"], "hydra.nosuch"),
+    (["hydra/launcher=nosuch"], "hydra/launcher=nosuch"),
+    (["--config-name", "nosuch"], "--config-name nosuch"),
+    (["tdc.gbar.0=abc"], "tdc.gbar.0"),
+    (["controller=tdç"], "controller=tdç"),
+    (["controller='tdç'"], "controller="),
+    (["controller=plugin", "plugin.params=5"], "plugin.params"),
+    (["plant.divergence_velocity=-1"], "plant.divergence_velocity"),
+    (["sensor.kalman_jerk=1e300"], "sensor.kalman_jerk"),
+    (["reference=waypoints", "reference.waypoints.count=100000"], "reference.waypoints.count"),
+    (["reference.multisine.harmonics=1000"], "reference.multisine.harmonics"),
+    (["ts=0.2", "duration=0.5"], "duration"),
+    (["seed=1.5"], "seed"),
+    (["output.plots=maybe"], "output.plots"),
+]
+
+
+@pytest.mark.parametrize(("argv", "key"), HYDRA_CASES, ids=[c[1] for c in HYDRA_CASES])
+def test_each_known_bad_input_is_one_line_naming_its_key(argv, key):
+    assert key in _refused(argv)
+
+
+def test_a_bad_value_at_the_end_of_a_long_sweep_is_refused_before_the_first_job():
+    seeds = ",".join(str(i) for i in range(200)) + ",x"
+    assert "seed='x'" in _refused(["-m", f"seed={seeds}"])
+
+
+#: numeric leaves of the schema and what they hold, for generated wrong-typed values
+NUMERIC_KEYS = ["duration", "ts", "horizon", "sensor.noise_counts", "plant.divergence_velocity", "tdc.gbar.0",
+                "impc.q.1", "sensor.kalman_jerk", "output.chunk_seconds"]
+
+junk = st.text(alphabet=st.characters(whitelist_categories=("Ll", "Lu")), min_size=1, max_size=8).filter(
+    lambda s: s.lower() not in {"true", "false", "null", "nan", "inf", "infinity", "none", "yes", "no", "on", "off"})
+
+
+@FUZZ
+@given(key=st.sampled_from(NUMERIC_KEYS), word=junk)
+def test_generated_words_for_numeric_keys_are_refused_naming_the_key(key, word):
+    value = f"'{word}'" if not word.isascii() else word
+    assert key in _refused([f"{key}={value}"])
+
+
+@FUZZ
+@given(value=st.sampled_from(["nan", "inf", "-inf", "1e400"]), key=st.sampled_from(["duration", "ts", "tdc.gbar.1"]))
+def test_non_finite_numbers_are_refused(value, key):
+    assert key in _refused([f"{key}={value}"])
+
+
+# --- class 2: every subcommand's flags --------------------------------------------------------------------
+
+SUBCOMMAND_CASES = [
+    ["tune", "--workers", "0", "--robots", "default", "--controllers", "tdc"],
+    ["tune", "--workers", "-3", "--robots", "default", "--controllers", "tdc"],
+    ["tune", "--worker", "--index", "-1", "--robots", "default", "--controllers", "tdc"],
+    ["tune", "--storage", "bad-url", "--robots", "default", "--controllers", "tdc"],
+    ["tune", "--storage", "sqlite:////nonexistent/folder/x.db", "--robots", "default", "--controllers", "tdc"],
+    ["robustness", "--jobs", "0"],
+    ["robustness", "--quick", "--", "seed=5"],
+    ["reproduce", "--duration", "0"],
+    ["benchmark", "--protocol", "/nonexistent/protocol.yaml"],
+    ["nosuchcommand"],
+]
+
+
+@pytest.fixture
+def own_signal_handlers():
+    """cli.main installs the CLI's handlers: give pytest its own back."""
+    saved = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    yield
+    signal.signal(signal.SIGINT, saved[0])
+    signal.signal(signal.SIGTERM, saved[1])
+
+
+@pytest.mark.parametrize("argv", SUBCOMMAND_CASES, ids=[" ".join(c[:3]) for c in SUBCOMMAND_CASES])
+def test_each_subcommand_refuses_bad_flags_in_one_line_with_exit_2(argv, own_signal_handlers, tmp_path,
+                                                                  monkeypatch):
+    from impc_bench import cli
+
+    monkeypatch.chdir(tmp_path)
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        code = cli.main(argv)
+    lines = [line for line in err.getvalue().splitlines() if line.strip()]
+    assert code == 2 and len(lines) == 1 and "error" in lines[0], err.getvalue()
+    assert not list(tmp_path.rglob("*.csv")), "nothing is written for refused input"
+
+
+# --- class 3: run summaries -------------------------------------------------------------------------------
+
+GOOD_SUMMARY = {"controller": "tdc", "scenario": "1", "variant": "main", "robot": "arm3dof", "completed": True,
+                "diverged": False, "cost_J": 31.7, "simulated_s": 30.0, "duration": 30.0, "ts": 0.001,
+                "rms_error_deg": [0.06, 0.05, 0.05], "max_abs_torque": [5.0, 3.7, 1.6], "config_hash": "ab12"}
+
+wrong_for = {
+    "text": st.one_of(st.integers(), st.booleans(), st.lists(st.integers(), max_size=2)),
+    "flag": st.one_of(st.sampled_from(["no", "yes", "true", "0"]), st.integers(0, 1)),
+    "number": st.one_of(st.sampled_from(["0.1", "31.7", "nan"]), st.booleans(), st.lists(st.floats(), max_size=2)),
+    "list": st.one_of(st.sampled_from(["0.1", "[0.1]"]), st.integers(), st.lists(st.sampled_from(["0.1", True]),
+                                                                                    min_size=1, max_size=3)),
+}
+FIELDS = {"controller": "text", "scenario": "text", "completed": "flag", "diverged": "flag", "cost_J": "number",
+          "simulated_s": "number", "rms_error_deg": "list", "max_abs_torque": "list"}
+
+
+def test_a_real_summary_passes_the_schema():
+    assert summary_problem(GOOD_SUMMARY) is None
+    assert summary_problem({"error": "ConfigError: x", "completed": False}) is None  # a failed job's record
+
+
+@FUZZ
+@given(data=st.data(), field=st.sampled_from(sorted(FIELDS)))
+def test_a_summary_with_one_wrongly_typed_field_is_refused_naming_it(data, field):
+    value = data.draw(wrong_for[FIELDS[field]])
+    bad = {**GOOD_SUMMARY, field: value}
+    problem = summary_problem(bad)
+    assert problem is not None and field in problem
+
+
+@FUZZ
+@given(value=st.one_of(st.lists(st.integers()), st.none(), st.text(), st.integers()))
+def test_a_summary_that_is_not_an_object_is_refused(value):
+    assert summary_problem(value) is not None
+
+
+def test_aggregate_and_regress_refuse_a_folder_of_bogus_summaries(tmp_path, own_signal_handlers):
+    from impc_bench import cli
+
+    (tmp_path / "a").mkdir()
+    (tmp_path / "a" / "summary.json").write_text(json.dumps({**GOOD_SUMMARY, "rms_error_deg": "0.1"}))
+    for argv in (["aggregate", str(tmp_path)], ["regress", str(tmp_path)]):
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+            code = cli.main(argv)
+        assert code == 2 and "rms_error_deg" in err.getvalue() and len(err.getvalue().strip().splitlines()) == 1
+
+
+# --- class 4: protocol files ------------------------------------------------------------------------------
+
+BASE_PROTOCOL = {"name": "fuzz", "robots": ["default"], "controllers": ["tdc"],
+                 "budget": {"trials": 3, "startup_trials": 2, "seed": 0},
+                 "train": {"duration": 0.3, "references": ["multisine:1"]},
+                 "test": {"duration": 0.3, "references": ["cosine", "waypoints:1", "waypoints:2"]}}
+
+BAD_PROTOCOL_PARTS = [
+    ("train", {"duration": 0.3, "references": ["multisine:-1"]}),
+    ("train", {"duration": 0.3, "references": [{"family": "multisine", "seed": 1.5}]}),
+    ("train", {"duration": 0.3, "references": ["multisine:abc"]}),
+    ("test", {"duration": 0.3, "references": ["cosine", "waypoints:1", "waypoints:1"]}),
+    ("test", {"duration": 0.3, "references": ["cosine", "nosuchfamily:1"]}),
+    ("test", {"duration": 0.3, "references": ["waypoints:1"]}),
+    ("max_saturated_fraction", -1),
+    ("max_saturated_fraction", 2),
+    ("robots", ["nosuchrobot"]),
+    ("pick", "best"),
+]
+
+
+@pytest.mark.parametrize(("key", "value"), BAD_PROTOCOL_PARTS, ids=[f"{k}={v}" for k, v in BAD_PROTOCOL_PARTS])
+def test_a_bad_protocol_is_refused_in_one_line(tmp_path, key, value):
+    from impc_bench.study.protocol import Protocol
+
+    path = tmp_path / "p.yaml"
+    path.write_text(yaml.safe_dump({**BASE_PROTOCOL, key: value}))
+    with pytest.raises(ConfigError) as caught:
+        Protocol.load(path)
+    assert "\n" not in str(caught.value)
+
+
+# --- class 5: API arguments against overrides -------------------------------------------------------------
+
+@pytest.mark.parametrize(("kwargs", "overrides"), [
+    ({"duration": 0.05}, {"duration": 0.1}), ({"ts": 0.001}, {"ts": 0.002}), ({}, {"controller": "impc"}),
+])
+def test_a_keyword_argument_is_never_overridden_silently(kwargs, overrides):
+    from impc_bench import simulate
+
+    with pytest.raises(ConfigError) as caught:
+        simulate("tdc", overrides=overrides, **({"duration": 0.05} | kwargs))
+    assert "\n" not in str(caught.value)
+
+
+# --- class 6: output folders ------------------------------------------------------------------------------
+
+def test_an_output_folder_inside_a_file_is_refused(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert "hydra.run.dir" in _refused([f"hydra.run.dir={blocker}/run"])
+    assert Path(blocker).read_text() == ""
