@@ -5,7 +5,8 @@
 #      0..N-1, no parameters duplicated;
 #   2. the same with one array task cancelled mid-trial (scancel: SIGTERM) and the array resubmitted: the
 #      study still ends at exactly N complete trials, the cancelled trial FAIL and not counted;
-#   3. a Hydra submitit_slurm multirun of 2 jobs, collected by `impc-bench aggregate`;
+#   3. a Hydra submitit_slurm multirun of 2 jobs, collected by `impc-bench aggregate`; and one of 2 long
+#      jobs stopped with SIGTERM: exit 143, each job's record written;
 #   4. `impc-bench benchmark --quick --launcher slurm`: its leaderboard equals the local one.
 # Then the services stop. Run from the repository root with the venv of .ci/run (.venv).
 set -euo pipefail
@@ -124,6 +125,31 @@ runs = pd.read_csv("sweep.csv")
 assert len(runs) == 2 and set(runs["controller"]) == {"tdc", "tsmc"}, runs
 assert "error" not in runs or runs["error"].isna().all(), runs
 print(f"  2 Slurm jobs collected: {', '.join(runs['controller'])}")
+EOF
+
+step "3/4 (b) the same sweep of long runs stopped (SIGTERM to its process): each Slurm job keeps its record"
+"$BENCH" run -m hydra/launcher=submitit_slurm hydra.launcher.partition=$PARTITION hydra.launcher.timeout_min=10 \
+    hydra.launcher.cpus_per_task=1 "hydra.launcher.submitit_folder=$WORK/submitit_stopped/%j" \
+    hydra.sweep.dir="$WORK/sweep_stopped" controller=tdc,tsmc duration=600 output.chunk_seconds=1 \
+    output.plots=false > stopped.log 2>&1 &
+sweep_pid=$!
+for _ in $(seq 1 240); do  # until both jobs' episode loops run (their first chunks are written)
+    [ "$(find "$WORK/sweep_stopped" -name '.timeseries.csv*' -size +0 2>/dev/null | wc -l)" -ge 2 ] && break
+    sleep 0.5
+done
+kill -TERM "$sweep_pid"
+rc=0; wait "$sweep_pid" || rc=$?
+[ "$rc" -eq 143 ] || { echo "cluster: the stopped sweep exited $rc, expected 143" >&2; cat stopped.log; exit 1; }
+"$PY" - "$WORK/sweep_stopped" <<'EOF'
+import json, sys
+from pathlib import Path
+sweep = Path(sys.argv[1])
+summaries = [json.loads(p.read_text()) for p in sweep.glob("*/summary.json")]
+assert len(summaries) == 2, sorted(str(p) for p in sweep.rglob("*"))
+for s in summaries:
+    assert s["completed"] is False and s["simulated_s"] > 0 and s["rms_error_deg"] and s["config_hash"], s
+assert not list(sweep.glob("*/.impc-running")) and not list(sweep.glob("*/.timeseries.csv*"))
+print("  stopped: " + ", ".join(f"{s['controller']} kept {s['simulated_s']:.1f} s" for s in summaries))
 EOF
 
 step "4/4 benchmark --quick: local, then --launcher slurm on the same studies"

@@ -224,7 +224,8 @@ def test_ctrl_c_to_a_joblib_sweep_with_an_idle_worker_keeps_every_record(tmp_pat
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130 and "interrupted (SIGINT)" in err, err[-2000:]
     summaries = list(sweep.glob("*/summary.json"))
-    assert len(summaries) in (2, 3), "\n".join(sorted(str(p) for p in sweep.rglob("*")))  # 3 seeds, 4 workers: all three may have started
+    # 3 seeds, 4 workers: the third may have started too
+    assert len(summaries) in (2, 3), "\n".join(sorted(str(p) for p in sweep.rglob("*")))
     _assert_every_started_job_kept_its_record(sweep, len(summaries))
 
 

@@ -308,7 +308,7 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
 def summarise(cfg: Any, spec: RunSpec, acc: metrics.EpisodeMetrics, failure: str | None, completed: bool,
               wall_time_s: float, failed_at: int | None = None) -> dict[str, Any]:
     lim = spec.limits
-    simulated = acc.steps * spec.ts
+    simulated = round(acc.steps * spec.ts, 9)  # steps x ts without float noise (57.297, not 57.297000000000004)
     summary: dict[str, Any] = {
         "controller": spec.controller,
         "robot": robot_name(cfg.robot.model_path),  # the model file's stem: arm3dof (robot=default), panda7, ...
