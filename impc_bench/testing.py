@@ -165,7 +165,8 @@ def check_controller(controller: type[Controller] | Controller, params: Mapping[
         fresh = replay(build())
         if differs(fresh, outputs):
             problems.append(f"different output for identical input: a fresh instance differs by up to "
-                            f"{gap(fresh, outputs):.3g} N m (the state-across-reset check is skipped)")
+                            f"{gap(fresh, outputs):.3g} N m (randomness, timing, or state kept outside the "
+                            "instance, at class or module level; the state-across-reset check is skipped)")
         else:
             # 3) state across reset: the same instance, reset, given the same inputs, gives the same torques
             again = replay(instance)

@@ -77,9 +77,9 @@ def test_multirun_sweep(tmp_path):
     (["impc.solver=nosuch"], "impc.solver", "daqp"),
     (["robot.model_path=/no/such/arm.xml"], "robot.model_path", "MJCF"),
     # type and key errors, caught before Hydra (which would print several lines, once per job)
-    (["duration=abc"], "duration", "Float"),
-    (["impc.split_joints=maybe"], "impc.split_joints", "bool"),
-    (["-m", "ts=0.001,abc"], "ts='abc'", "Float"),
+    (["duration=abc"], "duration", "expected a number"),
+    (["impc.split_joints=maybe"], "impc.split_joints", "expected true or false"),
+    (["-m", "ts=0.001,abc"], "ts='abc'", "expected a number"),
     (["impc.tolerence=1e-3"], "impc.tolerence", "tolerance"),
 ])
 def test_bad_input_one_line_error(tmp_path, args, key, allowed):

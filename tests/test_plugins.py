@@ -196,6 +196,16 @@ class KeepsState(_Base):
         return self.pd(k, q) + 1e-3 * KeepsState.calls
 
 
+class KeepsInstanceState(_Base):
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.calls = 0  # set once, never in reset
+
+    def step(self, k, q, qd, u_prev):
+        self.calls += 1
+        return self.pd(k, q) + 1e-3 * self.calls
+
+
 class Leaks(_Base):
     def reset(self, reference, q0):
         super().reset(reference, q0)
@@ -215,7 +225,8 @@ class Slow(_Base):
 
 
 @pytest.mark.parametrize("cls,needle", [(WrongShape, "shape (2,)"), (NonFinite, "non-finite"),
-                                        (ChangesInputs, "in place"), (KeepsState, "state kept across reset"),
+                                        (ChangesInputs, "in place"), (KeepsState, "state kept outside the instance"),
+                                        (KeepsInstanceState, "state kept across reset"),
                                         (Leaks, "memory grows"), (Slow, "more than the control period")])
 def test_check_controller_reports_each_broken_rule(cls, needle):
     problems = check_controller(cls, duration=0.5)

@@ -175,9 +175,9 @@ def collect(root: Path, config_keys: list[str] | tuple[str, ...] = ()) -> pd.Dat
                          "completed": False})
             continue
         problem = summary_problem(summary)
-        if problem is not None:  # valid JSON of another schema, numbers as strings: refused, never read
-            rows.append({"run_dir": str(path.parent.relative_to(root)), "error": f"{INVALID_SUMMARY}: {problem}",
-                         "completed": False})
+        if problem is not None:  # valid JSON of another schema, numbers as strings: marked, never read as a run
+            rows.append({"run_dir": str(path.parent.relative_to(root)), **flatten(summary),
+                         "error": f"{INVALID_SUMMARY}: {problem}", "completed": False})
             continue
         row = {"run_dir": str(path.parent.relative_to(root)), **flatten(summary)}
         row.update({key: config_value(summary, key) for key in config_keys})

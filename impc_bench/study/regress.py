@@ -250,11 +250,13 @@ def main(argv: list[str] | None = None) -> int:
         runs = load_runs(args.runs)
         errors = runs.get("error", pd.Series(index=runs.index, dtype=object)).astype(str)
         invalid = runs[errors.str.startswith(INVALID_SUMMARY) | errors.eq("unreadable summary.json")]
-        if not invalid.empty:  # a bogus record is refused, never read as a pass or left out quietly
-            first = invalid.iloc[0]
-            print(f"impc-bench regress: error: {first['run_dir']}/summary.json is refused: {first['error']} "
-                  f"({len(invalid)} of {len(runs)} summaries)", file=sys.stderr)
+        if len(invalid) == len(runs) and len(runs):  # nothing to check: one line (a bogus one matching an entry
+            first = invalid.iloc[0]                   # beside good ones breaks that entry: check())
+            print(f"impc-bench regress: error: no valid run summary in {args.runs} ({first['run_dir']}/summary.json: "
+                  f"{first['error']}; {len(invalid)} of {len(runs)} refused)", file=sys.stderr)
             return 2
+        for _, row in invalid.iterrows():
+            print(f"  refused {row['run_dir']}/summary.json: {row['error']}")
         if runs.empty or not {"scenario", "variant", "controller"} <= set(runs.columns):
             print(f"impc-bench regress: error: no runs with summaries in {args.runs}", file=sys.stderr)
             return 2
