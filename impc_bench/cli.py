@@ -87,12 +87,66 @@ def main(argv: list[str] | None = None) -> int:
     from impc_bench.util import interrupts
 
     interrupts.install()  # SIGTERM as Ctrl-C: each subcommand stops its workers and keeps what it recorded
+    from impc_bench.config import ConfigError
+
     try:
+        if name != "run":
+            check_output_flags(rest)
         code = command(name)(rest)
     except KeyboardInterrupt as exc:  # a subcommand without its own handler: one line, the shell's code
-        code = interrupts.exit_code(getattr(exc, "signum", None))
-        print(f"impc-bench {name}: interrupted ({'SIGTERM' if code == 143 else 'SIGINT'})", file=sys.stderr)
+        code = interrupted(name, getattr(exc, "signum", None))
+    except ConfigError as exc:
+        print(f"impc-bench {name}: error: {exc}", file=sys.stderr)
+        code = 2
+    except Exception:
+        if interrupts.received() is None:
+            raise
+        code = interrupted(name)  # a library turned the signal into its own error (OmegaConf wraps it)
+    if code == 0 and interrupts.received() is not None:  # the signal came after the work was done
+        code = interrupted(name)
     return int(code or 0)
+
+
+def interrupted(name: str, signum: int | None = None) -> int:
+    from impc_bench.util import interrupts
+
+    code = interrupts.exit_code(signum)
+    print(f"impc-bench {name}: interrupted ({'SIGTERM' if code == 143 else 'SIGINT'})", file=sys.stderr)
+    return code
+
+
+#: flags of the subcommands that name where they write (a folder, or a file for -o/--output/--stats)
+OUTPUT_FLAGS = {"--results": False, "--runs-dir": False, "--output": True, "-o": True, "--stats": True}
+
+
+def check_output_flags(rest: list[str]) -> None:
+    """ConfigError (one line) when a folder or file a subcommand would write cannot be made: a file in the
+    way, an ancestor that is not a writable folder. Checked before any work, not after it."""
+    import tempfile
+    from pathlib import Path
+
+    from impc_bench.config import ConfigError
+
+    for i, word in enumerate(rest):
+        flag, _, value = word.partition("=")
+        if flag not in OUTPUT_FLAGS:
+            continue
+        value = value or (rest[i + 1] if i + 1 < len(rest) else "")
+        if not value or value.startswith("-"):
+            continue
+        target = Path(value)
+        probe = target.parent if OUTPUT_FLAGS[flag] else target
+        if OUTPUT_FLAGS[flag] and target.is_dir():
+            raise ConfigError(f"{flag} {value} is not allowed: expected a file name, not a folder")
+        while not probe.exists() and probe != probe.parent:
+            probe = probe.parent
+        if not probe.is_dir():
+            raise ConfigError(f"{flag} {value} is not allowed: {probe} is a file, expected a folder")
+        try:  # a real attempt: root passes os.access where the file system says no (/proc)
+            tempfile.TemporaryFile(dir=probe).close()
+        except OSError as exc:
+            raise ConfigError(f"{flag} {value} is not allowed: {probe} cannot be written ({exc.strerror or exc})") \
+                from None
 
 
 if __name__ == "__main__":

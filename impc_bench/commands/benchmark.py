@@ -16,7 +16,6 @@ reference at every sensing level. Writes into --results (results/benchmark/): ``
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import sys
 import time
@@ -30,6 +29,7 @@ from impc_bench.config import ConfigError
 from impc_bench.study import launch, tuning
 from impc_bench.study import protocol as proto
 from impc_bench.study.storage import check_url
+from impc_bench.util.arguments import ArgumentParser
 from impc_bench.util.files import write_csv, write_text
 from impc_bench.util.paths import portable_path, work_dir
 
@@ -43,7 +43,7 @@ def _evaluate(task: tuple) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="impc-bench benchmark", description=__doc__.split("\n")[1])
+    parser = ArgumentParser(prog="impc-bench benchmark", description=__doc__.split("\n")[1])
     parser.add_argument("--protocol", default="default", help="a conf/protocol/ name or a protocol file")
     parser.add_argument("--quick", action="store_true", help="the protocol made small: 8 trials, 1 s episodes")
     parser.add_argument("--robots", default=None, help="only these of the protocol's robots (comma-separated)")

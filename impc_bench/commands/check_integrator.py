@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from impc_bench.util.arguments import ArgumentParser
 from impc_bench.util.paths import work_dir
 
 REFERENCE = ("RK4", 0.00001)
@@ -55,7 +56,6 @@ def integrate(model, q0, qd0, torques, integrator: str, step: float) -> tuple[np
 
 
 def main(argv: list[str] | None = None) -> int:
-    import argparse
 
     import mujoco
 
@@ -65,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     from impc_bench.study.plan import resolve_runs
     from impc_bench.util.files import write_csv
 
-    parser = argparse.ArgumentParser(prog="impc-bench check-integrator", description=__doc__.strip().split("\n")[0])
+    parser = ArgumentParser(prog="impc-bench check-integrator", description=__doc__.strip().split("\n")[0])
     parser.add_argument("--results", type=Path, default=work_dir() / "results", help="where integrator_check.csv goes")
     args = parser.parse_args(argv)
     cfg = make_cfg("controller=impc", "duration=8")

@@ -8,7 +8,6 @@ only the plant changes), and the oracle (ctc.model=plant, robot.friction_scale=0
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -17,6 +16,7 @@ import pandas as pd
 from impc_bench.study.compose import compose_config
 from impc_bench.study.episode import run_episode
 from impc_bench.study.plan import resolve_runs
+from impc_bench.util.arguments import ArgumentParser
 from impc_bench.util.files import write_csv
 from impc_bench.util.paths import work_dir
 
@@ -26,7 +26,7 @@ ORACLE = ["ctc.model=plant", "robot.friction_scale=0", "sensor.encoder_counts_pe
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="impc-bench ctc-reference", description=__doc__.split("\n")[1])
+    parser = ArgumentParser(prog="impc-bench ctc-reference", description=__doc__.split("\n")[1])
     parser.add_argument("--duration", type=float, default=30.0)
     parser.add_argument("--tuning", default="paper")
     parser.add_argument("--out", type=Path, default=work_dir() / "results" / "ctc.csv")

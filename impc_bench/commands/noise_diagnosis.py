@@ -22,7 +22,6 @@ noise in counts (sensor.noise_counts). Experiments:
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -37,6 +36,7 @@ from impc_bench.sim.plant import ArmPlant, quantise
 from impc_bench.study.compose import compose_config
 from impc_bench.study.episode import run_episode
 from impc_bench.study.plan import resolve_runs
+from impc_bench.util.arguments import ArgumentParser
 from impc_bench.util.files import write_csv
 from impc_bench.util.paths import work_dir
 
@@ -156,7 +156,7 @@ def interval_table(frame: pd.DataFrame) -> pd.DataFrame:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="impc-bench noise-diagnosis", description=__doc__.split("\n")[1])
+    parser = ArgumentParser(prog="impc-bench noise-diagnosis", description=__doc__.split("\n")[1])
     parser.add_argument("--duration", type=float, default=10.0)
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--only", default=None)

@@ -11,7 +11,6 @@ figure data, PNGs and the report in results/ (committed).
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import subprocess
@@ -25,6 +24,7 @@ from impc_bench.config import ConfigError
 from impc_bench.results.report import FILTER_DIAGNOSTICS_HZ
 from impc_bench.study import launch
 from impc_bench.study.multirun import SINGLE_THREADED, run_multirun
+from impc_bench.util.arguments import ArgumentParser
 from impc_bench.util.paths import CONF_DIR, work_dir
 
 QUICK_DURATION = 0.4  # [s] --quick: every episode this long
@@ -71,7 +71,7 @@ def tuning_table(runs: dict, duration: float | None) -> pd.DataFrame:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="impc-bench reproduce", description=__doc__.split("\n")[1])
+    parser = ArgumentParser(prog="impc-bench reproduce", description=__doc__.split("\n")[1])
     parser.add_argument("--redo", action="store_true", help="rerun runs whose outputs are already complete")
     parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1), help="parallel jobs")
     parser.add_argument("--runs-dir", type=Path, default=work_dir() / "outputs" / "reproduce")
@@ -91,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.duration is not None and not args.duration > 0:
             raise ConfigError(f"--duration {args.duration} is not allowed: expected seconds > 0")
-        launcher = launch.from_arguments(args, args.jobs, args.runs_dir / "slurm")
+        launcher = launch.from_arguments(args, args.jobs, args.runs_dir / "slurm", "--jobs")
     except ConfigError as exc:
         print(f"impc-bench reproduce: error: {exc}", file=sys.stderr)
         return 2

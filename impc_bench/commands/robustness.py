@@ -15,7 +15,6 @@ robustness section is written from that CSV by impc-bench reproduce.
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from dataclasses import dataclass
@@ -28,6 +27,7 @@ from impc_bench.study import launch
 from impc_bench.study.aggregate import collect, group_stats
 from impc_bench.study.multirun import run_multirun
 from impc_bench.study.plan import preflight
+from impc_bench.util.arguments import ArgumentParser
 from impc_bench.util.files import write_csv
 from impc_bench.util.paths import work_dir
 
@@ -62,7 +62,7 @@ def level_label(row: pd.Series, keys: list[str]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="impc-bench robustness", description=__doc__.split("\n")[1])
+    parser = ArgumentParser(prog="impc-bench robustness", description=__doc__.split("\n")[1])
     parser.add_argument("--quick", action="store_true", help="few levels and seeds, 2 s episodes")
     parser.add_argument("--controllers", default="impc,tdc,tsmc,ctc", help="comma-separated controller names")
     parser.add_argument("--tuning", default="tuned", help="parameter preset (conf/tuning): tuned or paper")
@@ -77,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     duration = args.duration or (2.0 if args.quick else 10.0)
     runs_dir = args.runs_dir or work_dir() / "outputs" / ("robustness_quick" if args.quick else "robustness")
     try:
-        chosen = launch.from_arguments(args, args.jobs, runs_dir / "slurm")
+        chosen = launch.from_arguments(args, args.jobs, runs_dir / "slurm", "--jobs")
     except ConfigError as exc:
         print(f"impc-bench robustness: error: {exc}", file=sys.stderr)
         return 2

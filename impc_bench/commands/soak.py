@@ -11,7 +11,6 @@ timeseries.csv is ~1.5 GB) are deleted afterwards unless --keep.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import shutil
@@ -23,6 +22,7 @@ from pathlib import Path
 import pandas as pd
 
 from impc_bench.study.multirun import SINGLE_THREADED
+from impc_bench.util.arguments import ArgumentParser
 from impc_bench.util.files import write_csv
 from impc_bench.util.paths import work_dir
 
@@ -56,7 +56,7 @@ def soak(controller: str, duration: float, record_every: int, runs_dir: Path) ->
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="impc-bench soak", description=__doc__.split("\n")[1])
+    parser = ArgumentParser(prog="impc-bench soak", description=__doc__.split("\n")[1])
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--runs-dir", type=Path, default=work_dir() / "outputs" / "soak")
     parser.add_argument("--results", type=Path, default=work_dir() / "results")

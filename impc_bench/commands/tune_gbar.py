@@ -34,14 +34,12 @@ for another robot, results/gbar_tuning_<robot>.csv and results/gbar_tuning_<robo
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from hydra import compose, initialize_config_dir
 
 from impc_bench.sim.reference import CosineReference
 from impc_bench.sim.remark1 import mass_matrices, remark1_gbar
@@ -50,8 +48,9 @@ from impc_bench.study.compose import register_configs
 from impc_bench.study.episode import run_episode
 from impc_bench.study.objectives import MAX_SATURATED_FRACTION
 from impc_bench.study.plan import resolve_runs
+from impc_bench.util.arguments import ArgumentParser
 from impc_bench.util.files import write_csv
-from impc_bench.util.paths import CONF_DIR, work_dir
+from impc_bench.util.paths import work_dir
 
 PAPER_GBAR = (14.0, 32.0, 80.0)  # the paper arm's configured values (conf/base_config: tdc/impc.gbar)
 NOISY_AMPLIFICATION = 2.0
@@ -61,8 +60,9 @@ GBAR_MIN = 1.0
 
 
 def compose_robot(robot: str, overrides: list[str]):
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose("config", overrides=[f"robot={robot}", *overrides])
+    from impc_bench.study.compose import compose_overrides
+
+    return compose_overrides([f"robot={robot}", *overrides])  # a bad robot: one-line ConfigError
 
 
 def episode(robot: str, controller: str, joint: int, gbar: float, duration: float, base: list[float]) -> dict:
@@ -108,7 +108,7 @@ def scan(robot: str, controller: str, joint: int, duration: float, factor: float
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="impc-bench tune-gbar", description=__doc__.split("\n")[1])
+    parser = ArgumentParser(prog="impc-bench tune-gbar", description=__doc__.split("\n")[1])
     parser.add_argument("--quick", action="store_true", help="2 s episodes, a coarse grid")
     parser.add_argument("--duration", type=float, default=10.0, help="episode length [s]")
     parser.add_argument("--results", type=Path, default=work_dir() / "results")
@@ -119,6 +119,12 @@ def main(argv: list[str] | None = None) -> int:
     duration, factor = (2.0, 0.5) if args.quick else (args.duration, GRID_FACTOR)
     t0 = time.time()
     rows, found = [], []
+    first = compose_robot(args.robot, [])
+    for controller in args.controllers.split(","):
+        if "gbar" not in (first.get(controller) or {}):
+            print(f"impc-bench tune-gbar: error: --controllers {controller} is not allowed: expected controllers "
+                  "with a gbar (tdc, impc, tsmc)", file=sys.stderr)
+            return 2
     for controller in args.controllers.split(","):
         cfg = compose_robot(args.robot, [])
         configured = [float(g) for g in getattr(cfg, controller).gbar]

@@ -7,7 +7,6 @@ statistics per group: mean, standard deviation and a 95 % t-interval of the mean
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
@@ -15,6 +14,7 @@ from typing import Any
 
 import pandas as pd
 
+from impc_bench.util.arguments import ArgumentParser
 from impc_bench.util.files import read_json, write_csv
 
 JOINT_KEYS = ("rms_error_deg", "max_abs_error_deg", "max_abs_position", "max_abs_velocity", "max_abs_torque",
@@ -186,7 +186,7 @@ def collect(root: Path, config_keys: list[str] | tuple[str, ...] = ()) -> pd.Dat
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="impc-bench aggregate", description=__doc__.split("\n")[1])
+    parser = ArgumentParser(prog="impc-bench aggregate", description=__doc__.split("\n")[1])
     parser.add_argument("root", type=Path, help="folder holding run folders (a Hydra sweep dir, results, ...)")
     parser.add_argument("-o", "--output", type=Path, default=None, help="CSV to write (default: <root>/runs.csv)")
     parser.add_argument("--by", default=None, help="comma-separated keys (e.g. controller,robot.payload_mass): "

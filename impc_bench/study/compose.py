@@ -384,7 +384,19 @@ def compose_overrides(overrides: list[str]) -> DictConfig:
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
             return compose("config", overrides=overrides)
     except (HydraException, OmegaConfBaseException) as exc:
-        raise ConfigError(" ".join(str(exc).split())) from exc
+        raise ConfigError(hydra_error_line(exc)) from exc
+
+
+def hydra_error_line(exc: BaseException) -> str:
+    """Hydra's or OmegaConf's multi-line report as one line: an unknown group choice as ``group=choice is
+    not allowed: expected one of ...``, anything else joined."""
+    text = " ".join(str(exc).split())
+    missing = re.search(r"Could not find '([^']+)/([^'/]+)'.*?Available options in '[^']+':(.*?)(?: Config search"
+                        r" path|$)", text)
+    if missing:
+        return (f"{missing.group(1)}={missing.group(2)} is not allowed: expected one of "
+                f"{', '.join(missing.group(3).split())}")
+    return text.split(" Config search path")[0]
 
 
 def check_overrides(argv: list[str]) -> None:

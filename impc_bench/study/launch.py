@@ -40,12 +40,13 @@ class Launcher:
     cpus: int = 1
     folder: Path = Path("outputs/slurm")  # submitit's logs and pickles (a shared file system)
     chunks: int | None = None  # slurm: array tasks of a map (default 4 x workers)
+    workers_flag: str = "--workers"  # the command's flag for ``workers`` (errors name it)
 
     def check(self) -> Launcher:
         if self.kind not in LAUNCHERS:
             raise ConfigError(f"--launcher {self.kind!r} is not allowed: expected one of {', '.join(LAUNCHERS)}")
         if self.workers < 1:
-            raise ConfigError(f"--workers {self.workers} is not allowed: expected an integer >= 1")
+            raise ConfigError(f"{self.workers_flag} {self.workers} is not allowed: expected an integer >= 1")
         if self.time_min < 1 or self.cpus < 1:
             raise ConfigError(f"--slurm-time {self.time_min} / --slurm-cpus {self.cpus} are not allowed: expected "
                               "integers >= 1")
@@ -178,6 +179,7 @@ def add_arguments(parser: Any) -> None:
     parser.add_argument("--slurm-cpus", type=int, default=1, help="CPUs per Slurm job")
 
 
-def from_arguments(args: Any, workers: int, folder: Path) -> Launcher:
+def from_arguments(args: Any, workers: int, folder: Path, workers_flag: str = "--workers") -> Launcher:
+    """The launcher the command's flags ask for; ``workers_flag``: the flag that gave ``workers``."""
     return Launcher(kind=args.launcher, workers=workers, partition=args.slurm_partition, time_min=args.slurm_time,
-                    cpus=args.slurm_cpus, folder=folder).check()
+                    cpus=args.slurm_cpus, folder=folder, workers_flag=workers_flag).check()

@@ -77,11 +77,36 @@ class Protocol:
         path = Path(path)
         if not path.is_file() and (PROTOCOL_DIR / f"{path}.yaml").is_file():
             path = PROTOCOL_DIR / f"{path}.yaml"
+        if not path.is_file():
+            names = sorted(p.stem for p in PROTOCOL_DIR.glob("*.yaml"))
+            raise ConfigError(f"--protocol {path} is not allowed: expected one of {', '.join(names)} (conf/protocol/) "
+                              "or a protocol file")
         try:
             data = yaml.safe_load(path.read_text()) or {}
         except (OSError, yaml.YAMLError) as exc:
             raise ConfigError(f"protocol {path} cannot be read: {' '.join(str(exc).split())}") from None
         where = f"protocol {path.name}"
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"{where} is not allowed: expected a mapping of {', '.join(PROTOCOL_KEYS)}")
+        for section, known in ((None, PROTOCOL_KEYS), ("budget", BUDGET_KEYS), ("train", SET_KEYS), ("test", SET_KEYS)):
+            part = data if section is None else data.get(section, {})
+            if not isinstance(part, Mapping):
+                raise ConfigError(f"{where} {section} is not allowed: expected a mapping of {', '.join(known)}")
+            unknown = sorted(set(part) - set(known))
+            if unknown:  # a misspelt key (budgte:) would otherwise be ignored and its default used
+                prefix = f"{section}." if section else ""
+                raise ConfigError(f"{where} key {prefix}{unknown[0]} is not allowed: expected one of "
+                                  f"{', '.join(known)}")
+        for section in ("train", "test"):
+            refs = data.get(section, {}).get("references")
+            if not isinstance(refs, list) or not refs:
+                raise ConfigError(f"{where} {section}.references is not allowed as {refs!r}: expected a non-empty list "
+                                  "of references (family or family:seed)")
+        budget = data.get("budget", {})
+        for key in ("trials", "startup_trials", "seed"):
+            value = budget.get(key)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 0):
+                raise ConfigError(f"{where} budget.{key}={value!r} is not allowed: expected an integer >= 0")
         try:
             train, test = data["train"], data["test"]
             protocol = cls(
@@ -147,6 +172,13 @@ class Protocol:
                        train_duration=min(self.train_duration, 1.0), test_duration=min(self.test_duration, 1.0),
                        test=self.test[:2] + tuple(r for r in self.test[2:] if r.family not in
                                                   {t.family for t in self.test[:2]})[:1])
+
+
+#: the keys a protocol file may hold (docs/benchmark.md); anything else is refused, not ignored
+PROTOCOL_KEYS = ("name", "description", "robots", "controllers", "budget", "train", "test", "objectives",
+                 "max_saturated_fraction", "pick")
+BUDGET_KEYS = ("trials", "startup_trials", "seed")
+SET_KEYS = ("duration", "references", "sensing")
 
 
 def _reference(item: Any, where: str) -> ReferenceSpec:

@@ -10,7 +10,6 @@ Exit code 0 when every bound and relation holds, 1 with a readable table of what
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 from typing import Any
@@ -20,6 +19,7 @@ import pandas as pd
 import yaml
 
 from impc_bench.study.aggregate import INVALID_SUMMARY
+from impc_bench.util.arguments import ArgumentParser
 from impc_bench.util.paths import CONF_DIR
 
 DEFAULT_THRESHOLDS = CONF_DIR / "regression.yaml"
@@ -234,7 +234,7 @@ def measured_thresholds(runs: pd.DataFrame, template: dict[str, Any]) -> dict[st
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="impc-bench regress", description=__doc__.split("\n")[0])
+    parser = ArgumentParser(prog="impc-bench regress", description=__doc__.split("\n")[0])
     parser.add_argument("runs", type=Path, help="runs.csv, a folder holding runs.csv, or a folder of run folders")
     parser.add_argument("--thresholds", type=Path, default=DEFAULT_THRESHOLDS)
     parser.add_argument("--write-thresholds", action="store_true",
