@@ -13,4 +13,9 @@ except (KeyboardInterrupt, ImportError) as exc:
     sys.exit(interrupts.exit_code(getattr(exc, "signum", None) or interrupts.received()))
 
 if __name__ == "__main__":
-    cli()
+    try:
+        cli()
+        code: int | str | None = 0
+    except SystemExit as exc:
+        code = exc.code
+    interrupts.exit_now(code)  # without the interpreter's teardown: a late signal is still 130 / 143

@@ -83,6 +83,15 @@ def _literal(value: Any) -> Any:
 def _override_list(overrides: Mapping[str, Any] | list[str] | None) -> list[str]:
     if overrides is None:
         return []
+    if not isinstance(overrides, (Mapping, list, tuple)) or (
+            not isinstance(overrides, Mapping) and not all(isinstance(w, str) for w in overrides)):
+        raise ConfigError(f"overrides={overrides!r} is not allowed: expected a mapping {{key: value}} or a list of "
+                          "'key=value' strings")
+    keys = list(overrides) if isinstance(overrides, Mapping) else [w.split("=", 1)[0] for w in overrides]
+    for key in keys:
+        if str(key).lstrip("+~").startswith("hydra"):
+            raise ConfigError(f"overrides[{key!r}] is not allowed: Hydra's settings belong to the CLI; simulate() "
+                              "writes its files to output_dir")
     if isinstance(overrides, Mapping):
         import json
 
@@ -108,6 +117,8 @@ def simulate(controller: str | type, scenario: str | int | None = None, horizon:
     from impc_bench.controllers import Controller, register_class
 
     extra = _override_list(overrides)
+    if params is not None and not isinstance(params, Mapping):
+        raise ConfigError(f"params={params!r} is not allowed: expected a mapping of parameter names to values")
     given = {"controller": controller, "scenario": scenario, "horizon": horizon, "duration": duration, "ts": ts,
              "tuning": tuning}
     if isinstance(controller, type):
@@ -146,6 +157,10 @@ def simulate(controller: str | type, scenario: str | int | None = None, horizon:
     run_dir = Path(output_dir) if output_dir is not None else None
     if run_dir is not None and run_dir.exists() and not run_dir.is_dir():  # before simulating, not after
         raise ConfigError(f"output_dir={str(run_dir)!r} is not allowed: it is a file, expected a folder")
+    if run_dir is not None:  # never into a folder holding another run's record (as the CLI)
+        from impc_bench.results.run_files import refuse_foreign_record
+
+        refuse_foreign_record(run_dir, runs[0], single=True, key="output_dir")
     summary, frame = run_spec(cfg, runs[0], run_dir=run_dir, plots=bool(cfg.output.plots))
     return SimulationResult(summary=summary, timeseries=frame, config=OmegaConf.create(
         OmegaConf.to_container(cfg, resolve=True)), output_dir=run_dir)

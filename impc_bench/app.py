@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import signal
 import sys
 import traceback
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -55,20 +57,6 @@ def log_to_file(message: str) -> None:
             handler.handle(record)
 
 
-def refuse_foreign_record(run_dir: Path, previous: dict[str, Any] | None, spec: RunSpec) -> None:
-    """A ConfigError when ``run_dir`` holds the record of another run (another controller, scenario or
-    variant), so that two runs never mix their files. The same run again (its parameters changed, or
-    ``output.skip_existing`` rerunning a stale record) replaces its own record whole."""
-    if previous is None:
-        return
-    same = all(str(previous.get(key)) == str(getattr(spec, key)) for key in ("controller", "scenario", "variant")
-               if key in previous)
-    if not same:
-        raise ConfigError(f"hydra.run.dir={run_dir} is not allowed: it holds another run's record (summary.json of "
-                          f"{previous.get('controller', '?')}, config hash {previous.get('config_hash', '?')}); "
-                          "choose a new folder (the default is unique per run) or remove that one")
-
-
 def run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> list[dict[str, Any]]:
     import pandas as pd
 
@@ -85,8 +73,9 @@ def run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> lis
         total = sum(int(round(cfg.duration / r.ts)) for r in runs)
         bar = tqdm(total=total, unit="step", unit_scale=True, desc="episodes", leave=False)
     for spec in runs:  # before anything runs: no run writes over another run's record
-        run_dir = out_dir if single else out_dir / spec.label
-        refuse_foreign_record(run_dir, outputs.read_summary(run_dir), spec)
+        outputs.refuse_foreign_record(out_dir if single else out_dir / spec.label, spec, single=single)
+    if not single:  # a multi-controller run never beside a single run's record at the top
+        outputs.refuse_foreign_record(out_dir, None, single=False)
     for spec in runs:
         run_dir = out_dir if single else out_dir / spec.label
         if bar is not None:
@@ -156,7 +145,8 @@ def main(cfg: DictConfig) -> None:
     # its duration, so that a signal the sweep's parent passes on (callbacks.py) ends it with its record
     in_worker = not interrupts.installed_here()
     if not in_worker:
-        run_job(cfg)
+        with record_if_stopped_early(cfg):
+            run_job(cfg)
         return
     previous = interrupts.install()
     hydra_cfg = HydraConfig.get()
@@ -166,13 +156,39 @@ def main(cfg: DictConfig) -> None:
         marker.parent.mkdir(parents=True, exist_ok=True)
         marker.write_text(str(os.getpid()))  # the parent signals this pid and waits while the file exists
         # then (the order closes the race with the parent's marker scan): dispatched after the sweep stopped?
-        if (Path(hydra_cfg.sweep.dir) / interrupts.STOPPING_MARKER).exists():
-            raise interrupts.Interrupted(signal.SIGTERM)
-        run_job(cfg)  # an interrupt ends the job with its record written and goes back to the pool as its error
+        with record_if_stopped_early(cfg):
+            if (Path(hydra_cfg.sweep.dir) / interrupts.STOPPING_MARKER).exists():
+                raise interrupts.Interrupted(signal.SIGTERM)
+            run_job(cfg)  # an interrupt ends the job with its record written and goes back to the pool as its error
     finally:
         # between jobs a pool worker ignores signals: the parent stops the pool once the records are written
         interrupts.uninstall((signal.SIG_IGN, signal.SIG_IGN) if pool else previous)
         marker.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def record_if_stopped_early(cfg: DictConfig) -> Iterator[None]:
+    """A signal before the first run of the job began (while its configuration is resolved, or a sweep's
+    job dispatched after the sweep stopped): the job's folder still gets a valid record, its configuration,
+    hash and provenance with ``completed: false`` and no metrics, so that every started job has one."""
+    try:
+        yield
+    except KeyboardInterrupt as exc:
+        out_dir = Path(HydraConfig.get().runtime.output_dir)
+        if not (out_dir / "summary.json").exists() and not any(out_dir.glob("*/summary.json")):
+            from impc_bench.results import run_files as outputs
+
+            with interrupts.deferred():
+                label = str((cfg.get("controllers") or [cfg.get("controller", "?")])[0])
+                try:
+                    config, digest = OmegaConf.to_container(cfg, resolve=True), outputs.config_hash(cfg, label)
+                except Exception:  # a configuration that does not resolve is recorded as given
+                    config, digest = OmegaConf.to_container(cfg, resolve=False), None
+                record = {"controller": label, "scenario": str(OmegaConf.select(cfg, "scenario.name", default="?")),
+                          "completed": False, "interrupted": str(exc) or "SIGINT", "simulated_s": 0.0,
+                          "config_hash": digest, "provenance": outputs.provenance(), "config": config}
+                outputs.write_json(out_dir / "summary.json", record)
+        raise
 
 
 def run_job(cfg: DictConfig) -> None:
@@ -229,8 +245,12 @@ def cli() -> None:
         try:
             main()
         finally:
-            if interrupts.received() is None:
-                interrupts.finished()  # a signal from here on: exit 130 / 143 at once, nothing is left to write
+            interrupts.finished()  # a signal from here on: exit 130 / 143 at once, nothing is left to write
+        if interrupts.received() is not None:  # held while a record or plot was written, after the loop ended
+            code = interrupts.exit_code()
+            print(f"impc_bench: interrupted ({'SIGTERM' if code == 143 else 'SIGINT'}) after the runs ended; "
+                  "every record is written", file=sys.stderr)
+            sys.exit(code)
     except ConfigError as exc:
         print(f"impc_bench: error: {exc}", file=sys.stderr)
         sys.exit(2)

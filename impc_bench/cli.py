@@ -149,5 +149,17 @@ def check_output_flags(rest: list[str]) -> None:
                 from None
 
 
+def entry() -> None:
+    """The ``impc-bench`` console script: ``main``, then the process ends without the interpreter's
+    teardown (util/interrupts.exit_now), so that a signal in its last moments is still 130 / 143."""
+    from impc_bench.util import interrupts
+
+    try:
+        code: int | str | None = main()
+    except SystemExit as exc:
+        code = exc.code
+    interrupts.exit_now(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -91,8 +91,14 @@ def controller_class(name: str, cfg: Any) -> type[Controller]:
 
 
 def controller_params(cfg: Any, name: str) -> Any:
-    """The parameters a controller is built with: its config section (``plugin.params`` ad hoc)."""
-    return cfg.plugin.params if name == PLUGIN else getattr(cfg, name)
+    """The parameters a controller is built with: its config section; ad hoc (``plugin.params``) a plain
+    dict of plain values (lists as lists, mappings as dicts), as the user gave them."""
+    if name == PLUGIN:
+        from omegaconf import OmegaConf
+
+        params = cfg.plugin.params
+        return OmegaConf.to_container(params, resolve=True) if OmegaConf.is_config(params) else dict(params or {})
+    return getattr(cfg, name)
 
 
 def construct(cls: type[Controller], params: Any, spec: RunSpec, n_joints: int, robot: Robot | None = None,

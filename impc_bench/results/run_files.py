@@ -140,3 +140,26 @@ def read_summary(run_dir: Path) -> dict[str, Any] | None:
     """A run folder's summary.json, or None when it is missing, not valid JSON or not a JSON object."""
     summary = read_json(Path(run_dir) / "summary.json")
     return summary if isinstance(summary, dict) else None
+
+
+def refuse_foreign_record(run_dir: Path, spec: Any, single: bool = True, key: str = "hydra.run.dir") -> None:
+    """A ConfigError when ``run_dir`` holds the record of another run (another controller, scenario or
+    variant; for a single run also the records of a multi-controller run in its subfolders; ``spec`` None:
+    any record at all), so that two runs never mix their files. The same run again (its parameters
+    changed, or ``output.skip_existing`` rerunning a stale record) replaces its own record whole."""
+    from impc_bench.config import ConfigError
+
+    run_dir = Path(run_dir)
+    previous = read_summary(run_dir)
+    if previous is not None:
+        same = spec is not None and all(str(previous.get(k)) == str(getattr(spec, k))
+                                        for k in ("controller", "scenario", "variant") if k in previous)
+        if not same:
+            raise ConfigError(f"{key}={run_dir} is not allowed: it holds another run's record (summary.json of "
+                              f"{previous.get('controller', '?')}, config hash {previous.get('config_hash', '?')}); "
+                              "choose a new folder (the default is unique per run) or remove that one")
+    if single and run_dir.is_dir():
+        nested = sorted(p.parent.name for p in run_dir.glob("*/summary.json"))
+        if nested:
+            raise ConfigError(f"{key}={run_dir} is not allowed: it holds the records of other runs ({', '.join(nested)}"
+                              "); choose a new folder or remove them")

@@ -149,7 +149,7 @@ def summary_problem(summary: Any) -> str | None:
         if key not in summary:
             return f"no {key!r} field"
     for key in _SUMMARY_TEXT:
-        if key in summary and not isinstance(summary[key], str):
+        if (summary.get(key) is not None or key == "controller") and not isinstance(summary[key], str):
             return f"{key}={summary[key]!r} is not text"
     for key in _SUMMARY_FLAGS:
         if key in summary and not isinstance(summary[key], bool):

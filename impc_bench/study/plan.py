@@ -176,6 +176,18 @@ def _check_output_dir(argv: list[str], multirun: bool) -> None:
     key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
     given = [w.split("=", 1)[1] for w in compose.override_words(argv) if w.split("=", 1)[0].lstrip("+") == key]
     folder = Path(given[-1] if given and "${" not in given[-1] else ("multirun" if multirun else "outputs"))
+    if multirun and given and (folder / "multirun.yaml").is_file():  # a sweep folder: the same sweep again only
+        import yaml
+
+        try:
+            before = (yaml.safe_load((folder / "multirun.yaml").read_text()) or {})["hydra"]["overrides"]["task"]
+        except (OSError, yaml.YAMLError, KeyError, TypeError):
+            before = None
+        now = [w for w in compose.override_words(argv) if not w.split("=", 1)[0].lstrip("+~").startswith("hydra")]
+        if before is None or sorted(map(str, before)) != sorted(now):
+            raise ConfigError(f"{key}={str(folder)!r} is not allowed: it holds another sweep ("
+                              f"{folder / 'multirun.yaml'}: {' '.join(map(str, before or ['?']))}); choose a new folder (the default is unique "
+                              "per sweep) or run that same sweep again")
     probe = folder
     while not probe.exists() and probe != probe.parent:
         probe = probe.parent

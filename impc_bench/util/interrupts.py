@@ -43,6 +43,8 @@ def _handler(signum: int, frame: object) -> None:
         _state["held"] = signum
         return
     if _state.get("finished"):  # every record is written; only the interpreter's shutdown is left
+        print(f"impc_bench: interrupted ({signal.Signals(signum).name}) after every record was written",
+              file=sys.stderr)
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(exit_code(signum))
@@ -64,6 +66,7 @@ def install() -> tuple[Any, Any]:
     it replaced."""
     previous = signal.signal(signal.SIGINT, _handler), signal.signal(signal.SIGTERM, _handler)
     _state["installed"] = True
+    _state["finished"] = False
     _state["pid"] = os.getpid()
     return previous
 
@@ -90,9 +93,28 @@ def uninstall(previous: tuple[Any, Any]) -> None:
 
 
 def finished() -> None:
-    """Every record is written: a signal from now on (during the interpreter's shutdown, while a pool
-    joins its threads) exits at once with 130 / 143 instead of a traceback and exit 0."""
+    """Every record is written: a signal from now on (while a pool joins its threads, during the
+    interpreter's shutdown) exits at once with 130 / 143 and one line, instead of a traceback, exit 0 or
+    death by the signal. Python puts SIG_DFL back for handlers of its own as it finalises: the last
+    exit hook ignores both signals instead, so that the last milliseconds cannot kill the process."""
     _state["finished"] = True
+
+
+def exit_now(code: int | str | None) -> None:
+    """End a command-line process: its exit hooks (logging's flush, a pool's shutdown) with a late
+    signal still handled (``finished``), then ``os._exit`` without the interpreter's teardown, in which
+    Python puts SIG_DFL back and a signal would kill the process (or be lost). For the console script and
+    ``python -m impc_bench`` only, never in a process that goes on (a notebook, pytest)."""
+    import atexit
+
+    if isinstance(code, str):  # sys.exit("message"): Python prints it and exits 1
+        print(code, file=sys.stderr)
+        code = 1
+    finished()
+    atexit._run_exitfuncs()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(int(code or 0))
 
 
 def set_forwarder(forwarder: Callable[[int], None] | None) -> None:
