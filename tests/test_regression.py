@@ -37,7 +37,7 @@ def test_thresholds_cover_every_robots_scenario_1():
 
 def test_check_selects_the_entrys_robot():
     entry = {"robot": "panda7", "scenario": "1", "controller": "tdc", "cost_J": 1.0, "rms_error_deg": [1.0] * 7}
-    base = {"scenario": "1", "variant": "main", "controller": "tdc", "diverged": False,
+    base = {"scenario": "1", "variant": "main", "controller": "tdc", "diverged": False, "completed": True,
             **{f"rms_error_deg_{j}": 0.1 for j in range(1, 8)}}
     runs = pd.DataFrame([{**base, "robot": "arm3dof", "cost_J": 5.0}, {**base, "robot": "panda7", "cost_J": 0.5}])
     assert regress.check(runs, {"runs": [entry]}) == []  # the paper arm's worse J is not the Panda's
@@ -56,6 +56,7 @@ def test_check_reports_a_regression():
     thresholds = yaml.safe_load(regress.DEFAULT_THRESHOLDS.read_text())
     entry = thresholds["runs"][0]
     row = {"scenario": entry["scenario"], "variant": "main", "controller": entry["controller"], "diverged": False,
+           "completed": True, "duration": entry["duration"], "ts": entry["ts"],
            "cost_J": 2 * entry["cost_J"], **{f"rms_error_deg_{j}": 0.0 for j in (1, 2, 3)}}
     broken = regress.check(pd.DataFrame([row]), {"runs": [entry]})
     assert len(broken) == 1 and "cost_J" in broken[0][0]
@@ -115,6 +116,22 @@ def test_runs_of_another_duration_are_refused_in_one_line(tmp_path, capsys):
     assert regress.main(_folder(tmp_path, {"short": _summary(0.5, duration=3.0)})) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "duration=3.0 (thresholds: 30.0)" in err[0]
+
+
+def test_an_interrupted_run_is_no_evidence_and_counts_are_per_entry(tmp_path, capsys):
+    """A run stopped early (completed: false) breaks its entry instead of passing it; a runs.csv without a
+    pinned column is refused; the per-entry count is the number of runs (relations do not add to it)."""
+    assert regress.main(_folder(tmp_path, {"stopped": _summary(0.5, completed=False)})) == 1
+    assert "did not complete" in capsys.readouterr().out
+    runs = pd.DataFrame([{**_summary(0.5), "rms_error_deg_1": 0.01}]).drop(columns=["duration"])
+    with pytest.raises(regress.SettingsMismatch, match="record no duration"):
+        regress.check(runs, {"runs": [{"scenario": "1", "controller": "tdc", "duration": 30.0}]})
+    counts: dict[str, int] = {}
+    two = pd.DataFrame([{**_summary(0.5, seed=i), "rms_error_deg_1": 0.01} for i in range(2)])
+    regress.check(two, {"runs": [{"scenario": "1", "controller": "tdc"}],
+                        "relations": [{"type": "cost_ratio", "scenario": "1", "better": "tdc", "worse": ["tdc"],
+                                       "factor": 2.0}]}, counts=counts)
+    assert list(counts.values()) == [2]
 
 
 def test_present_only_never_counts_an_entry_without_a_run(tmp_path, capsys):

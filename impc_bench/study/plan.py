@@ -186,8 +186,8 @@ def _check_output_dir(argv: list[str], multirun: bool) -> None:
         now = [w for w in compose.override_words(argv) if not w.split("=", 1)[0].lstrip("+~").startswith("hydra")]
         if before is None or sorted(map(str, before)) != sorted(now):
             raise ConfigError(f"{key}={str(folder)!r} is not allowed: it holds another sweep ("
-                              f"{folder / 'multirun.yaml'}: {' '.join(map(str, before or ['?']))}); choose a new folder (the default is unique "
-                              "per sweep) or run that same sweep again")
+                              f"{folder / 'multirun.yaml'}: {' '.join(map(str, before or ['?']))}); choose a new "
+                              "folder (the default is unique per sweep) or run that same sweep again")
     probe = folder
     while not probe.exists() and probe != probe.parent:
         probe = probe.parent

@@ -99,6 +99,9 @@ def summary_problem(row: pd.Series) -> str | None:
     diverged = row.get("diverged")
     if not isinstance(diverged, (bool, np.bool_)):
         return f"diverged={diverged!r} is not a boolean"
+    completed = row.get("completed")
+    if completed is not True and completed is not np.True_:  # an interrupted run is no evidence that a bound holds
+        return f"the run did not complete (completed={completed!r})"
     for column, value in row.items():
         if str(column).startswith(_NUMERIC_PREFIXES) and not (
                 value is None or (isinstance(value, (int, float, np.integer, np.floating))
@@ -118,10 +121,16 @@ def check(runs: pd.DataFrame, thresholds: dict[str, Any], present_only: bool = F
     mismatched: list[str] = []
     counts = {} if counts is None else counts
 
-    def matching(scenario, variant, controller, robot=PAPER_ROBOT, pinned: dict | None = None) -> pd.DataFrame:
+    def matching(scenario, variant, controller, robot=PAPER_ROBOT, pinned: dict | None = None,
+                 entry: bool = True) -> pd.DataFrame:
+        """The valid runs of one entry (``entry``: a bound, counted and its bad summaries reported; a
+        relation reuses them, neither counted nor reported twice)."""
         name = _name(robot, scenario, variant, controller)
         rows = _select(runs, scenario, variant, controller, robot)
         for key, wanted in (pinned or {}).items():
+            if key not in rows and not rows.empty:  # a runs.csv without the column: unknown, never assumed
+                mismatched.append(f"{name}: the runs record no {key} (thresholds: {wanted})")
+                return rows.iloc[0:0]
             if key not in rows:
                 continue
             values = pd.to_numeric(rows[key], errors="coerce")
@@ -136,11 +145,12 @@ def check(runs: pd.DataFrame, thresholds: dict[str, Any], present_only: bool = F
         good = []
         for index, row in rows.iterrows():
             problem = summary_problem(row)
-            if problem:
+            if problem and entry:
                 broken.append((f"{name} {row.get('run_dir', '')}".rstrip(), "a valid summary", problem))
-            else:
+            elif not problem:
                 good.append(index)
-        counts[name] = counts.get(name, 0) + len(rows)
+        if entry:
+            counts[name] = counts.get(name, 0) + len(rows)
         return rows.loc[good]
 
     for entry in thresholds.get("runs", []):
@@ -161,9 +171,9 @@ def check(runs: pd.DataFrame, thresholds: dict[str, Any], present_only: bool = F
     for rel in thresholds.get("relations", []):
         kind = rel["type"]
         if kind == "cost_ratio":  # better's J below factor x each worse's J, on every pair of their runs
-            best = matching(rel["scenario"], "main", rel["better"])
+            best = matching(rel["scenario"], "main", rel["better"], entry=False)
             for worse in rel["worse"]:
-                other = matching(rel["scenario"], "main", worse)
+                other = matching(rel["scenario"], "main", worse, entry=False)
                 if best.empty or other.empty:
                     continue
                 highest, lowest = best["cost_J"].astype(float).max(), other["cost_J"].astype(float).min()
@@ -172,7 +182,7 @@ def check(runs: pd.DataFrame, thresholds: dict[str, Any], present_only: bool = F
                                    f"< {rel['factor'] * lowest:.4g}", f"{highest:.4g}"))
         elif kind == "max_torque":
             for scenario in rel["scenarios"]:
-                rows = matching(scenario, "main", rel["controller"])
+                rows = matching(scenario, "main", rel["controller"], entry=False)
                 if rows.empty:
                     continue
                 columns = [c for c in rows.columns if str(c).startswith("max_abs_torque_")]
@@ -182,7 +192,7 @@ def check(runs: pd.DataFrame, thresholds: dict[str, Any], present_only: bool = F
         elif kind == "increasing":  # every run of a variant below every run of the next
             spans = []
             for variant in rel["order"]:
-                rows = matching(rel["scenario"], variant, rel["controller"])
+                rows = matching(rel["scenario"], variant, rel["controller"], entry=False)
                 spans.append(None if rows.empty else (float(rows[rel["metric"]].min()),
                                                       float(rows[rel["metric"]].max())))
             if None not in spans and not all(a[1] < b[0] for a, b in zip(spans, spans[1:])):
