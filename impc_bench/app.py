@@ -270,6 +270,11 @@ def cli() -> None:
 def check_flags(argv: list[str]) -> None:
     """Hydra's own flags, refused in one line where Hydra would print a traceback: more than one mode,
     a rerun file or a config name that does not exist."""
+    unknown = [a for a in argv if a.startswith("-") and a.split("=", 1)[0] not in HYDRA_FLAGS
+               and not a.lstrip("-").replace(".", "").isdigit()]
+    if unknown:
+        raise ConfigError(f"{unknown[0]} is not allowed: expected overrides key=value and Hydra's flags "
+                          f"({', '.join(f for f in HYDRA_FLAGS if f.startswith('--'))})")
     modes = {flag for flag in argv if flag in ("-m", "--multirun", "-c", "--cfg", "-i", "--info", "-sc",
                                                 "--shell-completion")}
     kinds = {{"-m": "--multirun", "-c": "--cfg", "-i": "--info", "-sc": "--shell-completion"}.get(f, f) for f in modes}
@@ -286,6 +291,11 @@ def check_flags(argv: list[str]) -> None:
             if value not in names and not any(a in argv for a in ("--config-path", "-cp", "--config-dir", "-cd")):
                 raise ConfigError(f"--config-name {value} is not allowed: expected one of {', '.join(names)}")
 
+
+#: Hydra's command-line flags (hydra/_internal/utils.py get_args_parser)
+HYDRA_FLAGS = ("-h", "--help", "--hydra-help", "--version", "-c", "--cfg", "-p", "--package", "-r", "--resolve",
+               "-m", "--multirun", "-sc", "--shell-completion", "-cp", "--config-path", "-cn", "--config-name",
+               "-cd", "--config-dir", "--experimental-rerun", "-i", "--info")
 
 #: flags that only print (help, the config, info): no override check, nothing runs
 _INFO_FLAGS = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--version", "--shell-completion", "-sc")

@@ -98,6 +98,10 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"impc-bench {name}: error: {exc}", file=sys.stderr)
         code = 2
+    except SystemExit as exc:  # argparse's one-line error (util/arguments.py), a command's own exit
+        if isinstance(exc.code, str):
+            print(exc.code, file=sys.stderr)
+        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     except Exception:
         if interrupts.received() is None:
             raise

@@ -98,6 +98,10 @@ def check_controller(controller: type[Controller] | Controller, params: Mapping[
     from impc_bench.study.episode import run_episode
     from impc_bench.study.plan import resolve_runs
 
+    if params is not None and not isinstance(params, Mapping):
+        from impc_bench.config import ConfigError
+
+        raise ConfigError(f"params={params!r} is not allowed: expected a mapping of parameter names to values")
     cfg = compose_config([f"scenario={scenario}", "controller=tdc", f"duration={duration}"])
     (spec,) = resolve_runs(cfg)
     problems: list[str] = []

@@ -63,6 +63,17 @@ HYDRA_CASES = [
     (["ts=0.2", "duration=0.5"], "duration"),
     (["seed=1.5"], "seed"),
     (["output.plots=maybe"], "output.plots"),
+    # the second adversarial pass
+    (["output.chunk_seconds=0.0001"], "output.chunk_seconds"),
+    (["disturbance.start=5", "disturbance.magnitude=1", "duration=0.1"], "disturbance.start"),
+    (["scenario.tighten=[nope]"], "scenario.tighten"),
+    (["scenario.derive.torque_fraction=1.5"], "scenario.derive.torque_fraction"),
+    (["-m", "hydra/launcher=joblib", "hydra.launcher.backend=threadz", "seed=0,1"], "hydra.launcher.backend"),
+    (["-m", "hydra/launcher=joblib", "hydra.launcher.n_jobs=-500", "seed=0,1"], "hydra.launcher.n_jobs"),
+    (["-m", "hydra/launcher=joblib", "hydra.launcher.n_jobs=two", "seed=0,1"], "hydra.launcher.n_jobs"),
+    (["hydra.sweep.dir=${nope}"], "hydra.sweep.dir"),
+    (["-m", "controller=glob(zz*)"], "glob"),
+    (["--frobnicate"], "--frobnicate"),
 ]
 
 
@@ -110,6 +121,11 @@ SUBCOMMAND_CASES = [
     ["reproduce", "--duration", "0"],
     ["benchmark", "--protocol", "/nonexistent/protocol.yaml"],
     ["nosuchcommand"],
+    # the second adversarial pass: argparse's own errors, output folders, robots, --jobs named
+    ["tune", "--frob"], ["tune", "--trials", "abc"], ["regress"], ["aggregate"], ["check-integrator", "--frob"],
+    ["tune-gbar", "--robot", "nosuch"], ["tune-gbar", "--controllers", "ctc"], ["bench-latency", "--robots", "nosuch"],
+    ["soak", "--quick", "--runs-dir", "/proc/forbidden"], ["check-integrator", "--results", "/dev/null/x"],
+    ["reproduce", "--jobs", "-1"], ["benchmark", "--protocol", "nosuch"],
 ]
 
 
@@ -203,6 +219,10 @@ BAD_PROTOCOL_PARTS = [
     ("max_saturated_fraction", 2),
     ("robots", ["nosuchrobot"]),
     ("pick", "best"),
+    ("frobnicate", 1),
+    ("budget", {"trials": "many"}),
+    ("budget", {"trails": 5}),
+    ("train", {"duration": 0.3, "references": []}),
 ]
 
 
@@ -237,3 +257,39 @@ def test_an_output_folder_inside_a_file_is_refused(tmp_path):
     blocker.write_text("")
     assert "hydra.run.dir" in _refused([f"hydra.run.dir={blocker}/run"])
     assert Path(blocker).read_text() == ""
+
+
+@pytest.mark.parametrize(("kwargs", "needle"), [
+    ({"overrides": 5}, "overrides=5"), ({"overrides": {"hydra.run.dir": "x"}}, "hydra.run.dir"),
+    ({"params": [1, 2], "controller": "class"}, "params="),
+])
+def test_the_api_refuses_malformed_arguments_in_one_line(kwargs, needle):
+    from impc_bench import Controller, check_controller, simulate
+
+    class Hold(Controller):
+        name = "hold"
+
+        def reset(self, reference, q0):
+            pass
+
+        def step(self, k, q, qd, u_prev):
+            return self.torque
+
+    controller = Hold if kwargs.pop("controller", None) == "class" else "tdc"
+    with pytest.raises(ConfigError) as caught:
+        simulate(controller, duration=0.05, **kwargs)
+    assert needle in str(caught.value) and "\n" not in str(caught.value)
+    with pytest.raises(ConfigError):
+        check_controller(Hold, params=5)
+
+
+def test_runs_never_mix_a_single_and_a_multi_controller_record(tmp_path):
+    from impc_bench import simulate
+
+    simulate("tdc", duration=0.05, output_dir=tmp_path / "one")
+    with pytest.raises(ConfigError, match="another run's record"):
+        simulate("tsmc", duration=0.05, output_dir=tmp_path / "one")
+    (tmp_path / "multi" / "tdc").mkdir(parents=True)
+    (tmp_path / "multi" / "tdc" / "summary.json").write_text(json.dumps(GOOD_SUMMARY))
+    with pytest.raises(ConfigError, match="records of other runs"):
+        simulate("tdc", duration=0.05, output_dir=tmp_path / "multi")

@@ -186,7 +186,17 @@ def _values(override: Any) -> list[Any] | None:
         if not values:
             raise ConfigError(f"{override.input_line!r} is not allowed: expected a range with at least one value")
         return values
-    return None  # glob(), interval(), tag(): not a list of values here
+    from hydra.core.override_parser.types import Glob
+
+    if isinstance(value, Glob):  # glob(t*) over a config group: the choices it matches, as Hydra expands it
+        group = override.key_or_group.split("/")[0].split(".")[0]
+        if (CONF_DIR / group).is_dir():
+            choices = value.filter(group_choices(group))
+            if not choices:
+                raise ConfigError(f"{override.input_line!r} is not allowed: the glob matches none of "
+                                  f"{group_choices(group)}")
+            return choices
+    return None  # interval(), tag(), a glob over a value: not a list of values here
 
 
 def _finite(value: Any) -> bool:

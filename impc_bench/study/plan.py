@@ -59,6 +59,22 @@ def _short(values: tuple[float, ...]) -> str:
     return f"{values[0]:g}" if len(set(values)) == 1 else "[" + ", ".join(f"{v:g}" for v in values) + "]"
 
 
+#: what ``scenario.tighten`` may name (sim/scenarios.py derives these limits)
+TIGHTEN_KINDS = ("position", "velocity", "torque")
+
+
+def _check_unused_derivation(cfg: Any, unused: bool) -> None:
+    """``scenario.tighten`` and ``scenario.derive.*`` are checked also where this robot does not use them
+    (the paper's arm reads its limits from the scenario file): a bad value is refused, not ignored."""
+    tighten = [str(k) for k in (cfg.scenario.tighten or [])]
+    bad = [k for k in tighten if k not in TIGHTEN_KINDS]
+    require(not bad, "scenario.tighten", f"a list of {', '.join(TIGHTEN_KINDS)}", tighten)
+    if unused:
+        for name in ("position_fraction", "velocity_fraction", "torque_fraction"):
+            value = getattr(cfg.scenario.derive, name)
+            require(0 < value <= 1, f"scenario.derive.{name}", "a fraction in (0, 1]", value)
+
+
 def _derived_limits(cfg: Any, robot: Robot, tighten: Any, key: str) -> JointLimits:
     """Scenarios 2-5 on a robot with its own limits (impc_bench/sim/scenarios.py)."""
     from impc_bench.sim import scenarios
@@ -117,6 +133,7 @@ def resolve_runs(cfg: Any) -> list[RunSpec]:
         else:
             limits = _derived_limits(cfg, robot, variant.tighten if variant.tighten is not None else scenario.tighten,
                                      f"{prefix}.tighten")
+        _check_unused_derivation(cfg, own is None)
         horizon = variant.horizon if variant.horizon is not None else cfg.horizon
         require(1 <= horizon <= MAX_HORIZON, "horizon", f"an integer in [1, {MAX_HORIZON}]", horizon)
         ts = variant.ts if variant.ts is not None else cfg.ts
@@ -128,6 +145,14 @@ def resolve_runs(cfg: Any) -> list[RunSpec]:
         require(abs(steps * ts - cfg.duration) <= 1e-9 * max(1.0, cfg.duration), "duration",
                 f"a whole multiple of ts={ts:g} (e.g. {max(steps, 1) * ts:g} or {(max(steps, 1) + 1) * ts:g})",
                 cfg.duration)
+        chunk_steps = cfg.output.chunk_seconds / ts  # a chunk is whole control periods, at least one
+        require(chunk_steps >= 1 - 1e-9 and abs(chunk_steps - round(chunk_steps)) <= 1e-6 * chunk_steps,
+                "output.chunk_seconds", f"a whole multiple of ts={ts:g} (at least one period)",
+                cfg.output.chunk_seconds)
+        dist = cfg.disturbance
+        if float(dist.magnitude) != 0.0:  # on, it must act within the episode
+            require(dist.start < cfg.duration, "disturbance.start", f"a time before the episode ends "
+                    f"(duration={cfg.duration:g} s)", dist.start)
         start = list(cfg.reference.offset)  # q_ref(0): the arm starts there, at rest
         require(all(abs(s) < p for s, p in zip(start, limits.position)), "reference.offset",
                  f"a start pose strictly inside |q_i| < {_short(limits.position)} rad (the scenario's position "
@@ -225,6 +250,11 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
     words = [w for w in compose.override_words(argv) if w.split("=", 1)[0].lstrip("+~").startswith("hydra")]
     if not words:
         return
+    for word in words:
+        key, _, value = word.lstrip("+~").partition("=")
+        if key == "hydra.launcher.n_jobs" and not re.fullmatch(r"-?\d+", value.strip()):
+            raise ConfigError(f"hydra.launcher.n_jobs={value} is not allowed: expected an integer >= 1, or -1 "
+                              "(every core)")
     compose.register_configs()
     if GlobalHydra.instance().is_initialized():
         GlobalHydra.instance().clear()
@@ -243,7 +273,7 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
             raise ConfigError(f"{key.group(1)} is not allowed: Hydra has no such setting (docs/cli.md lists the "
                               "hydra.* settings this tool uses)") from None
         raise ConfigError(f"{' '.join(words)} is not allowed: {text[:200]}") from None
-    for key in ("hydra.sweep.dir",) if multirun else ("hydra.run.dir",):  # a sweep's subdir needs its job
+    for key in ("hydra.sweep.dir", "hydra.run.dir"):  # both (a sweep's subdir needs its job, not checked)
         try:
             OmegaConf.select(cfg, key, throw_on_missing=True)
         except OmegaConfBaseException as exc:
@@ -255,10 +285,16 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
                           f"{MAX_JOB_NAME} (it names the job's log file)")
     launcher = cfg.hydra.launcher
     if "joblib" in str(launcher.get("_target_", "")):
+        import os
+
+        cores = os.cpu_count() or 1
         n_jobs = launcher.get("n_jobs")
-        if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs == 0:
+        if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs == 0 or n_jobs < -cores:
             raise ConfigError(f"hydra.launcher.n_jobs={n_jobs} is not allowed: expected an integer >= 1, or "
-                              "negative (-1: every core, -2: all but one)")
+                              f"-1..-{cores} (-1: every core of the {cores}, -2: all but one)")
+        if launcher.get("backend") not in (None, "loky"):  # Hydra's joblib launcher always runs loky
+            raise ConfigError(f"hydra.launcher.backend={launcher.get('backend')} is not allowed: expected loky or "
+                              "null (Hydra's joblib launcher runs loky whatever is set)")
 
 
 def preflight(argv: list[str], multirun: bool) -> None:
