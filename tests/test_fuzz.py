@@ -156,7 +156,8 @@ def test_each_subcommand_refuses_bad_flags_in_one_line_with_exit_2(argv, own_sig
 
 GOOD_SUMMARY = {"controller": "tdc", "scenario": "1", "variant": "main", "robot": "arm3dof", "completed": True,
                 "diverged": False, "cost_J": 31.7, "simulated_s": 30.0, "duration": 30.0, "ts": 0.001,
-                "rms_error_deg": [0.06, 0.05, 0.05], "max_abs_torque": [5.0, 3.7, 1.6], "config_hash": "ab12"}
+                "rms_error_deg": [0.06, 0.05, 0.05], "max_abs_torque": [5.0, 3.7, 1.6], "config_hash": "ab12",
+                "config": {"duration": 30.0}}
 
 wrong_for = {
     "text": st.one_of(st.integers(), st.booleans(), st.lists(st.integers(), max_size=2)),

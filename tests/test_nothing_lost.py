@@ -255,3 +255,24 @@ def test_sigterm_to_tune_fails_and_replaces_each_workers_trial(tmp_path):
     assert optuna.trial.TrialState.RUNNING not in states and states.count(optuna.trial.TrialState.FAIL) == 2
     waiting = states.count(optuna.trial.TrialState.WAITING)
     assert waiting + states.count(optuna.trial.TrialState.COMPLETE) == 40  # the budget: failed ones replaced
+
+
+def test_a_second_signal_waits_for_the_record_and_a_third_stops_at_once(tmp_path):
+    """Ctrl-C twice (or SIGINT then the SIGTERM a sweep's parent passes on) while a chunked run stops: the
+    second is held back until the record is whole (exit 130, every recorded step kept)."""
+    folder = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "impc_bench", f"hydra.run.dir={folder}", "controller=tdc",
+                             "duration=60", "output.chunk_seconds=0.5", "output.plots=false"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and not any(p.stat().st_size > 0 for p in folder.glob(".timeseries.csv*")):
+        time.sleep(0.05)
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.02)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err[-2000:]
+    summary = json.loads((folder / "summary.json").read_text())
+    assert summary["completed"] is False and summary["rms_error_deg"] and summary["simulated_s"] > 0
+    assert len(pd.read_csv(folder / "timeseries.csv")) == round(summary["simulated_s"] / 0.001)

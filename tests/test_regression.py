@@ -71,7 +71,7 @@ def test_regress_cli_exit_codes(tmp_path, capsys):
     run = tmp_path / "runs" / "tdc"
     run.mkdir(parents=True)
     summary = {"scenario": "1", "variant": "main", "controller": "tdc", "cost_J": 3.0, "diverged": False,
-               "rms_error_deg": [0.1, 0.1, 0.1], "completed": True}
+               "rms_error_deg": [0.1, 0.1, 0.1], "completed": True, "config": {"duration": 30.0}}
     (run / "summary.json").write_text(json.dumps(summary))
     assert regress.main([str(tmp_path / "runs"), "--thresholds", str(tmp_path / "t.yaml")]) == 1
     assert "cost_J" in capsys.readouterr().out
@@ -82,7 +82,8 @@ def test_regress_cli_exit_codes(tmp_path, capsys):
 
 def _summary(cost: float, **changes) -> dict:
     return {"scenario": "1", "variant": "main", "controller": "tdc", "cost_J": cost, "diverged": False,
-            "rms_error_deg": [0.01, 0.01, 0.01], "completed": True, "duration": 30.0, "ts": 0.001, **changes}
+            "rms_error_deg": [0.01, 0.01, 0.01], "completed": True, "duration": 30.0, "ts": 0.001,
+            "config": {"duration": 30.0}, **changes}
 
 
 def _folder(tmp_path, summaries: dict[str, dict]):
@@ -132,6 +133,19 @@ def test_an_interrupted_run_is_no_evidence_and_counts_are_per_entry(tmp_path, ca
                         "relations": [{"type": "cost_ratio", "scenario": "1", "better": "tdc", "worse": ["tdc"],
                                        "factor": 2.0}]}, counts=counts)
     assert list(counts.values()) == [2]
+
+
+def test_a_run_with_other_controller_parameters_is_not_the_paper_preset(tmp_path, capsys):
+    """Only the paper preset's parameters meet the thresholds: a run with tdc.kp changed is refused in one
+    line naming the parameter, the preset's own section passes; a summary without its config is refused."""
+    paper = regress.preset_params("arm3dof", "1", "tdc")
+    assert regress.main(_folder(tmp_path / "a", {"good": _summary(0.5, config={"tdc": paper})})) == 0
+    changed = {**paper, "kp": 400.0}
+    assert regress.main(_folder(tmp_path / "b", {"kp400": _summary(0.5, config={"tdc": changed})})) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "kp: 400.0 vs" in err[0]
+    assert regress.main(_folder(tmp_path / "c", {"noconfig": {k: v for k, v in _summary(0.5).items()
+                                                             if k != "config"}})) == 2
 
 
 def test_present_only_never_counts_an_entry_without_a_run(tmp_path, capsys):

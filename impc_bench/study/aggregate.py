@@ -39,6 +39,10 @@ def flatten(summary: dict) -> dict:
     for stat, value in (summary.get("step_time_us") or {}).items():
         row[f"step_time_us_{stat}"] = value
     config = summary.get("config") or {}
+    section = (config.get("plugin") or {}).get("params") if summary.get("controller") == "plugin" else config.get(
+        str(summary.get("controller")))
+    # the controller's parameters as run, one comparable text (regress pins them to the preset)
+    row["controller_params"] = json.dumps(section, sort_keys=True) if isinstance(section, dict) else None
     for key in ("payload_mass", "mass_scale", "friction_scale"):
         row[f"robot_{key}"] = config.get("robot", {}).get(key)
     row["sensor_encoder_counts_per_rev"] = config.get("sensor", {}).get("encoder_counts_per_rev")
@@ -148,6 +152,8 @@ def summary_problem(summary: Any) -> str | None:
     for key in ("controller", "completed"):
         if key not in summary:
             return f"no {key!r} field"
+    if not isinstance(summary.get("config"), dict) or not summary["config"]:  # what the run was made with
+        return "no 'config' recorded (the configuration the run was made with)"
     for key in _SUMMARY_TEXT:
         if (summary.get(key) is not None or key == "controller") and not isinstance(summary[key], str):
             return f"{key}={summary[key]!r} is not text"

@@ -10,6 +10,7 @@ Exit code 0 when every bound and relation holds, 1 with a readable table of what
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -138,6 +139,15 @@ def check(runs: pd.DataFrame, thresholds: dict[str, Any], present_only: bool = F
             for _, row in off.iterrows():
                 mismatched.append(f"{name} {row.get('run_dir', '?')} has {key}={row[key]} (thresholds: {wanted})")
             rows = rows.drop(off.index)
+        if entry and "controller_params" in rows and not rows.empty:  # the paper preset's parameters, not others
+            wanted_params = preset_params(robot, scenario, controller)
+            for index, row in rows.iterrows():
+                given = row.get("controller_params")
+                if isinstance(given, str) and wanted_params is not None and json.loads(given) != wanted_params:
+                    differ = _differences(json.loads(given), wanted_params)
+                    mismatched.append(f"{name} {row.get('run_dir', '?')} has other {controller} parameters than "
+                                      f"the paper preset ({differ})")
+                    rows = rows.drop(index)
         if rows.empty:
             if not present_only:
                 broken.append((name, "a run", "missing"))
@@ -205,6 +215,35 @@ def check(runs: pd.DataFrame, thresholds: dict[str, Any], present_only: bool = F
         raise SettingsMismatch(f"runs made with other settings than the thresholds': {mismatched[0]}{more}; "
                                "rerun them at the thresholds' settings, or pass other --thresholds")
     return broken
+
+
+_PRESETS: dict[tuple[str, str, str], Any] = {}
+
+
+def preset_params(robot: str, scenario: str, controller: str) -> Any:
+    """The controller's section as ``tuning=paper`` composes it for this robot and scenario (what the
+    thresholds are about), as plain data; None where it cannot be composed (a plugin, another robot)."""
+    key = (robot, str(scenario), controller)
+    if key not in _PRESETS:
+        from omegaconf import OmegaConf
+
+        from impc_bench.config import ConfigError
+        from impc_bench.study.compose import compose_overrides
+
+        group = "default" if robot == PAPER_ROBOT else robot
+        try:
+            cfg = compose_overrides([f"robot={group}", f"scenario='{scenario}'", f"controller={controller}",
+                                     "tuning=paper"])
+            _PRESETS[key] = OmegaConf.to_container(cfg[controller], resolve=True)
+        except (ConfigError, KeyError, AttributeError):
+            _PRESETS[key] = None
+    return _PRESETS[key]
+
+
+def _differences(given: Any, wanted: Any) -> str:
+    keys = sorted(set(given) | set(wanted)) if isinstance(given, dict) and isinstance(wanted, dict) else []
+    diff = [f"{k}: {given.get(k)!r} vs {wanted.get(k)!r}" for k in keys if given.get(k) != wanted.get(k)]
+    return "; ".join(diff[:3]) + ("; ..." if len(diff) > 3 else "") if diff else "differ"
 
 
 def measured_thresholds(runs: pd.DataFrame, template: dict[str, Any]) -> dict[str, Any]:

@@ -38,9 +38,18 @@ class Interrupted(KeyboardInterrupt):
 
 
 def _handler(signum: int, frame: object) -> None:
+    if _state.get("unwinding"):  # a signal after the first: the records are being written, it waits
+        _state["extra"] = _state.get("extra", 0) + 1
+        if _state["extra"] >= 2:  # the third: the user insists, stop at once
+            print("impc_bench: stopped at once (a third signal); a record being written may be incomplete",
+                  file=sys.stderr)
+            sys.stderr.flush()
+            os._exit(exit_code(signum))
+        return
     _state["signal"] = signum
     if _state.get("holding"):  # inside held(): noted, raised (or acted on) when the block ends
         _state["held"] = signum
+        _state["unwinding"] = not _state.get("forwarding")  # the caller stops: later signals wait for the record
         return
     if _state.get("finished"):  # every record is written; only the interpreter's shutdown is left
         print(f"impc_bench: interrupted ({signal.Signals(signum).name}) after every record was written",
@@ -51,13 +60,16 @@ def _handler(signum: int, frame: object) -> None:
     forwarder = _state.pop("forwarder", None)
     if forwarder is not None:  # a sweep's parent: its jobs write their records before it stops
         _state["holding"] = True  # a second signal meanwhile is noted, not raised inside the wait
+        _state["forwarding"] = True
         try:
             forwarder(signum)
         except Exception as exc:  # the parent still stops; the jobs' own handlers still ran
             print(f"impc_bench: passing the signal on to the sweep's jobs failed: {exc}", file=sys.stderr)
         finally:
             _state["holding"] = False
+            _state["forwarding"] = False
             _state["held"] = None
+    _state["unwinding"] = True  # from now on a second signal is held back while the records are written
     raise Interrupted(signum)
 
 
@@ -67,6 +79,8 @@ def install() -> tuple[Any, Any]:
     previous = signal.signal(signal.SIGINT, _handler), signal.signal(signal.SIGTERM, _handler)
     _state["installed"] = True
     _state["finished"] = False
+    _state["unwinding"] = False
+    _state["extra"] = 0
     _state["pid"] = os.getpid()
     return previous
 
@@ -110,7 +124,12 @@ def exit_now(code: int | str | None) -> None:
     if isinstance(code, str):  # sys.exit("message"): Python prints it and exits 1
         print(code, file=sys.stderr)
         code = 1
+    import threading
+
     finished()
+    # what the interpreter's finalisation does first, in its order: join the threads and run their exit
+    # hooks (a pool's shutdown, loky's is one), then the atexit hooks; only its teardown is skipped
+    threading._shutdown()  # type: ignore[attr-defined]
     atexit._run_exitfuncs()
     sys.stdout.flush()
     sys.stderr.flush()
