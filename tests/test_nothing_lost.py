@@ -257,7 +257,7 @@ def test_sigterm_to_tune_fails_and_replaces_each_workers_trial(tmp_path):
     assert waiting + states.count(optuna.trial.TrialState.COMPLETE) == 40  # the budget: failed ones replaced
 
 
-def test_a_second_signal_waits_for_the_record_and_a_third_stops_at_once(tmp_path):
+def test_a_second_signal_waits_for_the_record(tmp_path):
     """Ctrl-C twice (or SIGINT then the SIGTERM a sweep's parent passes on) while a chunked run stops: the
     second is held back until the record is whole (exit 130, every recorded step kept)."""
     folder = tmp_path / "run"
