@@ -174,21 +174,29 @@ def record_if_stopped_early(cfg: DictConfig) -> Iterator[None]:
     try:
         yield
     except KeyboardInterrupt as exc:
-        out_dir = Path(HydraConfig.get().runtime.output_dir)
-        if not (out_dir / "summary.json").exists() and not any(out_dir.glob("*/summary.json")):
-            from impc_bench.results import run_files as outputs
-
-            with interrupts.deferred():
-                label = str((cfg.get("controllers") or [cfg.get("controller", "?")])[0])
-                try:
-                    config, digest = OmegaConf.to_container(cfg, resolve=True), outputs.config_hash(cfg, label)
-                except Exception:  # a configuration that does not resolve is recorded as given
-                    config, digest = OmegaConf.to_container(cfg, resolve=False), None
-                record = {"controller": label, "scenario": str(OmegaConf.select(cfg, "scenario.name", default="?")),
-                          "completed": False, "interrupted": str(exc) or "SIGINT", "simulated_s": 0.0,
-                          "config_hash": digest, "provenance": outputs.provenance(), "config": config}
-                outputs.write_json(out_dir / "summary.json", record)
+        try:
+            _write_early_record(cfg, exc)
+        except Exception:  # the signal cut a library's import (pandas half-initialised): no record, still 130/143
+            pass
         raise
+
+
+def _write_early_record(cfg: DictConfig, exc: KeyboardInterrupt) -> None:
+    out_dir = Path(HydraConfig.get().runtime.output_dir)
+    if (out_dir / "summary.json").exists() or any(out_dir.glob("*/summary.json")):
+        return
+    from impc_bench.results import run_files as outputs
+
+    with interrupts.held():
+        label = str((cfg.get("controllers") or [cfg.get("controller", "?")])[0])
+        try:
+            config, digest = OmegaConf.to_container(cfg, resolve=True), outputs.config_hash(cfg, label)
+        except Exception:  # a configuration that does not resolve is recorded as given
+            config, digest = OmegaConf.to_container(cfg, resolve=False), None
+        record = {"controller": label, "scenario": str(OmegaConf.select(cfg, "scenario.name", default="?")),
+                  "completed": False, "interrupted": str(exc) or "SIGINT", "simulated_s": 0.0,
+                  "config_hash": digest, "provenance": outputs.provenance(), "config": config}
+        outputs.write_json(out_dir / "summary.json", record)
 
 
 def run_job(cfg: DictConfig) -> None:

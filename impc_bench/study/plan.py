@@ -201,7 +201,12 @@ def _check_output_dir(argv: list[str], multirun: bool) -> None:
     key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
     given = [w.split("=", 1)[1] for w in compose.override_words(argv) if w.split("=", 1)[0].lstrip("+") == key]
     folder = Path(given[-1] if given and "${" not in given[-1] else ("multirun" if multirun else "outputs"))
-    if multirun and given and (folder / "multirun.yaml").is_file():  # a sweep folder: the same sweep again only
+    # a sweep folder holding another sweep: refused (its report would count the other's runs, its
+    # multirun.yaml be overwritten), unless output.skip_existing=true: a results folder several sweeps fill
+    # on purpose, job folders apart (reproduce's), each job still refusing another run's record
+    shared = any(w.replace(" ", "").lower() in ("output.skip_existing=true", "++output.skip_existing=true")
+                 for w in compose.override_words(argv))
+    if multirun and given and not shared and (folder / "multirun.yaml").is_file():
         import yaml
 
         try:
