@@ -160,16 +160,22 @@ import time  # noqa: E402
 import pandas as pd  # noqa: E402
 
 
-def test_sigterm_while_chunks_are_written_keeps_every_recorded_step(tmp_path):
-    """A long run written in 0.5 s chunks, terminated: exit 143, the CSV holds every recorded step, and the
-    summary carries the config, its hash, provenance and the metrics of those steps."""
+def _chunked_run(tmp_path: Path) -> tuple[Path, subprocess.Popen]:
+    """A 60 s TDC run written in 0.5 s chunks, returned once its first chunk is written (the loop runs)."""
     folder = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "impc_bench", f"hydra.run.dir={folder}", "controller=tdc",
                              "duration=60", "output.chunk_seconds=0.5", "output.plots=false"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
     while time.time() < deadline and not any(p.stat().st_size > 0 for p in folder.glob(".timeseries.csv*")):
-        time.sleep(0.05)  # the first chunk is written: the loop runs
+        time.sleep(0.05)
+    return folder, proc
+
+
+def test_sigterm_while_chunks_are_written_keeps_every_recorded_step(tmp_path):
+    """A long run written in 0.5 s chunks, terminated: exit 143, the CSV holds every recorded step, and the
+    summary carries the config, its hash, provenance and the metrics of those steps."""
+    folder, proc = _chunked_run(tmp_path)
     time.sleep(1.0)  # several chunks written
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
@@ -260,13 +266,7 @@ def test_sigterm_to_tune_fails_and_replaces_each_workers_trial(tmp_path):
 def test_a_second_signal_waits_for_the_record(tmp_path):
     """Ctrl-C twice (or SIGINT then the SIGTERM a sweep's parent passes on) while a chunked run stops: the
     second is held back until the record is whole (exit 130, every recorded step kept)."""
-    folder = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "impc_bench", f"hydra.run.dir={folder}", "controller=tdc",
-                             "duration=60", "output.chunk_seconds=0.5", "output.plots=false"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 120
-    while time.time() < deadline and not any(p.stat().st_size > 0 for p in folder.glob(".timeseries.csv*")):
-        time.sleep(0.05)
+    folder, proc = _chunked_run(tmp_path)
     time.sleep(0.5)
     proc.send_signal(signal.SIGINT)
     time.sleep(0.02)

@@ -267,12 +267,9 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
             cfg = hydra_compose("config", overrides=words, return_hydra_config=True)
     except (HydraException, OmegaConfBaseException) as exc:
-        text = " ".join(str(exc).split())
-        missing = re.search(r"Could not find '([^']+)/([^'/]+)'.*?Available options in '[^']+':(.*?)(?: Config search"
-                            r" path|$)", text)
-        if missing:
-            raise ConfigError(f"{missing.group(1)}={missing.group(2)} is not allowed: expected one of "
-                              f"{', '.join(missing.group(3).split())}") from None
+        text = compose.hydra_error_line(exc)  # an unknown group choice: "group=choice ... expected one of"
+        if "is not allowed: expected one of" in text:
+            raise ConfigError(text) from None
         key = re.search(r"override '([^']+)'", text)
         if key:
             raise ConfigError(f"{key.group(1)} is not allowed: Hydra has no such setting (docs/cli.md lists the "
