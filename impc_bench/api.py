@@ -149,10 +149,14 @@ def _override_list(overrides: Mapping[str, Any] | list[str] | None) -> list[str]
     return list(overrides)
 
 
+#: simulate()'s keyword arguments (named in the error for any other)
+SIMULATE_ARGS = ("controller", "scenario", "horizon", "duration", "ts", "params", "overrides", "output_dir", "tuning")
+
+
 def simulate(controller: str | type, scenario: str | int | None = None, horizon: int | None = None,
              duration: float | None = None, ts: float | None = None, params: Mapping[str, Any] | None = None,
              overrides: Mapping[str, Any] | list[str] | None = None, output_dir: str | Path | None = None,
-             tuning: str | None = None) -> SimulationResult:
+             tuning: str | None = None, **unknown: Any) -> SimulationResult:
     """Run one episode and return its data.
 
     ``controller``: a registered name (``"impc"``, ``"tdc"``, ``"tsmc"``, an installed plugin's name) or
@@ -165,6 +169,10 @@ def simulate(controller: str | type, scenario: str | int | None = None, horizon:
     """
     from impc_bench.controllers import Controller, register_class
 
+    if unknown:  # (Python's TypeError names the word but not what is allowed, nor where a setting goes)
+        name = sorted(unknown)[0]
+        raise ConfigError(f"{name}= is not allowed: expected a keyword argument of simulate() "
+                          f"({', '.join(SIMULATE_ARGS)}); any other setting goes in overrides={{{name!r}: value}}")
     extra = _override_list(overrides)
     if params is not None and not isinstance(params, Mapping):
         raise ConfigError(f"params={params!r} is not allowed: expected a mapping of parameter names to values")

@@ -94,6 +94,12 @@ HYDRA_CASES = [
     (["-m", "plant.io_latency_steps=0,8"], "plant.io_latency_steps"),
     (["duration=0.2", "plant.actuation_delay=300"], "plant.actuation_delay"),
     (["duration=0.2", "duration=0.3"], "given twice"),
+    # the sixth pass: a switch takes only true or false (OmegaConf's BooleanNode takes any integer), and a
+    # physics step that would take hours per simulated second
+    (["impc.fast_path=2"], "impc.fast_path"),
+    (["output.plots=1"], "output.plots"),
+    (["-m", "output.progress=true,0"], "output.progress"),
+    (["plant.physics_dt=1e-9"], "plant.physics_dt"),
 ]
 
 
@@ -158,6 +164,8 @@ SUBCOMMAND_CASES = [
     ["tune-gbar", "--robot", "nosuch"], ["tune-gbar", "--controllers", "ctc"], ["bench-latency", "--robots", "nosuch"],
     ["soak", "--quick", "--runs-dir", "/proc/forbidden"], ["check-integrator", "--results", "/dev/null/x"],
     ["reproduce", "--jobs", "-1"], ["benchmark", "--protocol", "nosuch"],
+    # the sixth pass
+    ["bench-engine", "--robots", ","], ["bench-engine", "--robots", "nosuch"], ["bench-engine", "--batches", "0"],
 ]
 
 
@@ -273,6 +281,9 @@ BAD_PROTOCOL_PARTS = [
     ("frobnicate", 1),
     ("budget", {"trials": "many"}),
     ("budget", {"trails": 5}),
+    ("budget", {"batch": None}),
+    ("pick", None),
+    ("train", {"duration": None, "references": ["cosine"]}),
     ("train", {"duration": 0.3, "references": []}),
     ("test", {"duration": 0.3, "references": ["cosine", {"family": "waypoints", "seed": 21, "bogus": 3},
                                               "waypoints:2"]}),
@@ -315,6 +326,7 @@ def test_an_output_folder_inside_a_file_is_refused(tmp_path):
 @pytest.mark.parametrize(("kwargs", "needle"), [
     ({"overrides": 5}, "overrides=5"), ({"overrides": {"hydra.run.dir": "x"}}, "hydra.run.dir"),
     ({"params": [1, 2], "controller": "class"}, "params="),
+    ({"nosuch_kw": 3}, "nosuch_kw="), ({"seed": 3}, "overrides={'seed'"),
 ])
 def test_the_api_refuses_malformed_arguments_in_one_line(kwargs, needle):
     from impc_bench import Controller, check_controller, simulate

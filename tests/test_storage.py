@@ -85,6 +85,27 @@ def test_a_local_run_grows_the_budget_and_a_finished_study_runs_nothing(tmp_path
     assert len(study.get_trials()) == 3
 
 
+def test_a_study_refuses_a_rerun_with_other_settings_naming_them(tmp_path):
+    """A study's trials all share one protocol: a second run asking for another episode length or batch is
+    refused naming the setting (the budget alone may grow), a rerun with the same settings is taken."""
+    settings = {"duration": 10.0, "batch": 1, "episodes": [["reference=cosine"]]}
+
+    def load(**changed):
+        return storage.create_or_load("s", storage.open_storage(None, tmp_path / "j.log"), ["minimize"],
+                                      optuna.samplers.RandomSampler(seed=0), 2, local=True,
+                                      settings={**settings, **changed})
+
+    assert load().user_attrs[storage.SETTINGS_ATTR] == settings
+    assert storage.budget_of(load()) == 2
+    for change, needle in (({"duration": 3.0}, "duration 10.0 (asked: 3.0)"), ({"batch": 4}, "batch 1 (asked: 4)"),
+                           ({"episodes": [["reference=waypoints"]]}, "episodes")):
+        with pytest.raises(ConfigError, match=r"was run with other settings: .*" + needle.split()[0]) as caught:
+            load(**change)
+        assert needle in str(caught.value) and "--fresh" in str(caught.value)
+    assert tuning.Settings(duration=3.0, trials=9).recorded() == {**tuning.Settings(trials=1).recorded(),
+                                                                   "duration": 3.0}
+
+
 def test_a_killed_worker_process_is_replaced_by_another_worker(tmp_path):
     """Real processes on one journal: worker A is killed (SIGKILL) mid-trial; worker B, started later,
     fails A's trial once its heartbeat is stale and completes the budget."""

@@ -111,7 +111,8 @@ def measure(controller: str, robot: str, physics_dt: float, batch_size: int, dur
     loop_s = (time.perf_counter() - t0) / len(loop_items)
     diverged = sum(bool(r.summary["diverged"]) for r in results)
     return {"controller": controller, "robot": robot, "batch": batch_size, "physics_dt": physics_dt,
-            "duration_s": duration, "threads": threads,
+            "duration_s": duration, "threads": batch.usable_threads(max(1, min(threads, batch_size))),
+            "threads_requested": threads,
             "episodes_per_s": batch_size / engine_s, "physics_only_episodes_per_s": batch_size / floor_s,
             "loop_episodes_per_s": 1.0 / loop_s,
             "real_time_factor": batch_size * duration / engine_s,
@@ -122,13 +123,14 @@ def measure(controller: str, robot: str, physics_dt: float, batch_size: int, dur
 
 def main(argv: list[str] | None = None) -> int:
     from impc_bench.sim.batch import threads_default
+    from impc_bench.study.compose import group_choices
     from impc_bench.util.files import write_csv
 
     parser = ArgumentParser(prog="impc-bench bench-engine", description=__doc__.strip().split("\n")[0])
     parser.add_argument("--results", type=Path, default=work_dir() / "results", help="where bench_engine.csv goes")
     parser.add_argument("--controllers", type=word_list(CONTROLLERS), default=list(CONTROLLERS),
                         help=f"comma-separated, of {','.join(CONTROLLERS)}")
-    parser.add_argument("--robots", type=lambda s: [w for w in s.split(",") if w], default=["default"],
+    parser.add_argument("--robots", type=word_list(group_choices("robot")), default=["default"],
                         help="comma-separated robot choices (conf/robot)")
     parser.add_argument("--batches", type=lambda s: [positive_int(v) for v in s.split(",")], default=list(BATCHES),
                         help="comma-separated batch sizes B")
@@ -140,11 +142,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     import pandas as pd
 
-    from impc_bench.study.compose import compose_config, group_choices
+    from impc_bench.study.compose import compose_config
 
-    for robot in args.robots:
-        if robot not in group_choices("robot"):
-            parser.error(f"--robots {robot!r} is not allowed: expected one of {group_choices('robot')}")
     compose_config(["duration=1"])  # (the composition cached before the clock starts)
     rows = []
     for robot in args.robots:

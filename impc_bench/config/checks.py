@@ -21,6 +21,9 @@ from impc_bench.config.schema import (
     JointLimits,
 )
 
+#: the finest plant.physics_dt (s): one microsecond, 125 times finer than the default
+MIN_PHYSICS_DT = 1e-6
+
 #: reference.waypoints.count per period: beyond this the draw's preflight takes minutes, and no arm can follow it
 MAX_WAYPOINTS = 1000
 
@@ -96,7 +99,10 @@ def check_basics(cfg: Any) -> None:
     check_finite(cfg)
     require(cfg.duration > 0, "duration", "a number > 0 (seconds)", cfg.duration)
     step = cfg.plant.physics_dt
-    require(step > 0, "plant.physics_dt", "a number > 0 (seconds)", step)
+    # below a microsecond an episode takes hours per simulated second, and the friction and integration
+    # studies (docs/model.md) have converged by 1/8 ms
+    require(step >= MIN_PHYSICS_DT, "plant.physics_dt",
+            f"a step >= {MIN_PHYSICS_DT:g} seconds that divides ts (default 0.000125)", step)
     # the time constant is 4 x physics_dt x the factor: at least one physics step, where the friction law still
     # holds (docs/model.md)
     require(0.25 <= cfg.plant.friction_regularization <= 1000, "plant.friction_regularization",

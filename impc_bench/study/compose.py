@@ -293,6 +293,18 @@ def _leaf_accepts(structure: Any, key: str, value: Any) -> bool:
     return True
 
 
+def _boolean_leaf(structure: Any, key: str) -> bool:
+    """Whether the schema's value node at ``key`` is a switch (a BooleanNode)."""
+    from omegaconf import OmegaConf
+    from omegaconf.nodes import BooleanNode
+
+    parent, _, leaf = key.rpartition(".")
+    node = OmegaConf.select(structure, parent) if parent else structure
+    if not OmegaConf.is_dict(node) or leaf not in node:
+        return False
+    return isinstance(node._get_node(leaf), BooleanNode)
+
+
 def check_override_values(argv: list[str], lengths: Any = None) -> str | None:
     """One line naming the key, if an override (or one value of a sweep) names no key or group option,
     does not fit the schema's type, is not finite, or would add or delete a key; None otherwise. Hydra
@@ -361,6 +373,9 @@ def check_override_values(argv: list[str], lengths: Any = None) -> str | None:
                 if numeric and (isinstance(value, bool) or not isinstance(value, (int, float))):
                     return f"{key}={value!r} is not allowed: expected a number (an element of {parent})"
                 continue
+            if _boolean_leaf(probe, key) and not isinstance(value, bool) and value is not None:
+                # OmegaConf's BooleanNode takes any integer (2 -> True): a switch takes only true or false
+                return f"{key}={value!r} is not allowed: expected true or false"
             if probe is structure and _leaf_accepts(structure, key, value):
                 continue  # (the common case without copying the schema; a refusal's message comes from below)
             trial = _writable()

@@ -99,6 +99,13 @@ class Protocol:
                 prefix = f"{section}." if section else ""
                 raise ConfigError(f"{where} key {prefix}{unknown[0]} is not allowed: expected one of "
                                   f"{', '.join(known)}")
+        for section, known in ((None, PROTOCOL_KEYS), ("budget", BUDGET_KEYS), ("train", SET_KEYS), ("test", SET_KEYS)):
+            part = data if section is None else data.get(section, {})
+            empty = [key for key in known if key in part and part[key] is None]
+            if empty:  # (a key written with no value, budget: {batch: }, is YAML's null)
+                prefix = f"{section}." if section else ""
+                raise ConfigError(f"{where} {prefix}{empty[0]}=null is not allowed: give it a value or leave the key "
+                                  "out (its default)")
         for section in ("train", "test"):
             refs = data.get(section, {}).get("references")
             if not isinstance(refs, list) or not refs:

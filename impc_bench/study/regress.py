@@ -51,7 +51,7 @@ def _select(runs: pd.DataFrame, scenario: str, variant: str, controller: str,
     folders = runs.get("run_dir", pd.Series("", index=runs.index)).astype(str)
     plain = runs[~(folders.eq("diagnostics") | folders.str.startswith("diagnostics/"))]  # reproduce's own folder
     # the thresholds hold for the configured parameters (tuning=paper); tuned runs are not that
-    plain = plain[plain.get("preset", pd.Series("paper", index=plain.index)).fillna("paper") == "paper"]
+    plain = plain[plain.get("preset", pd.Series("paper", index=plain.index)).astype(object).fillna("paper") == "paper"]
     # runs recorded before summaries named their robot are the paper arm's
     robots = plain.get("robot", pd.Series(PAPER_ROBOT, index=plain.index)).fillna(PAPER_ROBOT)
     return plain[(plain["scenario"] == str(scenario)) & (plain["variant"] == variant)

@@ -23,6 +23,7 @@ fails every RUNNING trial at its start at once, as before.
 
 from __future__ import annotations
 
+import json
 import os
 import socket
 import threading
@@ -36,6 +37,8 @@ from optuna.trial import TrialState
 from impc_bench.config import ConfigError
 
 BUDGET_ATTR = "budget"
+#: the user attr holding the settings every trial of a study is run with (create_or_load)
+SETTINGS_ATTR = "settings"
 HEARTBEAT_ATTR = "impc_bench:heartbeat"
 WORKER_ATTR = "impc_bench:worker"
 REPLACES_ATTR = "replaces_trial"
@@ -133,20 +136,25 @@ def open_storage(url: str | None, journal: Path) -> optuna.storages.BaseStorage:
 
 
 def create_or_load(name: str, storage: Any, directions: list[str], sampler: Any, budget: int, local: bool,
-                   wait_s: float = CREATOR_WAIT_S) -> optuna.Study:
+                   wait_s: float = CREATOR_WAIT_S, settings: dict[str, Any] | None = None) -> optuna.Study:
     """The study ``name``, created with ``budget`` waiting trials by whichever caller creates it first.
     ``local``: no other worker is live (a local run), so an existing study is brought to ``budget``
     (``adopt``); else (a cluster worker) it waits for the creator to have written the budget, and a
-    different ``budget`` from the study's is refused."""
+    different ``budget`` from the study's is refused. ``settings``: what every trial of the study is run
+    with (episode length, scenario, batch, ...), recorded by the creator; a caller asking for other settings
+    is refused (one line naming them), so one study never mixes trials of two protocols."""
     try:
         study = optuna.create_study(study_name=name, storage=storage, directions=directions, sampler=sampler)
     except optuna.exceptions.DuplicatedStudyError:
         study = optuna.load_study(study_name=name, storage=storage, sampler=sampler)
     else:
+        if settings is not None:  # (before the budget: a worker that sees the budget sees the settings)
+            study.set_user_attr(SETTINGS_ATTR, settings)
         for _ in range(budget):
             study.enqueue_trial({}, skip_if_exists=False)
         study.set_user_attr(BUDGET_ATTR, int(budget))
         return study
+    check_settings(name, study, settings)
     if local:
         adopt(study, budget)
         return study
@@ -161,6 +169,20 @@ def create_or_load(name: str, storage: Any, directions: list[str], sampler: Any,
         raise ConfigError(f"--trials {budget} is not allowed for study {name!r}: it holds a budget of "
                           f"{budget_of(study)} (every worker of a study asks for the same)")
     return study
+
+
+def check_settings(name: str, study: optuna.Study, settings: dict[str, Any] | None) -> None:
+    """A ConfigError naming every setting in which ``settings`` differ from those the study recorded (a
+    study of before this record has none: nothing to compare)."""
+    recorded = study.user_attrs.get(SETTINGS_ATTR)
+    if settings is None or recorded is None:
+        return
+    asked = json.loads(json.dumps(settings))  # (as the storage holds it: tuples as lists)
+    changed = [key for key in sorted(set(recorded) | set(asked)) if recorded.get(key) != asked.get(key)]
+    if changed:
+        pairs = ", ".join(f"{key} {recorded.get(key)!r} (asked: {asked.get(key)!r})" for key in changed)
+        raise ConfigError(f"study {name!r} was run with other settings: {pairs}; run it with the same settings, "
+                          "or start it anew with --fresh")
 
 
 def budget_of(study: optuna.Study) -> int | None:

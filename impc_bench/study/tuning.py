@@ -86,6 +86,12 @@ class Settings:
 
         return replace(self, **changes)
 
+    def recorded(self) -> dict[str, Any]:
+        """What every trial of a study is run with, recorded with the study (all but the budget, which may grow)."""
+        from dataclasses import asdict
+
+        return {key: value for key, value in asdict(self).items() if key != "trials"}
+
     def check(self) -> None:
         unknown = [o for o in self.objectives if o not in OBJECTIVES]
         if unknown or len(self.objectives) < 1:
@@ -277,7 +283,8 @@ def open_study(target: Target, settings: Settings, storage: Any, worker: int = 0
     """The target's study, created with the budget in the storage if it is new (study/storage.py);
     ``local``: no other worker is live, so an existing study is brought to the budget."""
     return storage_mod.create_or_load(target.study_name, storage, ["minimize"] * len(settings.objectives),
-                                      sampler(settings, worker), settings.trials, local=local)
+                                      sampler(settings, worker), settings.trials, local=local,
+                                      settings=settings.recorded())
 
 
 def read_study(target: Target, settings: Settings, storage: Any) -> optuna.Study:
