@@ -3,6 +3,12 @@ import sys
 from impc_bench.util import interrupts
 
 interrupts.install()  # first: a Ctrl-C while the CLI's imports load is one line too
+if __name__ == "__main__":
+    from impc_bench.commands.run_help import help_text, wants_fast_help
+
+    if wants_fast_help(sys.argv[1:]):  # without Hydra's start (commands/run_help.py)
+        print(help_text())
+        interrupts.exit_now(0)
 try:
     from impc_bench.app import cli
 except (KeyboardInterrupt, ImportError) as exc:

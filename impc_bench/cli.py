@@ -60,6 +60,11 @@ def _run(argv: list[str]) -> int:
     from impc_bench.util import interrupts
 
     interrupts.install()
+    from impc_bench.commands.run_help import help_text, wants_fast_help
+
+    if wants_fast_help(argv):  # without Hydra's start (commands/run_help.py)
+        print(help_text())
+        return 0
     sys.argv = [sys.argv[0], *argv]
     try:
         from impc_bench.app import cli

@@ -148,6 +148,30 @@ def test_help_lists_every_subcommand_and_a_wrong_one_is_one_line():
         assert sub.returncode == 0 and ("usage" in text or "powered by hydra" in text), name
 
 
+def test_the_run_help_names_every_group_option_and_section_without_starting_hydra():
+    """``python -m impc_bench --help`` is printed without Hydra (commands/run_help.py): it must still name
+    every option Hydra would list and every section of the schema; with overrides, Hydra's help runs."""
+    import dataclasses
+
+    from impc_bench.config.schema import Config
+    from impc_bench.study.compose import NOT_SELECTABLE, group_choices
+    from impc_bench.util.paths import CONF_DIR
+
+    proc = subprocess.run([sys.executable, "-X", "importtime", "-m", "impc_bench", "--help"], capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 0 and proc.stdout.startswith("usage: python -m impc_bench")
+    assert " hydra" not in proc.stderr and "mujoco" not in proc.stderr  # (-X importtime: what was imported)
+    groups = {p.name for p in CONF_DIR.iterdir() if p.is_dir() and p.name != "protocol"} - set(NOT_SELECTABLE)
+    lines = {line.split()[0]: line for line in proc.stdout.splitlines() if line.startswith("  ") and line.split()}
+    for group in groups:
+        assert all(option in lines[group] for option in group_choices(group)), group
+    for section in (f.name for f in dataclasses.fields(Config) if f.default_factory is not dataclasses.MISSING):
+        assert section == "scenario" or section in proc.stdout, section
+    composed = subprocess.run([sys.executable, "-m", "impc_bench", "scenario=3", "--help"], capture_output=True,
+                              text=True, timeout=120)
+    assert composed.returncode == 0 and "powered by Hydra" in composed.stdout and "name: '3'" in composed.stdout
+
+
 @pytest.mark.parametrize("name", [n for n in __import__("impc_bench.cli").cli.SUBCOMMANDS if n != "run"])
 def test_every_subcommand_answers_help(name, capsys):
     from impc_bench.cli import command
