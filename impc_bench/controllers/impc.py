@@ -133,14 +133,15 @@ class IMPC(Controller):
             gain = -np.linalg.inv(qp.hessian[:n_du, :n_du])
             self._fast_gain_c = qp.constraint[:, :n_du] @ gain  # C F
             rows_p = self._fast_gain_c @ qp.linear_map[:n_du]  # C F G
-            self._fast_margin_map = np.ascontiguousarray(np.vstack([qp.upper_map - rows_p,
-                                                                    rows_p[:nl] - qp.lower_map[:nl]]))
-            self._fast_du_map = np.ascontiguousarray((gain @ qp.linear_map[:n_du])[:n_joints])  # first move's rows
+            margin_map = np.vstack([qp.upper_map - rows_p, rows_p[:nl] - qp.lower_map[:nl]])
+            # one mat-vec per step gives both: the margins (rows :m) and the first move F G p (rows m:)
+            self._fast_map = np.ascontiguousarray(np.vstack([margin_map, (gain @ qp.linear_map[:n_du])[:n_joints]]))
             self._fast_gain_first = np.ascontiguousarray(gain[:n_joints])
-            self._fast_margin = np.zeros(self._fast_margin_map.shape[0])
-            self._fast_block = (0, 0)  # the steps [k0, k1) whose a[k] are in _fast_offsets
-            self._fast_offsets = np.zeros((0, self._fast_margin_map.shape[0]))
-            self._fast_du_ref = np.zeros((0, n_joints))
+            rows = margin_map.shape[0]
+            self._fast_values = np.zeros(rows + n_joints)
+            self._fast_margin, self._fast_du = self._fast_values[:rows], self._fast_values[rows:]
+            self._fast_block = (0, 0)  # the steps [k0, k1) whose a[k] (and F g_ref[k]'s first move) are in _fast_offsets
+            self._fast_offsets = np.zeros((0, rows + n_joints))
         self.qp_solves = 0  # QPs handed to the solver this episode
         self.qp_skipped = 0  # QPs whose unconstrained minimiser was their solution (fast path, split joints)
 
@@ -223,25 +224,26 @@ class IMPC(Controller):
         g_du = block.g_ref[k:k + self.FAST_BLOCK, :block.n_moves]
         rows = g_du @ self._fast_gain_c.T  # C F g_ref[k]
         nl = block.qp.n_input_rows
-        self._fast_offsets = np.ascontiguousarray(np.hstack([block.qp.upper0 - rows, rows[:, :nl] - block.lower0]))
-        self._fast_du_ref = np.ascontiguousarray(g_du @ self._fast_gain_first.T)
+        self._fast_offsets = np.ascontiguousarray(np.hstack([block.qp.upper0 - rows, rows[:, :nl] - block.lower0,
+                                                             g_du @ self._fast_gain_first.T]))
         self._fast_block = (k, k + len(g_du))
 
-    def _fast_solution(self, k: int) -> bool:
-        """impc.fast_path: whether the unconstrained minimiser satisfies every row strictly (then it is the
-        QP's solution, and its first move is in ``_du``). eqs. (17c), (17d) with no row active."""
+    #: a smallest margin above this (N m, rad, rad/s) leaves the torque strictly inside its bounds after rounding
+    #: (the rows' values and u(k-1) + du differ by ~1e-15): the clip is skipped, it could change nothing
+    FAST_CLIP_FREE = 1e-9
+
+    def _fast_solution(self, k: int) -> float:
+        """impc.fast_path: the smallest margin of the unconstrained minimiser to its rows' bounds (eqs. (17c),
+        (17d)); when it is > 0 no row is active, the minimiser is the QP's solution and its first move is in
+        ``_fast_du``. NaN (never > 0) when a number is not finite: the solver path decides."""
         k0, k1 = self._fast_block
         if not k0 <= k < k1:
             self._fast_offsets_from(k)
             k0 = k
-        margin = self._fast_margin
-        np.dot(self._fast_margin_map, self._p, out=margin)
-        margin += self._fast_offsets[k - k0]
-        if not margin.min() > 0.0:  # (a NaN is not > 0: the solver path decides)
-            return False
-        np.dot(self._fast_du_map, self._p, out=self._du)
-        self._du += self._fast_du_ref[k - k0]
-        return True
+        values = self._fast_values
+        np.dot(self._fast_map, self._p, out=values)
+        values += self._fast_offsets[k - k0]
+        return self._fast_margin.min()
 
     def _fill_problem(self, k: int, block: _Block) -> None:
         """Linear term and bounds of step k's QP from the parameter vector p, into the backend."""
@@ -271,12 +273,16 @@ class IMPC(Controller):
         p[n:2 * n] = qd
         p[4 * n:] = u_prev
         self.status, self.iterations, self.slack_used = STATUS_OK, 0, False
-        if self.fast_path and self._fast_solution(k):  # no row active: no solver call (impc.fast_path)
-            self.qp_skipped += 1
-            np.add(u_prev, self._du, out=self.torque)
-            np.minimum(self.torque, self._upper_torque, out=self.torque)  # (rounding only: (17c) holds strictly)
-            np.maximum(self.torque, self._lower_torque, out=self.torque)
-            return self.torque
+        if self.fast_path:
+            margin = self._fast_solution(k)
+            if margin > 0.0:  # no row active: no solver call (impc.fast_path)
+                self.qp_skipped += 1
+                torque = self.torque
+                np.add(u_prev, self._fast_du, out=torque)
+                if not margin > self.FAST_CLIP_FREE:  # (rounding only: (17c) holds strictly)
+                    np.minimum(torque, self._upper_torque, out=torque)
+                    np.maximum(torque, self._lower_torque, out=torque)
+                return torque
         free = None
         if self._batch:
             self._fill_batch(k)
