@@ -178,7 +178,7 @@ def test_batched_tdc_episodes_with_other_gains_seeds_and_sensing_are_their_singl
 
 
 def test_batched_episodes_with_actuator_dynamics_and_disturbances_are_their_single_runs():
-    """Current loop, I/O latency, an actuation delay and a disturbance pulse, on TSMC (looped over)."""
+    """Current loop, I/O latency, an actuation delay and a disturbance pulse, on TSMC (vectorised)."""
     base = ["controller=tsmc", "duration=0.5", "plant.actuation_delay=1", "plant.physics_dt=0.000125"]
     _assert_batch_equals_single([
         base,
@@ -186,6 +186,34 @@ def test_batched_episodes_with_actuator_dynamics_and_disturbances_are_their_sing
         [*base, "disturbance.magnitude=1.5", "disturbance.start=0.1", "disturbance.kind=pulse",
          "disturbance.duration=0.05", "disturbance.joint=2"],
     ])
+
+
+@pytest.mark.parametrize("law", ["constant_decay", "inverse_decay"])
+def test_batched_tsmc_episodes_are_their_single_runs_bit_for_bit(law):
+    """Vectorised TSMC (its adaptive gains, integral sliding variable, boundary layer) over episodes that
+    differ in every sliding-mode parameter, the noise, the gain ceiling and the reference; one diverges early
+    and the others go on without it."""
+    base = ["controller=tsmc", "duration=0.8", f"tsmc.law={law}"]
+    runs = [[*base, "tsmc.epsilon=[0.003,0.002,0.001]", "tsmc.alpha=30", "tsmc.phi=2e4"],
+            [*base, "sensor.noise_counts=0.5", "seed=3", "tsmc.gain_max=2"],
+            [*base, "plant.divergence_velocity=0.3"],
+            [*base, "reference.amplitude=[0.3,0.1,0.4]", "tsmc.omega_n=12"],
+            [*base, "tsmc.zeta=0.8", "tsmc.gbar=[15,40,70]"]]
+    batched = _assert_batch_equals_single(runs)
+    assert all(r.summary["engine"]["vectorised_controller"] for r in batched)
+    assert batched[2].summary["diverged"] and not batched[0].summary["diverged"]
+    assert 0 < len(batched[2].t) < len(batched[0].t) == 800
+
+
+@pytest.mark.parametrize("controller", ["tdc", "tsmc"])
+def test_episodes_whose_tables_wrap_apart_are_looped_and_still_their_single_runs(controller):
+    """References of other periods in episodes longer than a chunk (periodic tables of other lengths): the
+    vectorised steppers need tables of one shape, so the engine calls each episode's own step."""
+    base = [f"controller={controller}", "duration=0.8", "output.chunk_seconds=0.2"]
+    runs = [[*base, f"reference.period={period}"] for period in (0.3, 0.5, 5.0)]
+    runs.append([*base, "reference.period=0.4", "plant.divergence_velocity=0.3"])
+    batched = _assert_batch_equals_single(runs)
+    assert batched[3].summary["diverged"] and not any(r.summary["engine"]["vectorised_controller"] for r in batched)
 
 
 def test_batched_elastic_arm_episodes_are_their_single_runs():

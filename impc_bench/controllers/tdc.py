@@ -51,14 +51,16 @@ class _TDCBatch:
              u_prev: np.ndarray) -> np.ndarray:
         """Torques (len(active), n) of the active episodes at table row ``row`` (``rows``: one row per active
         episode, when their tables wrap differently)."""
-        term = (self.reference_term[row + ReferenceTable.OFFSET] if rows is None
-                else self.reference_term[rows + ReferenceTable.OFFSET, np.arange(self.w_q.shape[0])])
-        if len(active) == self.w_q.shape[0]:
+        every = len(active) == self.w_q.shape[0]
+        # rows: one table row per active episode (len(active)), so it pairs with the active columns
+        term = (self.reference_term[row + ReferenceTable.OFFSET, slice(None) if every else active] if rows is None
+                else self.reference_term[rows + ReferenceTable.OFFSET, active])
+        if every:
             return tdc_law(self.w_q, self.w_qd, self.w_prev, q, qd, self.qd_prev, term, u_prev, self.out,
                            self.scratch)
         out = np.zeros((len(active), self.w_q.shape[1]))
         prev = self.qd_prev[active]
-        tdc_law(self.w_q[active], self.w_qd[active], self.w_prev[active], q, qd, prev, term[active], u_prev, out,
+        tdc_law(self.w_q[active], self.w_qd[active], self.w_prev[active], q, qd, prev, term, u_prev, out,
                 np.zeros_like(out))
         self.qd_prev[active] = prev
         return out

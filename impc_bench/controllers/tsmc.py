@@ -31,10 +31,11 @@ second, so the paper's alpha = 50 is not the same setting under both laws.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
-from impc_bench.controllers.base import TimeDelayBase
+from impc_bench.controllers.base import TimeDelayBase, tdc_law
 from impc_bench.sim.reference import ReferenceTable
 
 #: floor of |s| in inverse_decay's -alpha/|s| (avoids the division by zero exactly on the manifold)
@@ -70,6 +71,16 @@ class TSMC(TimeDelayBase):
         self._integral = [0.0] * self.n_joints
         self._reference_rows = np.hstack([reference.q, reference.qd]).tolist()
 
+    @classmethod
+    def batch_stepper(cls, controllers: list[Any]) -> Any:
+        """TSMC over B episodes at once (sim/batch.py) when every instance is a plain TSMC of one law with
+        reference tables of one shape; None otherwise (the engine then loops over the instances)."""
+        if any(type(c).step is not TSMC.step or not isinstance(c, TSMC) for c in controllers):
+            return None
+        if len({c._reference_term.shape for c in controllers}) != 1 or len({c.law for c in controllers}) != 1:
+            return None
+        return _TSMCBatch(controllers)
+
     def step(self, k: int, q: np.ndarray, qd: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
         torque = self._tdc_torque(k, q, qd, u_prev)
         n, ts, kp, kd = self.n_joints, self.ts, self.kp, self.kd
@@ -91,4 +102,66 @@ class TSMC(TimeDelayBase):
             gain[j] = min(max(gain[j] + ts * rate, 0.0), self.gain_max)
             switching[j] = inverse_gbar * gain[j] * min(max(s / eps, -1.0), 1.0)  # gbar^-1 K sat(s / eps)
         torque += switching
+        return torque
+
+
+class _TSMCBatch:
+    """TSMC's state over B episodes, stacked (rows in the order of the instances). The same operations as
+    ``TSMC.step`` on float64 in the same order, elementwise, so each episode's numbers are its own step's bit
+    for bit (IEEE arithmetic is the same on a Python float and a numpy float64)."""
+
+    def __init__(self, controllers: list[Any]) -> None:
+        def stack(name: str) -> np.ndarray:
+            return np.stack([np.asarray(getattr(c, name), float) for c in controllers])
+
+        self.w_q, self.w_qd, self.w_prev, self.qd_prev = (stack(name) for name in ("_w_q", "_w_qd", "_w_prev",
+                                                                                   "_qd_prev"))
+        self.reference_term = np.stack([c._reference_term for c in controllers], axis=1)  # (rows, B, n)
+        self.reference = np.stack([np.asarray(c._reference_rows) for c in controllers], axis=1)  # (rows, B, 2n)
+        self.gain, self.integral = stack("_gain"), stack("_integral")
+        self.epsilon = stack("epsilon")
+        self.inverse_gbar = stack("inertia_estimate")
+        self.ts = np.array([[c.ts] for c in controllers])
+        self.kp = np.array([[c.kp] for c in controllers])
+        self.kd = np.array([[c.kd] for c in controllers])
+        self.phi = np.array([[c.phi] for c in controllers])
+        self.alpha = np.array([[c.alpha] for c in controllers])
+        self.gain_max = np.array([[c.gain_max] for c in controllers])
+        self.inverse = controllers[0].law == "inverse_decay"
+        self.n = controllers[0].n_joints
+        self.out = np.zeros_like(self.w_q)
+        self.scratch = np.zeros_like(self.w_q)
+
+    def step(self, row: int, rows: np.ndarray | None, active: np.ndarray, q: np.ndarray, qd: np.ndarray,
+             u_prev: np.ndarray) -> np.ndarray:
+        """Torques (len(active), n) of the active episodes at table row ``row`` (``rows``: one per active episode)."""
+        every = len(active) == self.w_q.shape[0]
+        sel = slice(None) if every else active
+        at = row + ReferenceTable.OFFSET if rows is None else rows + ReferenceTable.OFFSET
+        columns = sel if rows is None else active
+        term = self.reference_term[at, columns]
+        reference = self.reference[at, columns]
+        if every:
+            torque = tdc_law(self.w_q, self.w_qd, self.w_prev, q, qd, self.qd_prev, term, u_prev, self.out,
+                             self.scratch)
+        else:
+            torque, prev = np.zeros((len(active), self.n)), self.qd_prev[active]
+            tdc_law(self.w_q[active], self.w_qd[active], self.w_prev[active], q, qd, prev, term, u_prev, torque,
+                    np.zeros_like(torque))
+            self.qd_prev[active] = prev
+        n, ts, kd, kp = self.n, self.ts[sel], self.kd[sel], self.kp[sel]
+        e = reference[:, :n] - q
+        integral = self.integral[sel] + e * ts
+        s = ((reference[:, n:] - qd) + kd * e) + kp * integral
+        size = np.abs(s)
+        eps = self.epsilon[sel]
+        if self.inverse:
+            inside = -self.alpha[sel] / np.maximum(size, S_MIN)
+        else:
+            inside = np.broadcast_to(-self.alpha[sel], size.shape)
+        rate = np.where(size > eps, self.phi[sel] * size, inside)
+        gain = np.minimum(np.maximum(self.gain[sel] + ts * rate, 0.0), self.gain_max[sel])
+        torque += (self.inverse_gbar[sel] * gain) * np.minimum(np.maximum(s / eps, -1.0), 1.0)
+        self.integral[sel] = integral
+        self.gain[sel] = gain
         return torque
