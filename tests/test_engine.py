@@ -205,6 +205,21 @@ def test_batched_tsmc_episodes_are_their_single_runs_bit_for_bit(law):
     assert 0 < len(batched[2].t) < len(batched[0].t) == 800
 
 
+@pytest.mark.parametrize("coulomb", ["reference", "velocity", "none"])
+def test_batched_ctc_episodes_are_their_single_runs_bit_for_bit(coulomb):
+    """CTC's stepper (its elementwise terms over B, each episode's model evaluated in turn) over episodes of
+    other gains, noise, models (nominal and the varied plant's) and references; one, pushed by a pulse,
+    diverges early."""
+    base = ["controller=ctc", "duration=0.6", f"ctc.coulomb={coulomb}"]
+    runs = [base, [*base, "ctc.omega_n=12", "sensor.noise_counts=0.5", "seed=2"],
+            [*base, "ctc.model=plant", "robot.payload_mass=0.3"], [*base, "plant.divergence_velocity=0.3", "disturbance.magnitude=20", "disturbance.start=0.1",
+             "disturbance.kind=pulse", "disturbance.duration=0.05"],
+            [*base, "reference.amplitude=[0.3,0.1,0.4]", "ctc.zeta=0.8"]]
+    batched = _assert_batch_equals_single(runs)
+    assert all(r.summary["engine"]["vectorised_controller"] for r in batched)
+    assert batched[3].summary["diverged"] and not batched[0].summary["diverged"]
+
+
 @pytest.mark.parametrize("controller", ["tdc", "tsmc"])
 def test_episodes_whose_tables_wrap_apart_are_looped_and_still_their_single_runs(controller):
     """References of other periods in episodes longer than a chunk (periodic tables of other lengths): the

@@ -91,6 +91,17 @@ class CTC(Controller):
         self._friction_term = self._friction * np.sign(reference.qd)
         mujoco.mj_resetData(self.model, self.data)
 
+    @classmethod
+    def batch_stepper(cls, controllers: list[Any]) -> Any:
+        """CTC over B episodes (sim/batch.py): the error terms, bias, friction and gear elementwise over B; each
+        episode's own model is still evaluated by MuJoCo in turn (its inertia and bias at its own q). None when
+        an instance is a subclass with its own step, the Coulomb modes differ or the tables differ in shape."""
+        if any(type(c).step is not CTC.step or not isinstance(c, CTC) for c in controllers):
+            return None
+        if len({c._reference_term.shape for c in controllers}) != 1 or len({c.coulomb for c in controllers}) != 1:
+            return None
+        return _CTCBatch(controllers)
+
     def step(self, k: int, q: np.ndarray, qd: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
         m, d = self.model, self.data
         self._qpos[:] = q
@@ -119,3 +130,55 @@ class CTC(Controller):
             self.torque += self._friction_term[k + ReferenceTable.OFFSET]
         self.torque /= self.gear
         return self.torque
+
+
+class _CTCBatch:
+    """CTC's terms over B episodes, stacked: ``CTC.step``'s operations in its order, so each episode's numbers
+    are its own step's bit for bit (the mass-matrix product is the same ``np.dot`` per episode)."""
+
+    def __init__(self, controllers: list[Any]) -> None:
+        self.controllers = controllers
+        self.kp = np.array([[c.kp] for c in controllers])
+        self.kd = np.array([[c.kd] for c in controllers])
+        self.gear = np.stack([c.gear for c in controllers])
+        self.friction = np.stack([c._friction for c in controllers])
+        self.reference_term = np.stack([c._reference_term for c in controllers], axis=1)  # (rows, B, n)
+        self.friction_term = np.stack([c._friction_term for c in controllers], axis=1)
+        self.coulomb = controllers[0].coulomb
+        self.bias = np.zeros_like(self.kp * self.gear)
+        self.passive = np.zeros_like(self.bias)
+
+    def step(self, row: int, rows: np.ndarray | None, active: np.ndarray, q: np.ndarray, qd: np.ndarray,
+             u_prev: np.ndarray) -> np.ndarray:
+        """Torques (len(active), n) of the active episodes at table row ``row`` (``rows``: one per active episode)."""
+        every = len(active) == len(self.controllers)
+        sel = slice(None) if every else active
+        at = row + ReferenceTable.OFFSET if rows is None else rows + ReferenceTable.OFFSET
+        columns = sel if rows is None else active
+        acc = self.reference_term[at, columns] - q * self.kp[sel]
+        acc -= qd * self.kd[sel]
+        torque = np.empty_like(acc)
+        bias, passive = self.bias[sel], self.passive[sel]
+        for j, b in enumerate(range(len(self.controllers)) if every else active):
+            c = self.controllers[b]
+            m, d = c.model, c.data
+            c._qpos[:] = q[j]
+            c._qvel[:] = qd[j]
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
+            mujoco.mj_makeM(m, d)
+            mujoco.mj_comVel(m, d)
+            mujoco.mj_passive(m, d)
+            mujoco.mj_rne(m, d, 0, c._bias)
+            mujoco.mj_fullM(m, d, c._mass)
+            np.dot(c._mass, acc[j], out=torque[j])
+            bias[j] = c._bias
+            passive[j] = c._passive
+        torque += bias
+        torque -= passive
+        if self.coulomb == "velocity":
+            torque += np.sign(qd) * self.friction[sel]
+        elif self.coulomb == "reference":
+            torque += self.friction_term[at, columns]
+        torque /= self.gear[sel]
+        return torque
