@@ -3,8 +3,8 @@
 Per control step one ``mujoco.rollout`` call steps all B plants through the physics steps of the period on
 a persistent thread pool (one thread per core); the encoders, the velocity estimate, the hardware limit,
 the actuation delay, the current loop and the I/O latency are numpy over B; a controller class with a
-``batch_stepper`` (TDC) is stepped over B at once, any other is called episode by episode (plugins need no
-change). Recording is chunked per episode exactly as in ``sim/episode.py``, and each episode's metrics and
+``batch_stepper`` (TDC, TSMC, CTC) is stepped over B at once, any other (IMPC, plugins) is called episode by
+episode (plugins need no change). Recording is chunked per episode exactly as in ``sim/episode.py``, and each episode's metrics and
 summary are made by the same code, so an episode run here gives the numbers of its single run bit for bit
 (tests/test_engine.py):
 
