@@ -176,7 +176,10 @@ def simulate(controller: str | type, scenario: str | int | None = None, horizon:
     extra = _override_list(overrides)
     if params is not None and not isinstance(params, Mapping):
         raise ConfigError(f"params={params!r} is not allowed: expected a mapping of parameter names to values")
-    literal = {str(k): _literal(v, f"params[{k!r}]") for k, v in params.items()} if params else {}
+    bad_keys = [k for k in (params or {}) if not isinstance(k, str)]
+    if bad_keys:  # (a configuration's keys are strings: 1 would arrive as '1')
+        raise ConfigError(f"params key {bad_keys[0]!r} is not allowed: expected parameter names (strings)")
+    literal = {k: _literal(v, f"params[{k!r}]") for k, v in params.items()} if params else {}
     given = {"controller": controller, "scenario": scenario, "horizon": horizon, "duration": duration, "ts": ts,
              "tuning": tuning}
     if isinstance(controller, type):
@@ -216,6 +219,12 @@ def simulate(controller: str | type, scenario: str | int | None = None, horizon:
     run_dir = Path(output_dir) if output_dir is not None else None
     if run_dir is not None and run_dir.exists() and not run_dir.is_dir():  # before simulating, not after
         raise ConfigError(f"output_dir={str(run_dir)!r} is not allowed: it is a file, expected a folder")
+    if run_dir is not None:  # a folder that cannot be made: refused before simulating
+        try:
+            run_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ConfigError(f"output_dir={str(run_dir)!r} is not allowed: it cannot be created "
+                              f"({exc.strerror or exc}); expected a folder you can write to") from None
     if run_dir is not None:  # never into a folder holding another run's record (as the CLI)
         from impc_bench.results.run_files import refuse_foreign_record
 

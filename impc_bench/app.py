@@ -251,6 +251,8 @@ def cli() -> None:
         check_flags(argv)
         if not any(flag in argv for flag in _INFO_FLAGS):
             preflight(argv, multirun=any(flag in argv for flag in ("-m", "--multirun")))
+        else:
+            check_info_overrides(argv)
         try:
             main()
         finally:
@@ -295,6 +297,14 @@ def check_flags(argv: list[str]) -> None:
         if flag == "--experimental-rerun" and (value is None or not Path(value).is_file()):
             raise ConfigError(f"--experimental-rerun {value} is not allowed: expected a run's "
                               ".hydra/config.pickle file (written with hydra.job.flags.save_config_pickle)")
+        if flag in ("--config-path", "-cp", "--config-dir", "-cd") and (value is None or not Path(value).is_dir()):
+            raise ConfigError(f"{flag} {value} is not allowed: expected an existing folder of config files")
+        if flag in ("--info", "-i") and value is not None and not value.startswith("-") and value not in INFO_CHOICES:
+            raise ConfigError(f"{flag} {value} is not allowed: expected {flag} alone or one of "
+                              f"{', '.join(INFO_CHOICES)} after it (put overrides before {flag})")
+        if flag == "--hydra-help" and override_words_of(argv):
+            raise ConfigError("--hydra-help with overrides is not allowed: it prints Hydra's own flags; give it "
+                              "alone (--cfg job shows the configuration your overrides compose)")
         if flag in ("--config-name", "-cn"):
             names = sorted(p.stem for p in CONF_DIR.glob("*.yaml") if p.stem != "regression")  # that one: bounds
             if value not in names and not any(a in argv for a in ("--config-path", "-cp", "--config-dir", "-cd")):
@@ -305,6 +315,29 @@ def check_flags(argv: list[str]) -> None:
 HYDRA_FLAGS = ("-h", "--help", "--hydra-help", "--version", "-c", "--cfg", "-p", "--package", "-r", "--resolve",
                "-m", "--multirun", "-sc", "--shell-completion", "-cp", "--config-path", "-cn", "--config-name",
                "-cd", "--config-dir", "--experimental-rerun", "-i", "--info")
+
+#: the optional value of Hydra's --info
+INFO_CHOICES = ("all", "config", "defaults", "defaults-tree", "plugins", "searchpath")
+
+
+def override_words_of(argv: list[str]) -> list[str]:
+    """The overrides of ``argv``: without Hydra's flags, their values, and --info's optional choice."""
+    from impc_bench.study.compose import override_words
+
+    kept = [a for i, a in enumerate(argv) if not (a in INFO_CHOICES and i > 0 and argv[i - 1] in ("--info", "-i"))]
+    return override_words(kept)
+
+
+def check_info_overrides(argv: list[str]) -> None:
+    """With a flag that only prints (--cfg job, --info, --help), the overrides still get their one-line check:
+    Hydra would otherwise compose them and fail in many lines."""
+    from impc_bench.study.compose import check_override_values
+
+    words = override_words_of(argv)
+    problem = check_override_values(words) if words else None
+    if problem:
+        raise ConfigError(problem)
+
 
 #: flags that only print (help, the config, info): no override check, nothing runs
 _INFO_FLAGS = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--version", "--shell-completion", "-sc")

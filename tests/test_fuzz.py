@@ -100,7 +100,27 @@ HYDRA_CASES = [
     (["output.plots=1"], "output.plots"),
     (["-m", "output.progress=true,0"], "output.progress"),
     (["plant.physics_dt=1e-9"], "plant.physics_dt"),
+    # the seventh pass: Hydra's flags with a bad value, keys only another reference family reads
+    (["--config-dir", "/nonexistent"], "--config-dir /nonexistent"),
+    (["--config-path", "/nonexistent"], "--config-path /nonexistent"),
+    (["--hydra-help", "controller=tdc"], "--hydra-help"),
+    (["--info", "tdc.kp=5"], "--info tdc.kp=5"),
+    (["reference.seed=3"], "reference.seed"),
+    (["reference.multisine.harmonics=4"], "reference.multisine.harmonics"),
+    (["reference=multisine", "reference.waypoints.count=3"], "reference.waypoints.count"),
 ]
+
+
+@pytest.mark.parametrize("argv", [["--cfg", "job", "controller=nosuch"], ["--cfg", "job", "tdc.kp=abc"],
+                                  ["--info", "config", "tdc.kp=abc"], ["--help", "nosuch.key=1"]])
+def test_a_flag_that_only_prints_still_checks_its_overrides_in_one_line(argv):
+    """--cfg job, --info, --help compose the overrides in Hydra: a bad one is still our one line, exit 2."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "impc_bench", *argv], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert argv[-1].split("=")[0] in proc.stderr
 
 
 @pytest.mark.parametrize(("argv", "key"), HYDRA_CASES, ids=[c[1] for c in HYDRA_CASES])
@@ -327,6 +347,7 @@ def test_an_output_folder_inside_a_file_is_refused(tmp_path):
     ({"overrides": 5}, "overrides=5"), ({"overrides": {"hydra.run.dir": "x"}}, "hydra.run.dir"),
     ({"params": [1, 2], "controller": "class"}, "params="),
     ({"nosuch_kw": 3}, "nosuch_kw="), ({"seed": 3}, "overrides={'seed'"),
+    ({"output_dir": "/proc/impc_cannot"}, "output_dir="), ({"params": {1: 2}, "controller": "class"}, "params key 1"),
 ])
 def test_the_api_refuses_malformed_arguments_in_one_line(kwargs, needle):
     from impc_bench import Controller, check_controller, simulate

@@ -171,7 +171,8 @@ def main(argv: list[str] | None = None) -> int:
     todo = args.only if args.only else list(EXPERIMENTS)
 
     def add(experiment, controller, level, overrides):
-        s = run([f"controller={controller}", *base, *overrides])
+        given = {word.split("=", 1)[0] for word in overrides}  # (an experiment's own value replaces the base's)
+        s = run([f"controller={controller}", *[w for w in base if w.split("=", 1)[0] not in given], *overrides])
         rows.append(summary_row(s, experiment=experiment, controller=controller, level=level))
         print(experiment, controller, level, f"{rows[-1]['rms_true_deg_max']:.4f}", s["slack_steps"], flush=True)
 

@@ -94,6 +94,28 @@ def _check_joint_lists(cfg: Any, n: int) -> None:
         require(len(value) == n, key, f"a list of {n} numbers (one per joint of robot.model_path)", list(value))
 
 
+def _check_family_keys(ref: Any) -> None:
+    """A reference key only another family reads is refused, not ignored: reference.seed on the cosine (which
+    draws nothing), reference.multisine.* off the multisine, reference.waypoints.* off the waypoints."""
+    import dataclasses
+
+    from impc_bench.config.schema import ReferenceConfig
+
+    default = ReferenceConfig()
+    require(ref.family != "cosine" or ref.seed == default.seed, "reference.seed",
+            f"{default.seed} with reference.family=cosine (the cosine draws nothing; reference=multisine or "
+            "reference=waypoints draw from the seed)", ref.seed)
+    for family in ("multisine", "waypoints"):
+        if ref.family == family:
+            continue
+        section = getattr(default, family)
+        for name in (f.name for f in dataclasses.fields(section)):
+            value, kept = getattr(getattr(ref, family), name), getattr(section, name)
+            require(value == kept, f"reference.{family}.{name}",
+                    f"its default {kept!r} with reference.family={ref.family} (only reference={family} reads it)",
+                    value)
+
+
 def check_basics(cfg: Any) -> None:
     """What must hold before the robot's model is read: every number finite, duration and physics step > 0."""
     check_finite(cfg)
@@ -118,6 +140,7 @@ def check_settings(cfg: Any, n: int) -> None:
     require(ref.period > 0, "reference.period", "a number > 0 (seconds)", ref.period)
     require(ref.family in REFERENCE_FAMILIES, "reference.family", f"one of {REFERENCE_FAMILIES}", ref.family)
     require(0 <= ref.seed < 2**32, "reference.seed", "an integer in [0, 2^32)", ref.seed)
+    _check_family_keys(ref)
     ms, wp = ref.multisine, ref.waypoints
     require(ms.base_period > 0, "reference.multisine.base_period", "a number > 0 (seconds)", ms.base_period)
     require(ms.max_frequency_hz * ms.base_period >= 1, "reference.multisine.max_frequency_hz",
