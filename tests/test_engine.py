@@ -212,7 +212,8 @@ def test_batched_ctc_episodes_are_their_single_runs_bit_for_bit(coulomb):
     diverges early."""
     base = ["controller=ctc", "duration=0.6", f"ctc.coulomb={coulomb}"]
     runs = [base, [*base, "ctc.omega_n=12", "sensor.noise_counts=0.5", "seed=2"],
-            [*base, "ctc.model=plant", "robot.payload_mass=0.3"], [*base, "plant.divergence_velocity=0.3", "disturbance.magnitude=20", "disturbance.start=0.1",
+            [*base, "ctc.model=plant", "robot.payload_mass=0.3"],
+            [*base, "plant.divergence_velocity=0.3", "disturbance.magnitude=20", "disturbance.start=0.1",
              "disturbance.kind=pulse", "disturbance.duration=0.05"],
             [*base, "reference.amplitude=[0.3,0.1,0.4]", "ctc.zeta=0.8"]]
     batched = _assert_batch_equals_single(runs)

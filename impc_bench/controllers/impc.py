@@ -140,7 +140,8 @@ class IMPC(Controller):
             rows = margin_map.shape[0]
             self._fast_values = np.zeros(rows + n_joints)
             self._fast_margin, self._fast_du = self._fast_values[:rows], self._fast_values[rows:]
-            self._fast_block = (0, 0)  # the steps [k0, k1) whose a[k] (and F g_ref[k]'s first move) are in _fast_offsets
+            # the steps [k0, k1) whose a[k] (and F g_ref[k]'s first move) are in _fast_offsets
+            self._fast_block = (0, 0)
             self._fast_offsets = np.zeros((0, rows + n_joints))
         self.qp_solves = 0  # QPs handed to the solver this episode
         self.qp_skipped = 0  # QPs whose unconstrained minimiser was their solution (fast path, split joints)

@@ -4,9 +4,9 @@ Per control step one ``mujoco.rollout`` call steps all B plants through the phys
 a persistent thread pool (one thread per core); the encoders, the velocity estimate, the hardware limit,
 the actuation delay, the current loop and the I/O latency are numpy over B; a controller class with a
 ``batch_stepper`` (TDC, TSMC, CTC) is stepped over B at once, any other (IMPC, plugins) is called episode by
-episode (plugins need no change). Recording is chunked per episode exactly as in ``sim/episode.py``, and each episode's metrics and
-summary are made by the same code, so an episode run here gives the numbers of its single run bit for bit
-(tests/test_engine.py):
+episode (plugins need no change). Recording is chunked per episode exactly as in ``sim/episode.py``, and each
+episode's metrics and summary are made by the same code, so an episode run here gives the numbers of its
+single run bit for bit (tests/test_engine.py):
 
 - every per-step operation is elementwise (no reduction across joints or episodes), so its rounding does not
   depend on B;
