@@ -263,14 +263,16 @@ def test_sigterm_to_tune_fails_and_replaces_each_workers_trial(tmp_path):
     assert waiting + states.count(optuna.trial.TrialState.COMPLETE) == 40  # the budget: failed ones replaced
 
 
-def test_a_second_signal_waits_for_the_record(tmp_path):
-    """Ctrl-C twice (or SIGINT then the SIGTERM a sweep's parent passes on) while a chunked run stops: the
-    second is held back until the record is whole (exit 130, every recorded step kept)."""
+def test_a_second_signal_and_a_burst_wait_for_the_record(tmp_path):
+    """Ctrl-C then SIGTERM twice (a sweep's parent passing it on, a supervisor repeating itself) while a chunked
+    run stops: the burst is held back until the record is whole (exit 130, every recorded step kept); only a
+    signal ESCAPE_AFTER_S after the first would stop it at once."""
     folder, proc = _chunked_run(tmp_path)
     time.sleep(0.5)
     proc.send_signal(signal.SIGINT)
-    time.sleep(0.02)
-    proc.send_signal(signal.SIGTERM)
+    for _ in range(2):
+        time.sleep(0.02)
+        proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err[-2000:]
     summary = json.loads((folder / "summary.json").read_text())

@@ -22,6 +22,9 @@ _state: dict[str, Any] = {"installed": False, "signal": None}
 
 #: how long a sweep's parent waits for its running jobs to write their records after passing a signal on
 FORWARD_WAIT_S = 60.0
+#: signals after the first are held back while the record is written; one arriving this long (s) after the first,
+#: and then another, stop the process at once (a record that takes this long to write is stuck)
+ESCAPE_AFTER_S = 10.0
 
 
 class Interrupted(KeyboardInterrupt):
@@ -39,8 +42,12 @@ class Interrupted(KeyboardInterrupt):
 
 def _handler(signum: int, frame: object) -> None:
     if _state.get("unwinding"):  # a signal after the first: the records are being written, it waits
-        _state["extra"] = _state.get("extra", 0) + 1
-        if _state["extra"] >= 2:  # the third: the user insists, stop at once
+        now = time.monotonic()
+        since = _state.setdefault("unwinding_since", now)
+        # a burst of signals (kill twice, a supervisor's repeats) waits for the record; only a user who insists
+        # after the record had ESCAPE_AFTER_S to be written stops the process at once (docs/cli.md)
+        _state["extra"] = _state.get("extra", 0) + (1 if now - since >= ESCAPE_AFTER_S else 0)
+        if _state["extra"] >= 2:  # the third, late enough: the user insists, stop at once
             print("impc_bench: stopped at once (a third signal); a record being written may be incomplete",
                   file=sys.stderr)
             sys.stderr.flush()
@@ -50,6 +57,7 @@ def _handler(signum: int, frame: object) -> None:
     if _state.get("holding"):  # inside held(): noted, raised (or acted on) when the block ends
         _state["held"] = signum
         _state["unwinding"] = not _state.get("forwarding")  # the caller stops: later signals wait for the record
+        _state["unwinding_since"] = time.monotonic()
         return
     if _state.get("finished"):  # every record is written; only the interpreter's shutdown is left
         print(f"impc_bench: interrupted ({signal.Signals(signum).name}) after every record was written",
@@ -70,6 +78,7 @@ def _handler(signum: int, frame: object) -> None:
             _state["forwarding"] = False
             _state["held"] = None
     _state["unwinding"] = True  # from now on a second signal is held back while the records are written
+    _state["unwinding_since"] = time.monotonic()
     raise Interrupted(signum)
 
 
@@ -81,6 +90,7 @@ def install() -> tuple[Any, Any]:
     _state["installed"] = True
     _state["finished"] = False
     _state["unwinding"] = False
+    _state.pop("unwinding_since", None)
     _state["extra"] = 0
     _state["pid"] = os.getpid()
     return previous
@@ -148,6 +158,7 @@ def forget() -> None:
     _state["signal"] = None
     _state["held"] = None
     _state["unwinding"] = False
+    _state.pop("unwinding_since", None)
     _state["extra"] = 0
 
 
