@@ -94,7 +94,7 @@ def bench_latency(robots, scenarios, horizons, duration, generic_stride, repeats
     from impc_bench.qp import available_solvers
     from impc_bench.sim.reference import CosineReference, ReferenceTable
     from impc_bench.study.compose import make_cfg
-    from impc_bench.study.episode import run_episode
+    from impc_bench.study.episode import run_or_stop
     from impc_bench.study.plan import resolve_runs
 
     natives = [s for s in ("daqp", "proxsuite") if s in available_solvers()]
@@ -124,7 +124,7 @@ def bench_latency(robots, scenarios, horizons, duration, generic_stride, repeats
             n = len(cfg.reference.offset)
             # what the default configuration runs at this horizon (split_joints = null: auto)
             default = "daqp_split" if splits_joints(cfg.impc.split_joints, horizon, n) else "daqp"
-            recorded = run_episode(cfg, spec).signals
+            recorded = run_or_stop(cfg, spec).signals
             q, qd, u = recorded["q_meas"], recorded["qd_meas"], recorded["torque"]
             table = ReferenceTable.build(CosineReference.from_config(cfg.reference), spec.ts, len(q), horizon + 2)
             point = (robot, scenario, horizon)
@@ -167,13 +167,13 @@ def bench_latency(robots, scenarios, horizons, duration, generic_stride, repeats
 
 def bench_throughput(robots, duration: float, repeats: int = 1) -> pd.DataFrame:
     from impc_bench.study.compose import make_cfg
-    from impc_bench.study.episode import run_episode
+    from impc_bench.study.episode import run_or_stop
     from impc_bench.study.plan import resolve_runs
 
     rows = []
     for robot, controller in ((r, c) for r in robots for c in ("impc", "tdc", "tsmc")):
         cfg = make_cfg(f"robot={robot}", f"controller={controller}", f"duration={duration}")
-        runs = [run_episode(cfg, resolve_runs(cfg)[0]).summary for _ in range(repeats)]
+        runs = [run_or_stop(cfg, resolve_runs(cfg)[0]).summary for _ in range(repeats)]
         wall = float(np.median([r["wall_time_s"] for r in runs]))
         rows.append({"robot": robot, "controller": controller, "scenario": "1", "duration_s": duration,
                      "repeats": repeats,

@@ -61,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from impc_bench.sim.robot import load_model, model_file
     from impc_bench.study.compose import make_cfg
-    from impc_bench.study.episode import run_episode
+    from impc_bench.study.episode import run_or_stop
     from impc_bench.study.plan import resolve_runs
     from impc_bench.util.files import write_csv
 
@@ -69,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--results", type=Path, default=work_dir() / "results", help="where integrator_check.csv goes")
     args = parser.parse_args(argv)
     cfg = make_cfg("controller=impc", "duration=8")
-    recorded = run_episode(cfg, resolve_runs(cfg)[0]).signals
+    recorded = run_or_stop(cfg, resolve_runs(cfg)[0]).signals
     model = load_model(model_file(cfg.robot.model_path))
     mujoco.mj_setConst(model, mujoco.MjData(model))
     count = 2.0 * np.pi / (cfg.sensor.encoder_counts_per_rev * cfg.sensor.gear_ratio)

@@ -15,7 +15,7 @@ from pathlib import Path
 import pandas as pd
 
 from impc_bench.study.compose import compose_config
-from impc_bench.study.episode import run_episode
+from impc_bench.study.episode import run_or_stop
 from impc_bench.study.plan import resolve_runs
 from impc_bench.util.arguments import ArgumentParser
 from impc_bench.util.files import write_csv
@@ -45,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     for case, controller, overrides in runs:
         cfg = compose_config([f"controller={controller}", f"duration={args.duration}", f"tuning={args.tuning}",
                               *overrides])
-        s = run_episode(cfg, resolve_runs(cfg)[0]).summary
+        s = run_or_stop(cfg, resolve_runs(cfg)[0]).summary
         rms = s["rms_error_deg"]
         rows.append({"case": case, "controller": controller, "overrides": " ".join(overrides),
                      **{f"rms_error_deg_{j + 1}": v for j, v in enumerate(rms)},

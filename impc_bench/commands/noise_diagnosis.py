@@ -34,7 +34,7 @@ from impc_bench.controllers.tdc import TDC
 from impc_bench.sim.episode import simulate_episode
 from impc_bench.sim.plant import ArmPlant, quantise
 from impc_bench.study.compose import compose_config
-from impc_bench.study.episode import run_episode
+from impc_bench.study.episode import run_or_stop
 from impc_bench.study.plan import resolve_runs
 from impc_bench.util.arguments import ArgumentParser, positive_float, positive_int, word_list
 from impc_bench.util.files import write_csv
@@ -108,7 +108,7 @@ def summary_row(s: dict, **keys) -> dict:
 
 def run(overrides: list[str]) -> dict:
     cfg = compose_config(overrides)
-    return run_episode(cfg, resolve_runs(cfg)[0]).summary
+    return run_or_stop(cfg, resolve_runs(cfg)[0]).summary
 
 
 def injected_run(controller: str, mode: str, counts: float, overrides: list[str]) -> dict:

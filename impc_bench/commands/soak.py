@@ -11,9 +11,11 @@ timeseries.csv is ~1.5 GB) are deleted afterwards unless --keep.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -22,6 +24,7 @@ from pathlib import Path
 import pandas as pd
 
 from impc_bench.study.multirun import SINGLE_THREADED
+from impc_bench.util import interrupts
 from impc_bench.util.arguments import ArgumentParser
 from impc_bench.util.files import write_csv
 from impc_bench.util.paths import work_dir
@@ -42,7 +45,15 @@ def soak(controller: str, duration: float, record_every: int, runs_dir: Path, ex
     with open(runs_dir / f"{run_dir.name}.log", "w") as log:
         proc = subprocess.Popen(cmd, env=dict(os.environ, **SINGLE_THREADED), stdout=log,
                                 stderr=subprocess.STDOUT)
-        _, status, usage = os.wait4(proc.pid, 0)
+        try:
+            _, status, usage = os.wait4(proc.pid, 0)
+        except KeyboardInterrupt as exc:  # Ctrl-C / SIGTERM: the episode stops and keeps its record, then soak
+            signum = getattr(exc, "signum", None) or signal.SIGINT
+            with contextlib.suppress(ProcessLookupError):
+                proc.send_signal(signum)
+            with contextlib.suppress(KeyboardInterrupt, subprocess.TimeoutExpired), interrupts.held():
+                proc.wait(timeout=interrupts.FORWARD_WAIT_S)
+            raise
     wall = time.time() - start
     summary = json.loads((run_dir / "summary.json").read_text())
     chunks = summary.get("step_time_p50_per_chunk_us") or [summary["step_time_us"]["p50"]]

@@ -45,7 +45,7 @@ from impc_bench.sim.reference import CosineReference
 from impc_bench.sim.remark1 import mass_matrices, remark1_gbar
 from impc_bench.sim.robot import model_file
 from impc_bench.study.compose import register_configs
-from impc_bench.study.episode import run_episode
+from impc_bench.study.episode import run_or_stop
 from impc_bench.study.objectives import MAX_SATURATED_FRACTION
 from impc_bench.study.plan import resolve_runs
 from impc_bench.util.arguments import ArgumentParser, positive_float
@@ -71,7 +71,7 @@ def episode(robot: str, controller: str, joint: int, gbar: float, duration: floa
     cfg = compose_robot(robot, [f"controller={controller}", f"duration={duration}",
                                 f"{controller}.gbar=[{','.join(map(str, gbars))}]"])
     (spec,) = resolve_runs(cfg)
-    s = run_episode(cfg, spec).summary
+    s = run_or_stop(cfg, spec).summary
     return {"robot": robot, "controller": controller, "joint": joint + 1, "gbar": gbar,
             "rms_delta_u": s["rms_delta_u"][joint], "rms_error_deg": s["rms_error_deg"][joint],
             "hardware_limit_fraction": s["hardware_limit_fraction_per_joint"][joint],

@@ -90,19 +90,19 @@ def held_out_claims(point: Mapping[str, float], duration: float) -> dict[str, An
     Scenario 1 with IMPC, TDC, TSMC, Scenarios 2-5, Scenario 6 and the Ts sweep with IMPC, ``duration`` each."""
     from impc_bench.study.claims import plant_claims, plant_summary
     from impc_bench.study.compose import make_cfg
-    from impc_bench.study.episode import run_episode
+    from impc_bench.study.episode import run_or_stop
     from impc_bench.study.plan import resolve_runs
 
     extra = [*plant_space.overrides(point), f"duration={duration!r}"]
     runs: dict[str, Any] = {}
     for controller in CONTROLLERS:
         cfg = make_cfg(f"controller={controller}", "scenario='1'", *extra)
-        runs[f"s1_{controller}"] = plant_summary(run_episode(cfg, resolve_runs(cfg)[0]).summary)
+        runs[f"s1_{controller}"] = plant_summary(run_or_stop(cfg, resolve_runs(cfg)[0]).summary)
     for scenario in ("2", "3", "4", "5", "6", "ts_sweep"):
         cfg = make_cfg("controller=impc", f"scenario='{scenario}'", *extra)
         for spec in resolve_runs(cfg):
             key = {"6": f"s6_{spec.variant}", "ts_sweep": f"ts_{spec.variant[2:]}"}.get(scenario, f"s{scenario}")
-            runs[key] = plant_summary(run_episode(cfg, spec).summary)
+            runs[key] = plant_summary(run_or_stop(cfg, spec).summary)
     return {f"holds_{k}": v for k, v in plant_claims(runs).items()}
 
 

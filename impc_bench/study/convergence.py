@@ -58,7 +58,7 @@ def run_setting(controller: str, setting: Setting, duration: float, starts: int,
                 extra: Sequence[str] = ()) -> tuple[pd.DataFrame, float]:
     """One controller at one setting: a row per start (the quantities), and the wall time per simulated second."""
     from impc_bench.study.compose import make_cfg
-    from impc_bench.study.episode import run_episode
+    from impc_bench.study.episode import run_or_stop
     from impc_bench.study.plan import resolve_runs
 
     base = make_cfg(f"controller={controller}", f"duration={duration!r}", *setting.overrides, *extra)
@@ -67,7 +67,7 @@ def run_setting(controller: str, setting: Setting, duration: float, starts: int,
         cfg = make_cfg(f"controller={controller}", f"duration={duration!r}", *setting.overrides, *extra,
                        f"reference.offset=[{','.join(repr(v) for v in offset)}]")
         began = time.perf_counter()
-        summary = run_episode(cfg, resolve_runs(cfg)[0]).summary
+        summary = run_or_stop(cfg, resolve_runs(cfg)[0]).summary
         wall += time.perf_counter() - began
         row = {"start": i, "diverged": bool(summary["diverged"]), "cost_J": summary["cost_J"]}
         row.update({f"rms_error_deg_{j}": v for j, v in enumerate(summary["rms_error_deg"], start=1)})

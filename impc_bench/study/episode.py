@@ -29,6 +29,18 @@ def run_episode(cfg: Any, spec: RunSpec, progress: Callable[[int], None] | None 
     return simulate_episode(cfg, spec, plant, controller, progress=progress, sink=sink)
 
 
+def run_or_stop(cfg: Any, spec: RunSpec) -> EpisodeResult:
+    """``run_episode`` for a study's loop: an episode that Ctrl-C or SIGTERM cut short (the loop keeps what it
+    recorded and returns, completed: false) stops the study, raising ``Interrupted``, instead of being counted
+    as a finished episode while the study goes on."""
+    from impc_bench.util import interrupts
+
+    result = run_episode(cfg, spec)
+    if interrupts.received() is not None:
+        raise interrupts.Interrupted(interrupts.received())
+    return result
+
+
 def run_batch(items: Sequence[tuple[Any, RunSpec]], threads: int | None = None, batch: int = 64,
               progress: Callable[[int], None] | None = None, lockstep_from: int = 2) -> list[EpisodeResult]:
     """Simulate many episodes, each as ``run_episode`` would (same numbers bit for bit): those of one

@@ -86,7 +86,7 @@ def evaluate(point: Mapping[str, float], controllers: Sequence[str] = TABLE2_CON
     (with IMPC, TDC and TSMC run), and ``diverged`` (how many controllers diverged)."""
     from impc_bench.study.claims import claim_margins
     from impc_bench.study.compose import make_cfg
-    from impc_bench.study.episode import run_episode
+    from impc_bench.study.episode import run_or_stop
     from impc_bench.study.plan import resolve_runs
 
     out: dict[str, Any] = {}
@@ -94,7 +94,7 @@ def evaluate(point: Mapping[str, float], controllers: Sequence[str] = TABLE2_CON
     diverged = 0
     for controller in controllers:
         cfg = make_cfg(f"controller={controller}", f"duration={duration!r}", *overrides(point), *extra)
-        summary = run_episode(cfg, resolve_runs(cfg)[0]).summary
+        summary = run_or_stop(cfg, resolve_runs(cfg)[0]).summary
         summaries[controller] = summary
         diverged += bool(summary["diverged"])
         for j, value in enumerate(summary["rms_error_deg"], start=1):
