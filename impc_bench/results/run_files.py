@@ -160,6 +160,51 @@ def _setup_of(config: Any) -> dict[str, Any]:
     return json.loads(json.dumps(setup, sort_keys=True, default=str))
 
 
+#: in a run folder while a process writes into it (its pid): a second process started into the same folder at the
+#: same moment finds it (created exclusively) before either has written a record
+CLAIM = ".impc-claim"
+
+
+def claim_folder(run_dir: Path, key: str = "hydra.run.dir") -> Path:
+    """Claim ``run_dir`` for this process (an exclusively created CLAIM file holding the pid); a ConfigError when
+    a live other process holds it. A claim whose process is gone (killed) is taken over. Returns the claim file
+    (the caller removes it when its records are written)."""
+    from impc_bench.config import ConfigError
+
+    run_dir.mkdir(parents=True, exist_ok=True)
+    claim = run_dir / CLAIM
+    for _ in range(3):
+        try:
+            with open(claim, "x") as handle:
+                handle.write(str(os.getpid()))
+            return claim
+        except FileExistsError:
+            try:
+                holder = int(claim.read_text().strip() or 0)
+            except (OSError, ValueError):
+                holder = 0
+            if holder == os.getpid():
+                return claim
+            if holder > 0 and _alive(holder):
+                raise ConfigError(f"{key}={run_dir} is not allowed: another run (pid {holder}) is writing into it; "
+                                  "choose a new folder (the default is unique per run)") from None
+            claim.unlink(missing_ok=True)  # its process is gone: a stale claim
+    raise ConfigError(f"{key}={run_dir} is not allowed: it could not be claimed (another run keeps claiming it)")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:  # a zombie (exited, not yet reaped) holds nothing
+        return Path(f"/proc/{pid}/stat").read_text().split(") ", 1)[1][0] not in ("Z", "X")
+    except (OSError, IndexError):
+        return True
+
+
 def refuse_foreign_record(run_dir: Path, spec: Any, single: bool = True, key: str = "hydra.run.dir",
                           seed: int | None = None, cfg: Any = None) -> None:
     """A ConfigError when ``run_dir`` holds the record of another run (another controller, scenario or
