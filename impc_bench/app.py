@@ -259,12 +259,16 @@ def cli() -> None:
         argv = sys.argv[1:]
         check_flags(argv)
         if not any(flag in argv for flag in _INFO_FLAGS):
-            preflight(argv, multirun=any(flag in argv for flag in ("-m", "--multirun")))
+            multirun = any(flag in argv for flag in ("-m", "--multirun"))
+            folder = preflight(argv, multirun=multirun)
+            if folder is not None:
+                claim_before_hydra(folder, argv, multirun)
         else:
             check_info_overrides(argv)
         try:
             main()
         finally:
+            release_claims()
             interrupts.finished()  # a signal from here on: exit 130 / 143 at once, nothing is left to write
         if interrupts.received() is not None:  # held while a record or plot was written, after the loop ended
             code = interrupts.exit_code()
@@ -285,6 +289,37 @@ def cli() -> None:
         print(f"impc_bench: interrupted ({'SIGTERM' if code == 143 else 'SIGINT'}); every started run has a "
               "summary.json (completed: false where it stopped)", file=sys.stderr)
         sys.exit(code)
+
+
+#: the folder this process claimed before Hydra started; removed when the CLI ends
+CLAIMED: list[Path] = []
+
+
+def claim_before_hydra(folder: Path, argv: list[str], multirun: bool) -> None:
+    """Claim a given run or sweep folder before Hydra writes into it (its .hydra/ and log would otherwise land in
+    another run's folder before that run is refused), and for a single run refuse another run's record there."""
+    from impc_bench.results import run_files
+    from impc_bench.study.compose import compose_overrides, override_words
+
+    if not multirun:
+        cfg = compose_overrides(override_words(argv))
+        runs = resolve_runs(cfg)
+        single = len(runs) == 1
+        for spec in runs:
+            run_files.refuse_foreign_record(folder if single else folder / spec.label, spec, single=single,
+                                            seed=int(cfg.seed), cfg=cfg)
+        if not single:
+            run_files.refuse_foreign_record(folder, None, single=False)
+    CLAIMED.append(run_files.claim_folder(folder, "hydra.sweep.dir" if multirun else "hydra.run.dir"))
+
+
+def release_claims() -> None:
+    """Remove the claims ``claim_before_hydra`` made (every record is written)."""
+    while CLAIMED:
+        claim = CLAIMED.pop()
+        with contextlib.suppress(OSError):
+            if claim.read_text().strip() == str(os.getpid()):
+                claim.unlink()
 
 
 def check_flags(argv: list[str]) -> None:

@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -28,6 +30,32 @@ def test_runs_and_sweeps_started_together_get_their_own_folders(tmp_path):
     assert sorted(json.loads(p.read_text())["controller"] for p in runs) == ["tdc", "tdc", "tsmc"]
     sweeps = sorted((tmp_path / "multirun").glob("*/*"))
     assert len(sweeps) == 2 and all(len(list(s.glob("*/summary.json"))) == 2 for s in sweeps)
+
+
+@pytest.mark.parametrize("mode", ["run", "sweep"])
+def test_two_runs_or_sweeps_started_together_into_one_given_folder_never_share_it(tmp_path, mode):
+    """Given the same hydra.run.dir (or hydra.sweep.dir) at the same moment: the folder is claimed exclusively
+    before Hydra writes into it, so one proceeds and the other is one line, exit 2; the winner's folder holds
+    only its own record, config and log, and no claim is left behind."""
+    folder = tmp_path / "shared"
+    key = "hydra.run.dir" if mode == "run" else "hydra.sweep.dir"
+    extra = [] if mode == "run" else ["-m"]
+    seeds = ["seed=0", "seed=1"] if mode == "run" else ["seed=0,1", "seed=5,6"]
+    procs = [subprocess.Popen([sys.executable, "-m", "impc_bench", *extra, f"{key}={folder}", f"controller={c}",
+                               "duration=0.3", "output.plots=false", seed], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for c, seed in (("tdc", seeds[0]), ("tsmc", seeds[1]))]
+    done = [(p.returncode, err) for p in procs for _, err in [p.communicate(timeout=300)]]
+    assert sorted(code for code, _ in done) == [0, 2], done
+    (winner,) = [i for i, (code, _) in enumerate(done) if code == 0]
+    loser_err = done[1 - winner][1].strip()
+    assert len(loser_err.splitlines()) == 1 and "is writing into it" in loser_err
+    controller = ("tdc", "tsmc")[winner]
+    summaries = [folder / "summary.json"] if mode == "run" else sorted(folder.glob("*/summary.json"))
+    assert len(summaries) == (1 if mode == "run" else 2)
+    assert {json.loads(p.read_text())["controller"] for p in summaries} == {controller}
+    if mode == "run":
+        assert f"controller={controller}" in (folder / ".hydra" / "overrides.yaml").read_text()
+    assert not list(folder.rglob(".impc-claim"))
 
 
 def test_a_run_refuses_a_folder_holding_another_runs_record(tmp_path):
@@ -51,7 +79,6 @@ def test_a_run_refuses_a_folder_holding_another_runs_record(tmp_path):
 # settings mean what they say ------------------------------------------------------------------------------
 
 import numpy as np  # noqa: E402
-import pytest  # noqa: E402
 from conftest import make_cfg  # noqa: E402
 
 from impc_bench import Controller, ReferenceTable, simulate  # noqa: E402

@@ -210,7 +210,7 @@ def resolve_runs(cfg: Any) -> list[RunSpec]:
     return runs
 
 
-def _check_output_dir(argv: list[str], multirun: bool) -> None:
+def _check_output_dir(argv: list[str], multirun: bool) -> Path | None:
     """The run's (or sweep's) output folder can be made: no file in its way, its nearest existing
     ancestor a writable folder (Hydra would otherwise fail with a traceback before the first run)."""
     import tempfile
@@ -253,6 +253,9 @@ def _check_output_dir(argv: list[str], multirun: bool) -> None:
     except OSError as exc:
         raise ConfigError(f"{key}={str(folder)!r} is not allowed: expected a folder that can be created and "
                           f"written ({exc.strerror or exc})") from None
+    # the folder this process will claim (a given one; the default is unique per run): a sweep's unless several
+    # sweeps fill it on purpose (output.skip_existing)
+    return folder if given and "${" not in given[-1] and not (multirun and shared) else None
 
 
 #: a job name names the job's log file: a path component has at most 255 bytes
@@ -335,13 +338,14 @@ def _check_preset_exists(words: list[str]) -> None:
                           f"(conf/presets/tuned_{robot}.yaml; impc-bench tune --robots {robot} writes them)")
 
 
-def preflight(argv: list[str], multirun: bool) -> None:
+def preflight(argv: list[str], multirun: bool) -> Path | None:
     """Everything the CLI can refuse before Hydra starts: each override (``check_overrides``), a sweep
     without ``-m``, and every run of every sweep value resolved (``study.plan.resolve_runs``), so a bad
-    value stops the sweep before its first job (exit 2) instead of failing jobs one by one."""
+    value stops the sweep before its first job (exit 2) instead of failing jobs one by one. Returns the given
+    run or sweep folder that the CLI claims before Hydra writes into it (None: the default, unique folder)."""
     compose.check_overrides(argv)
     _check_hydra(argv, multirun)
-    _check_output_dir(argv, multirun)
+    folder = _check_output_dir(argv, multirun)
     sweeps = [w for w in compose.override_words(argv)
               if not w.startswith("hydra") and compose.parse_override(w).is_sweep_override()]
     if sweeps and not multirun:
@@ -357,3 +361,4 @@ def preflight(argv: list[str], multirun: bool) -> None:
             if sweeps:
                 raise ConfigError(f"{exc} (in the sweep, with {' '.join(words)})") from None
             raise
+    return folder
