@@ -170,6 +170,7 @@ def claim_folder(run_dir: Path, key: str = "hydra.run.dir") -> Path:
     a live other process holds it. A claim whose process is gone (killed) is taken over. Returns the claim file
     (the caller removes it when its records are written)."""
     from impc_bench.config import ConfigError
+    from impc_bench.util.interrupts import process_alive
 
     run_dir.mkdir(parents=True, exist_ok=True)
     claim = run_dir / CLAIM
@@ -185,24 +186,11 @@ def claim_folder(run_dir: Path, key: str = "hydra.run.dir") -> Path:
                 holder = 0
             if holder == os.getpid():
                 return claim
-            if holder > 0 and _alive(holder):
+            if holder > 0 and process_alive(holder):
                 raise ConfigError(f"{key}={run_dir} is not allowed: another run (pid {holder}) is writing into it; "
                                   "choose a new folder (the default is unique per run)") from None
             claim.unlink(missing_ok=True)  # its process is gone: a stale claim
     raise ConfigError(f"{key}={run_dir} is not allowed: it could not be claimed (another run keeps claiming it)")
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    try:  # a zombie (exited, not yet reaped) holds nothing
-        return Path(f"/proc/{pid}/stat").read_text().split(") ", 1)[1][0] not in ("Z", "X")
-    except (OSError, IndexError):
-        return True
 
 
 def refuse_foreign_record(run_dir: Path, spec: Any, single: bool = True, key: str = "hydra.run.dir",

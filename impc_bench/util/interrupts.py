@@ -228,7 +228,8 @@ def held() -> Iterator[Held]:
         signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
-def _alive(pid: int) -> bool:
+def process_alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (a zombie, exited but not yet reaped, does not)."""
     try:
         state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
     except (OSError, IndexError):
@@ -283,7 +284,7 @@ def forward_to_children(signum: int, sweep_dir: Path, wait_s: float = FORWARD_WA
     signalled: set[int] = set()
     deadline = time.monotonic() + wait_s
     while time.monotonic() < deadline:
-        running = {pid for pid in map(_marker_pid, sweep_dir.glob(f"*/{RUNNING_MARKER}")) if _alive(pid)}
+        running = {pid for pid in map(_marker_pid, sweep_dir.glob(f"*/{RUNNING_MARKER}")) if process_alive(pid)}
         if not running:
             return
         for pid in running - signalled:
