@@ -63,3 +63,20 @@ def cfg():
 @pytest.fixture
 def rng():
     return np.random.default_rng(0)
+
+
+#: the suite's longest tests (minutes each on 2 cores), started first: with pytest-xdist's load scheduling in
+#: collection order, one of them starting last would run alone at the end while the other workers idle
+LONGEST_FIRST = (
+    "tests/test_install.py::test_the_wheel_runs_run_tune_benchmark_and_reproduce_in_an_empty_folder",
+    "tests/test_regression.py::test_full_length_runs_meet_thresholds",
+    "tests/test_trouble.py::test_robustness_quick_writes_csv_with_ci_and_figures",
+    "tests/test_elastic.py::test_a_stiff_elastic_arm_is_the_rigid_arm",
+    "tests/test_storage.py::test_sigterm_to_a_worker_fails_its_trial_at_once_and_another_run_completes_the_budget",
+)
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """Move LONGEST_FIRST to the front (the same order on every worker: xdist requires one collection)."""
+    rank = {node: i for i, node in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split("[")[0], len(rank)))
