@@ -225,9 +225,20 @@ def simulate(controller: str | type, scenario: str | int | None = None, horizon:
         except OSError as exc:
             raise ConfigError(f"output_dir={str(run_dir)!r} is not allowed: it cannot be created "
                               f"({exc.strerror or exc}); expected a folder you can write to") from None
-    if run_dir is not None:  # never into a folder holding another run's record (as the CLI)
-        from impc_bench.results.run_files import refuse_foreign_record
+    claim = None
+    if run_dir is not None:  # claimed (two calls at once), and never into a folder holding another run's record
+        from impc_bench.results.run_files import claim_folder, refuse_foreign_record
 
-        refuse_foreign_record(run_dir, runs[0], single=True, key="output_dir", seed=int(cfg.seed), cfg=cfg)
-    summary, frame = _run_with_signals(lambda: run_spec(cfg, runs[0], run_dir=run_dir, plots=bool(cfg.output.plots)))
+        claim = claim_folder(run_dir, key="output_dir")
+        try:
+            refuse_foreign_record(run_dir, runs[0], single=True, key="output_dir", seed=int(cfg.seed), cfg=cfg)
+        except ConfigError:
+            claim.unlink(missing_ok=True)
+            raise
+    try:
+        summary, frame = _run_with_signals(lambda: run_spec(cfg, runs[0], run_dir=run_dir,
+                                                            plots=bool(cfg.output.plots)))
+    finally:
+        if claim is not None:
+            claim.unlink(missing_ok=True)
     return SimulationResult(summary=summary, timeseries=frame, composed=cfg, output_dir=run_dir)

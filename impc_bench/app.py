@@ -343,6 +343,9 @@ def check_flags(argv: list[str]) -> None:
                               ".hydra/config.pickle file (written with hydra.job.flags.save_config_pickle)")
         if flag in ("--config-path", "-cp", "--config-dir", "-cd") and (value is None or not Path(value).is_dir()):
             raise ConfigError(f"{flag} {value} is not allowed: expected an existing folder of config files")
+        if flag in ("--cfg", "-c") and value not in CFG_CHOICES:
+            raise ConfigError(f"{flag} {value} is not allowed: expected {flag} followed by one of "
+                              f"{', '.join(CFG_CHOICES)}")
         if flag in ("--info", "-i") and value is not None and not value.startswith("-") and value not in INFO_CHOICES:
             raise ConfigError(f"{flag} {value} is not allowed: expected {flag} alone or one of "
                               f"{', '.join(INFO_CHOICES)} after it (put overrides before {flag})")
@@ -360,6 +363,8 @@ HYDRA_FLAGS = ("-h", "--help", "--hydra-help", "--version", "-c", "--cfg", "-p",
                "-m", "--multirun", "-sc", "--shell-completion", "-cp", "--config-path", "-cn", "--config-name",
                "-cd", "--config-dir", "--experimental-rerun", "-i", "--info")
 
+#: the value of Hydra's --cfg
+CFG_CHOICES = ("job", "hydra", "all")
 #: the optional value of Hydra's --info
 INFO_CHOICES = ("all", "config", "defaults", "defaults-tree", "plugins", "searchpath")
 

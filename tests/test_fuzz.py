@@ -108,6 +108,10 @@ HYDRA_CASES = [
     (["reference.seed=3"], "reference.seed"),
     (["reference.multisine.harmonics=4"], "reference.multisine.harmonics"),
     (["reference=multisine", "reference.waypoints.count=3"], "reference.waypoints.count"),
+    # the eighth pass: --cfg's value, a combination of sweep values, a tolerance a solver would clamp
+    (["--cfg", "nosuch"], "--cfg nosuch"),
+    (["-m", "plant.io_latency_steps=0,7", "ts=0.001,0.0005"], "plant.io_latency_steps=7"),
+    (["controller=impc", "impc.tolerance=1e-30"], "impc.tolerance"),
 ]
 
 
@@ -186,6 +190,12 @@ SUBCOMMAND_CASES = [
     ["reproduce", "--jobs", "-1"], ["benchmark", "--protocol", "nosuch"],
     # the sixth pass
     ["bench-engine", "--robots", ","], ["bench-engine", "--robots", "nosuch"], ["bench-engine", "--batches", "0"],
+    # the eighth pass: outputs that cannot be written are refused before any work; names given twice; a robot
+    # outside the protocol
+    ["ctc-reference", "--out", "/proc/impc_x.csv", "--duration", "0.2"],
+    ["bench-latency", "--quick", "--out", "/proc/x"],
+    ["calibrate", "--robot-file", "/proc/impc_x.yaml", "--trials", "2"], ["tune", "--controllers", "tdc,tdc"],
+    ["benchmark", "--quick", "--protocol", "paper_arm", "--robots", "planar2"],
 ]
 
 

@@ -58,6 +58,23 @@ def test_two_runs_or_sweeps_started_together_into_one_given_folder_never_share_i
     assert not list(folder.rglob(".impc-claim"))
 
 
+def test_two_simulate_calls_into_one_output_dir_at_once_never_share_it(tmp_path):
+    """The API claims its output_dir as the CLI does: of two processes calling simulate() into one folder at the
+    same moment, one runs and the other gets a ConfigError; the folder holds the winner's record only."""
+    script = ("import sys\nfrom impc_bench import ConfigError, simulate\ntry:\n"
+              "    simulate(sys.argv[1], duration=1.0, output_dir=sys.argv[2])\n"
+              "except ConfigError as exc:\n    print(exc, file=sys.stderr)\n    sys.exit(2)\n")
+    folder = tmp_path / "shared"
+    procs = [subprocess.Popen([sys.executable, "-c", script, c, str(folder)], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for c in ("tdc", "tsmc")]
+    done = [(p.returncode, err) for p in procs for _, err in [p.communicate(timeout=300)]]
+    assert sorted(code for code, _ in done) == [0, 2], done
+    winner = ("tdc", "tsmc")[[code for code, _ in done].index(0)]
+    assert json.loads((folder / "summary.json").read_text())["controller"] == winner
+    assert "is writing into it" in done[[code for code, _ in done].index(2)][1]
+    assert not (folder / ".impc-claim").exists()
+
+
 def test_a_run_refuses_a_folder_holding_another_runs_record(tmp_path):
     folder = tmp_path / "run"
     first = subprocess.run([sys.executable, "-m", "impc_bench", f"hydra.run.dir={folder}", "controller=tdc",

@@ -260,6 +260,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=work_dir() / "results")
     parser.add_argument("--robots", default="default,panda7", help="conf/robot/ names, comma-separated")
     args = parser.parse_args(argv)
+    parser.writable("--out", args.out, folder=True)
     from impc_bench.util.files import write_csv, write_json
 
     robots = [r.strip() for r in args.robots.split(",") if r.strip()]

@@ -73,6 +73,13 @@ def main(argv: list[str] | None = None) -> int:
             protocol = replace(protocol, batch=args.batch)
         robots = args.robots.split(",") if args.robots else list(protocol.robots)
         controllers = args.controllers.split(",") if args.controllers else list(protocol.controllers)
+        outside = [r for r in robots if r not in protocol.robots]
+        if outside:  # --robots picks among the protocol's robots (its help); another arm is another protocol
+            raise ConfigError(f"--robots {','.join(robots)} is not allowed: expected names from the protocol's "
+                              f"robots {list(protocol.robots)} (another arm: a protocol file that lists it)")
+        for flag, names in (("--robots", robots), ("--controllers", controllers)):
+            if len(set(names)) < len(names):
+                raise ConfigError(f"{flag} {','.join(names)} is not allowed: a name is given twice (each once)")
         prefix = f"{protocol.name}{'-quick' if args.quick else ''}-"
         targets = [tuning.Target(r, c, prefix) for r in robots for c in controllers]
         settings = protocol.settings()

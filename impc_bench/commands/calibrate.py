@@ -39,6 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--uncertainty-only", action="store_true",
                         help="only the uncertainty step, from an existing results/calibration.csv")
     args = parser.parse_args(argv)
+    if args.robot_file is not None:
+        parser.writable("--robot-file", args.robot_file)
+    parser.writable("--results", args.results, folder=True)
     if args.uncertainty_plants < 0:
         parser.error(f"--uncertainty-plants {args.uncertainty_plants} is not allowed: expected a number >= 0")
     robot_file = args.robot_file

@@ -32,6 +32,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--tuning", default="paper")
     parser.add_argument("--out", type=Path, default=work_dir() / "results" / "ctc.csv")
     args = parser.parse_args(argv)
+    parser.writable("--out", args.out)
     try:  # the output's folder is made (or refused) before any episode runs
         args.out.parent.mkdir(parents=True, exist_ok=True)
         if args.out.is_dir() or not os.access(args.out.parent, os.W_OK):

@@ -115,6 +115,9 @@ def main(argv: list[str] | None = None) -> int:
     args = arguments(argv)
     try:
         settings = settings_of(args)
+        for flag, names in (("--robots", args.robots.split(",")), ("--controllers", args.controllers.split(","))):
+            if len(set(names)) < len(names):  # (the same study twice, and every row of it twice in pareto.csv)
+                raise ConfigError(f"{flag} {','.join(names)} is not allowed: a name is given twice (each once)")
         targets = tuning.parse_targets(args.robots.split(","), args.controllers.split(","))
         unknown = [r for r in args.robots.split(",") if r not in tuning.robots()]
         if unknown:

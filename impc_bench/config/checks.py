@@ -227,7 +227,8 @@ def check_settings(cfg: Any, n: int) -> None:
              "a list of 4 numbers >= 0 (q, qdot, q_prev, qdot_prev)", list(cfg.impc.q_weights))
     require(all(w > 0 for w in cfg.impc.r_weights), "impc.r_weights", "positive numbers",
              list(cfg.impc.r_weights))
-    require(0 < cfg.impc.tolerance < 1e-2, "impc.tolerance", "a number in (0, 0.01), e.g. 1e-7",
+    # below 1e-12 the solvers' own floors decide (DAQP's primal tolerance is at least 1e-12): refused, not clamped
+    require(1e-12 <= cfg.impc.tolerance < 1e-2, "impc.tolerance", "a number in [1e-12, 0.01), e.g. 1e-7",
              cfg.impc.tolerance)
     require(cfg.impc.max_iterations >= 1, "impc.max_iterations", "an integer >= 1", cfg.impc.max_iterations)
     for key in ("slack_linear", "slack_quadratic"):

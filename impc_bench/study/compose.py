@@ -402,6 +402,21 @@ def sweep_representatives(argv: list[str]) -> list[list[str]]:
         values = _values(override) if not (override.key_or_group or "").startswith("hydra") else None
         firsts.append(word if values is None or not override.is_sweep_override()
                       else f"{override.get_key_element()}={_render(values[0])}")
+    swept = [(i, override) for i, (override, _word) in enumerate(parsed)
+             if not override.key_or_group.startswith("hydra") and override.is_sweep_override()]
+    lists = [_values(override) or [] for _, override in swept]
+    if swept and math.prod(len(values) for values in lists) <= MAX_CHECKED_VALUES:
+        # a small sweep: every job itself (a combination can fail where each value alone is fine:
+        # plant.io_latency_steps=7 with ts=0.0005)
+        import itertools
+
+        combos = []
+        for choice in itertools.product(*lists):
+            words = list(firsts)
+            for (i, override), value in zip(swept, choice):
+                words[i] = f"{override.get_key_element()}={_render(value)}"
+            combos.append(words)
+        return [[w for w in combo if not w.split("=")[0].lstrip("+~").startswith("hydra")] for combo in combos]
     combos = [firsts]
     for i, (override, _word) in enumerate(parsed):
         if override.key_or_group.startswith("hydra") or not override.is_sweep_override():

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import NoReturn
+from typing import Any, NoReturn
 
 
 class ArgumentParser(argparse.ArgumentParser):
@@ -14,6 +14,24 @@ class ArgumentParser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         print(f"{self.prog}: error: {message} (see {self.prog} --help)", file=sys.stderr)
         raise SystemExit(2)
+
+    def writable(self, flag: str, path: Any, folder: bool = False) -> None:
+        """Refuse, before any work, an output ``path`` (a file, or with ``folder`` a folder) that cannot be
+        written: its folder is made and a file is created and removed there."""
+        import tempfile
+        from pathlib import Path
+
+        where = Path(path) if folder else Path(path).parent
+        try:
+            if folder and where.exists() and not where.is_dir():
+                raise NotADirectoryError(20, "it is a file")
+            if not folder and Path(path).is_dir():
+                raise IsADirectoryError(21, "it is a folder")
+            where.mkdir(parents=True, exist_ok=True)
+            tempfile.TemporaryFile(dir=where).close()
+        except OSError as exc:
+            self.error(f"{flag} {path} is not allowed: expected a place that can be written "
+                       f"({exc.strerror or exc})")
 
 
 def positive_float(text: str) -> float:
@@ -35,7 +53,7 @@ def positive_int(text: str) -> int:
 
 
 def word_list(allowed: tuple[str, ...]):
-    """An argparse type: comma-separated names, each one of ``allowed``."""
+    """An argparse type: comma-separated names, each one of ``allowed``, each once."""
 
     def parse(text: str) -> list[str]:
         words = [w.strip() for w in text.split(",") if w.strip()]
@@ -43,6 +61,8 @@ def word_list(allowed: tuple[str, ...]):
         if wrong or not words:
             raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected comma-separated names of "
                                              f"{', '.join(allowed)}")
+        if len(set(words)) < len(words):
+            raise argparse.ArgumentTypeError(f"{text!r} is not allowed: a name is given twice (each once)")
         return words
 
     return parse
