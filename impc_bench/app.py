@@ -166,10 +166,19 @@ def main(cfg: DictConfig) -> None:
         marker.parent.mkdir(parents=True, exist_ok=True)
         marker.write_text(str(os.getpid()))  # the parent signals this pid and waits while the file exists
         # then (the order closes the race with the parent's marker scan): dispatched after the sweep stopped?
+        stopping = Path(hydra_cfg.sweep.dir) / interrupts.STOPPING_MARKER
         with record_if_stopped_early(cfg):
-            if (Path(hydra_cfg.sweep.dir) / interrupts.STOPPING_MARKER).exists():
+            if stopping.exists():
                 raise interrupts.Interrupted(signal.SIGTERM)
-            run_job(cfg)  # an interrupt ends the job with its record written and goes back to the pool as its error
+            try:
+                run_job(cfg)  # an interrupt ends the job with its record written and goes back to the pool as its error
+            except KeyboardInterrupt:
+                if stopping.exists() or interrupts.received() == signal.SIGINT:
+                    raise  # the sweep stops (its parent wrote the marker before passing the signal on; Ctrl-C)
+                # a SIGTERM to this job alone (kill <pid>): its record is written; raised into the pool it would
+                # make joblib stop the other running jobs before they write theirs, so the sweep goes on past it
+                print(f"impc_bench: job {hydra_cfg.job.num} stopped by SIGTERM; its record is kept (completed: "
+                      "false), the sweep goes on", file=sys.stderr)
     finally:
         # between jobs a pool worker ignores signals: the parent stops the pool once the records are written
         interrupts.uninstall((signal.SIG_IGN, signal.SIG_IGN) if pool else previous)

@@ -307,6 +307,27 @@ def test_sigterm_to_tune_fails_and_replaces_each_workers_trial(tmp_path):
     assert waiting + states.count(optuna.trial.TrialState.COMPLETE) == 40  # the budget: failed ones replaced
 
 
+def test_sigterm_to_one_job_of_a_joblib_sweep_keeps_its_record_and_the_sweep_goes_on(tmp_path):
+    """kill <pid> of one running job (not the sweep): that job writes its record (completed: false) and the
+    sweep goes on; raised into the pool, joblib would stop the other running job before it wrote its own."""
+    sweep = tmp_path / "sweep"
+    proc = subprocess.Popen([sys.executable, "-m", "impc_bench", "-m", "hydra/launcher=joblib",
+                             "hydra.launcher.n_jobs=2", "controller=tdc", "duration=6", "output.plots=false",
+                             "output.chunk_seconds=1", "seed=0,1,2", f"hydra.sweep.dir={sweep}"], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.time() + 180
+    while time.time() < deadline and not any(p.stat().st_size > 0 for p in sweep.glob("0_*/.timeseries.csv*")):
+        time.sleep(0.05)
+    (marker,) = sweep.glob("0_*/.impc-running")
+    os.kill(int(marker.read_text()), signal.SIGTERM)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err[-2000:]
+    summaries = {p.parent.name[0]: json.loads(p.read_text()) for p in sweep.glob("*/summary.json")}
+    assert sorted(summaries) == ["0", "1", "2"]
+    assert summaries["0"]["completed"] is False and summaries["0"]["simulated_s"] > 0
+    assert summaries["1"]["completed"] is True and summaries["2"]["completed"] is True
+
+
 def test_a_second_signal_and_a_burst_wait_for_the_record(tmp_path):
     """Ctrl-C then SIGTERM twice (a sweep's parent passing it on, a supervisor repeating itself) while a chunked
     run stops: the burst is held back until the record is whole (exit 130, every recorded step kept); only a
