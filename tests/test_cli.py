@@ -61,7 +61,7 @@ def test_multirun_sweep(tmp_path):
 
 @pytest.mark.parametrize("args,key,allowed", [
     (["ts=0"], "ts", "> 0"),
-    (["impc.tolerance=-1"], "impc.tolerance", "(0, 0.01)"),
+    (["impc.tolerance=-1"], "impc.tolerance", "[1e-12, 0.01)"),
     (["impc.max_iterations=0"], "impc.max_iterations", ">= 1"),
     (["ts=0.0013"], "ts", "integer multiple"),
     (["horizon=0"], "horizon", "[1, 200]"),
