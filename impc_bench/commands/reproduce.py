@@ -114,6 +114,12 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"impc-bench reproduce: error: {exc}", file=sys.stderr)
         return 2
+    if args.redo and args.runs_dir.is_dir() and any(args.runs_dir.iterdir()):
+        # its runs of an earlier plant or setup are other runs' records to every job (refused there, one by one):
+        # --redo moves them aside whole (nothing is deleted) and runs into the emptied folder
+        aside = args.runs_dir.with_name(f"{args.runs_dir.name}.before-{time.strftime('%Y%m%d-%H%M%S')}")
+        args.runs_dir.rename(aside)
+        print(f"reproduce --redo: the earlier runs moved to {aside}", flush=True)
     if launcher.kind == "slurm":
         print(f"slurm: every sweep's runs are jobs of hydra-submitit-launcher (partition "
               f"{launcher.partition or 'default'}, {launcher.workers} at once; the Fig. 5 timing run stays local); "
