@@ -10,6 +10,7 @@ The CLI runs every episode through ``run_spec`` too, so both give the same numbe
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -225,20 +226,12 @@ def simulate(controller: str | type, scenario: str | int | None = None, horizon:
         except OSError as exc:
             raise ConfigError(f"output_dir={str(run_dir)!r} is not allowed: it cannot be created "
                               f"({exc.strerror or exc}); expected a folder you can write to") from None
-    claim = None
-    if run_dir is not None:  # claimed (two calls at once), and never into a folder holding another run's record
-        from impc_bench.results.run_files import claim_folder, refuse_foreign_record
+    with contextlib.ExitStack() as stack:
+        if run_dir is not None:  # claimed (two calls at once), and never into a folder holding another run's record
+            from impc_bench.results.run_files import claimed, refuse_foreign_record
 
-        claim = claim_folder(run_dir, key="output_dir")
-        try:
+            stack.enter_context(claimed(run_dir, key="output_dir"))
             refuse_foreign_record(run_dir, runs[0], single=True, key="output_dir", seed=int(cfg.seed), cfg=cfg)
-        except ConfigError:
-            claim.unlink(missing_ok=True)
-            raise
-    try:
         summary, frame = _run_with_signals(lambda: run_spec(cfg, runs[0], run_dir=run_dir,
                                                             plots=bool(cfg.output.plots)))
-    finally:
-        if claim is not None:
-            claim.unlink(missing_ok=True)
     return SimulationResult(summary=summary, timeseries=frame, composed=cfg, output_dir=run_dir)

@@ -58,6 +58,13 @@ def log_to_file(message: str) -> None:
 
 
 def run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> list[dict[str, Any]]:
+    from impc_bench.results import run_files
+
+    with run_files.claimed(out_dir):  # (exclusive: two runs started together into one folder)
+        return _run_all(cfg, runs, out_dir, progress)
+
+
+def _run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> list[dict[str, Any]]:
     import pandas as pd
 
     from impc_bench.api import run_spec
@@ -72,15 +79,6 @@ def run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> lis
 
         total = sum(int(round(cfg.duration / r.ts)) for r in runs)
         bar = tqdm(total=total, unit="step", unit_scale=True, desc="episodes", leave=False)
-    claim = outputs.claim_folder(out_dir)  # (exclusive: two runs started together into one folder)
-    try:
-        return _run_all(cfg, runs, out_dir, bar, single, summaries, frames, outputs, plots, run_spec, pd)
-    finally:
-        claim.unlink(missing_ok=True)
-
-
-def _run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, bar: Any, single: bool, summaries: list, frames: dict,
-             outputs: Any, plots: Any, run_spec: Any, pd: Any) -> list[dict[str, Any]]:
     for spec in runs:  # before anything runs: no run writes over another run's record
         outputs.refuse_foreign_record(out_dir if single else out_dir / spec.label, spec, single=single,
                                       seed=int(cfg.seed), cfg=cfg)

@@ -4,10 +4,12 @@ summary.json holds complete outputs."""
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
 import subprocess
+from collections.abc import Iterator
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -166,31 +168,44 @@ CLAIM = ".impc-claim"
 
 
 def claim_folder(run_dir: Path, key: str = "hydra.run.dir") -> Path:
-    """Claim ``run_dir`` for this process (an exclusively created CLAIM file holding the pid); a ConfigError when
-    a live other process holds it. A claim whose process is gone (killed) is taken over. Returns the claim file
-    (the caller removes it when its records are written)."""
+    """Claim ``run_dir`` for this process (a CLAIM file holding the pid, put in place whole by a hard link, so a
+    reader never sees it empty); a ConfigError when a live other process holds it. A claim whose process is gone
+    (killed) is taken over. Returns the claim file (the caller removes it when its records are written)."""
     from impc_bench.config import ConfigError
     from impc_bench.util.interrupts import process_alive
 
     run_dir.mkdir(parents=True, exist_ok=True)
-    claim = run_dir / CLAIM
-    for _ in range(3):
-        try:
-            with open(claim, "x") as handle:
-                handle.write(str(os.getpid()))
-            return claim
-        except FileExistsError:
+    claim, mine = run_dir / CLAIM, run_dir / f"{CLAIM}.{os.getpid()}"
+    mine.write_text(str(os.getpid()))
+    try:
+        for _ in range(3):
             try:
-                holder = int(claim.read_text().strip() or 0)
-            except (OSError, ValueError):
-                holder = 0
-            if holder == os.getpid():
+                os.link(mine, claim)  # atomic: fails if the claim exists
                 return claim
-            if holder > 0 and process_alive(holder):
-                raise ConfigError(f"{key}={run_dir} is not allowed: another run (pid {holder}) is writing into it; "
-                                  "choose a new folder (the default is unique per run)") from None
-            claim.unlink(missing_ok=True)  # its process is gone: a stale claim
-    raise ConfigError(f"{key}={run_dir} is not allowed: it could not be claimed (another run keeps claiming it)")
+            except FileExistsError:
+                try:
+                    holder = int(claim.read_text().strip() or 0)
+                except (OSError, ValueError):
+                    holder = 0
+                if holder == os.getpid():
+                    return claim
+                if holder > 0 and process_alive(holder):
+                    raise ConfigError(f"{key}={run_dir} is not allowed: another run (pid {holder}) is writing into "
+                                      "it; choose a new folder (the default is unique per run)") from None
+                claim.unlink(missing_ok=True)  # its process is gone: a stale claim
+        raise ConfigError(f"{key}={run_dir} is not allowed: it could not be claimed (another run keeps claiming it)")
+    finally:
+        mine.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def claimed(run_dir: Path, key: str = "hydra.run.dir") -> Iterator[Path]:
+    """``claim_folder`` for the block; the claim is removed when it ends."""
+    claim = claim_folder(run_dir, key)
+    try:
+        yield claim
+    finally:
+        claim.unlink(missing_ok=True)
 
 
 def refuse_foreign_record(run_dir: Path, spec: Any, single: bool = True, key: str = "hydra.run.dir",

@@ -272,19 +272,25 @@ def _has_none_parent(structure: Any, key: str) -> bool:
     return any(OmegaConf.select(structure, ".".join(parts[:i])) is None for i in range(1, len(parts)))
 
 
-def _leaf_accepts(structure: Any, key: str, value: Any) -> bool:
-    """Whether the schema's value node at ``key`` takes ``value`` (a copy of that one node is set, as
-    OmegaConf.update would set it); False also when that cannot be told this way (then the whole update is
-    tried)."""
+def _value_node(structure: Any, key: str) -> Any:
+    """The schema's value node at ``key`` (a ValueNode), or None when ``key`` names none."""
     from omegaconf import OmegaConf
     from omegaconf.nodes import ValueNode
 
     parent, _, leaf = key.rpartition(".")
     node = OmegaConf.select(structure, parent) if parent else structure
-    if not OmegaConf.is_dict(node) or leaf not in node or isinstance(value, (list, dict)):
-        return False
+    if not OmegaConf.is_dict(node) or leaf not in node:
+        return None
     target = node._get_node(leaf)
-    if not isinstance(target, ValueNode):
+    return target if isinstance(target, ValueNode) else None
+
+
+def _leaf_accepts(structure: Any, key: str, value: Any) -> bool:
+    """Whether the schema's value node at ``key`` takes ``value`` (a copy of that one node is set, as
+    OmegaConf.update would set it); False also when that cannot be told this way (then the whole update is
+    tried)."""
+    target = _value_node(structure, key)
+    if target is None or isinstance(value, (list, dict)):
         return False
     try:
         copy.deepcopy(target)._set_value(value)
@@ -295,14 +301,9 @@ def _leaf_accepts(structure: Any, key: str, value: Any) -> bool:
 
 def _boolean_leaf(structure: Any, key: str) -> bool:
     """Whether the schema's value node at ``key`` is a switch (a BooleanNode)."""
-    from omegaconf import OmegaConf
     from omegaconf.nodes import BooleanNode
 
-    parent, _, leaf = key.rpartition(".")
-    node = OmegaConf.select(structure, parent) if parent else structure
-    if not OmegaConf.is_dict(node) or leaf not in node:
-        return False
-    return isinstance(node._get_node(leaf), BooleanNode)
+    return isinstance(_value_node(structure, key), BooleanNode)
 
 
 def check_override_values(argv: list[str], lengths: Any = None) -> str | None:
@@ -393,8 +394,9 @@ def check_override_values(argv: list[str], lengths: Any = None) -> str | None:
 
 
 def sweep_representatives(argv: list[str]) -> list[list[str]]:
-    """Single-run override lists that together try every value of every sweep of ``argv`` once (the
-    other sweeps at their first value): validating these validates the sweep before any job runs."""
+    """Single-run override lists that validate the sweep of ``argv`` before any job runs: every job itself when
+    the sweep has at most MAX_CHECKED_VALUES; else every value of every sweep once (the other sweeps at their
+    first value)."""
     words = override_words(argv)
     parsed = [(parse_override(w), w) for w in words]
     firsts = []
@@ -416,16 +418,14 @@ def sweep_representatives(argv: list[str]) -> list[list[str]]:
             for (i, override), value in zip(swept, choice):
                 words[i] = f"{override.get_key_element()}={_render(value)}"
             combos.append(words)
-        return [[w for w in combo if not w.split("=")[0].lstrip("+~").startswith("hydra")] for combo in combos]
-    combos = [firsts]
-    for i, (override, _word) in enumerate(parsed):
-        if override.key_or_group.startswith("hydra") or not override.is_sweep_override():
-            continue
-        values = (_values(override) or [])[1:]
-        if override.is_range_sweep() and len(values) > 2:  # a range's checks are monotone: its ends suffice
-            values = [values[-1]]
-        for value in values[:MAX_CHECKED_VALUES]:
-            combos.append(firsts[:i] + [f"{override.get_key_element()}={_render(value)}"] + firsts[i + 1:])
+    else:
+        combos = [firsts]
+        for (i, override), values in zip(swept, lists):
+            values = values[1:]
+            if override.is_range_sweep() and len(values) > 2:  # a range's checks are monotone: its ends suffice
+                values = [values[-1]]
+            for value in values[:MAX_CHECKED_VALUES]:
+                combos.append(firsts[:i] + [f"{override.get_key_element()}={_render(value)}"] + firsts[i + 1:])
     return [[w for w in combo if not w.split("=")[0].lstrip("+~").startswith("hydra")] for combo in combos]
 
 
