@@ -60,9 +60,10 @@ def robots_figure(table: pd.DataFrame, path: Path) -> None:
     controllers = [c for c in CONTROLLER_ORDER if c in set(s1["controller"])]
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
     width = 0.8 / max(len(controllers), 1)
-    metrics = (("cost_J", "J, eq. (39) (log)", 1.0), ("rms_error_deg_mean", "RMS error, mean over joints [1e-2 deg]",
-                                                       100.0), ("rms_delta_u_mean", "RMS du, mean over joints [N m]",
-                                                                1.0))
+    # every panel on a log axis: the arms' numbers span orders of magnitude (planar2's bars vanish on a linear one)
+    metrics = (("cost_J", "J, eq. (39) (log)", 1.0),
+               ("rms_error_deg_mean", "RMS error, mean over joints [1e-2 deg] (log)", 100.0),
+               ("rms_delta_u_mean", "RMS du, mean over joints [N m] (log)", 1.0))
     for ax, (key, label, scale) in zip(axes, metrics):
         for i, controller in enumerate(controllers):
             values = [scale * float(s1[(s1["robot"] == r) & (s1["controller"] == controller)][key].iloc[0])
@@ -70,11 +71,12 @@ def robots_figure(table: pd.DataFrame, path: Path) -> None:
             x = np.arange(len(robots)) + (i - (len(controllers) - 1) / 2) * width
             ax.bar(x, values, width, color=COLORS.get(controller, "tab:purple"), label=controller.upper())
         joints = [int(s1[s1["robot"] == r]["joints"].iloc[0]) for r in robots]
-        ax.set_xticks(range(len(robots)), [f"{r}\n({n} joints)" for r, n in zip(robots, joints)])
+        # (arm3dof_calibrated beside arm3dof: names broken at "_" so that neighbouring labels do not overlap)
+        ax.set_xticks(range(len(robots)), ["\n".join([*r.split("_"), f"({n} joints)"]) for r, n in zip(robots, joints)],
+                      fontsize=8)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3, axis="y")
-        if key == "cost_J":
-            ax.set_yscale("log")
+        ax.set_yscale("log")
     axes[0].legend(fontsize=8)
     fig.suptitle("Fig. 14 — Scenario 1 on every robot (configured parameters; the paper's arm is arm3dof)")
     fig.tight_layout()
