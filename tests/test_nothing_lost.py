@@ -290,11 +290,13 @@ def test_sigterm_to_tune_fails_and_replaces_each_workers_trial(tmp_path):
                              "--controllers", "tdc", "--trials", "40", "--duration", "30", "--workers", "2",
                              "--runs-dir", str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     journal = tmp_path / "journal" / "default-tdc.log"
+    running_at_signal: list[int] = []
     deadline = time.time() + 180
     while time.time() < deadline:
         if journal.is_file():
             study = optuna.load_study(study_name="default-tdc", storage=storage.open_storage(None, journal))
-            if storage.running(study) == 2 and len(study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))):
+            running_at_signal = [t.number for t in study.get_trials(states=(optuna.trial.TrialState.RUNNING,))]
+            if len(running_at_signal) == 2 and len(study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))):
                 break
         time.sleep(0.1)
     proc.send_signal(signal.SIGTERM)
@@ -302,7 +304,14 @@ def test_sigterm_to_tune_fails_and_replaces_each_workers_trial(tmp_path):
     assert proc.returncode == 143 and "interrupted (SIGTERM)" in err, err[-2000:]
     study = optuna.load_study(study_name="default-tdc", storage=storage.open_storage(None, journal))
     states = [t.state for t in study.trials]
-    assert optuna.trial.TrialState.RUNNING not in states and states.count(optuna.trial.TrialState.FAIL) == 2
+    assert len(running_at_signal) == 2 and optuna.trial.TrialState.RUNNING not in states
+    # A worker whose 30 s episode ends as the signal arrives completes its trial (right, and timing-dependent);
+    # every other trial running at the signal is failed, and none ran unrecorded.
+    ended = {study.trials[n].state for n in running_at_signal}
+    assert ended <= {optuna.trial.TrialState.FAIL, optuna.trial.TrialState.COMPLETE}
+    assert optuna.trial.TrialState.FAIL in ended
+    assert states.count(optuna.trial.TrialState.FAIL) == sum(
+        study.trials[n].state == optuna.trial.TrialState.FAIL for n in running_at_signal)
     waiting = states.count(optuna.trial.TrialState.WAITING)
     assert waiting + states.count(optuna.trial.TrialState.COMPLETE) == 40  # the budget: failed ones replaced
 
