@@ -44,7 +44,9 @@ def items() -> list:
 
     out = []
     for words in RUNS:
-        cfg = compose_config([*words, "duration=0.5"])
+        # the plant the snapshot was taken on: the friction time constant of four physics steps (the default
+        # before the convergence study moved it to two, docs/model.md), so the snapshot still pins today's engine
+        cfg = compose_config([*words, "duration=0.5", "plant.friction_regularization=1"])
         (spec,) = resolve_runs(cfg)
         out.append((cfg, spec))
     return out

@@ -33,12 +33,13 @@ def test_coulomb_creep_is_proportional_to_the_friction_time_constant():
     (the regularised Coulomb law of docs/model.md): halving plant.friction_regularization halves it, and the
     time constant is FRICTION_STEPS physics steps times the factor, whatever the step."""
     base = _creep_velocity(make_cfg())
-    half = _creep_velocity(make_cfg("plant.friction_regularization=0.5"))
-    finer = _creep_velocity(make_cfg("plant.physics_dt=0.00025", "plant.friction_regularization=0.5"))  # 0.5 ms
+    half = _creep_velocity(make_cfg("plant.friction_regularization=0.25"))
+    finer = _creep_velocity(make_cfg("plant.physics_dt=0.00025", "plant.friction_regularization=0.25"))  # 0.25 ms
     assert 0 < base < 0.003  # creeping, far below the 0.03 rad/s velocity quantum of one count per period
     assert half == pytest.approx(base / 2, rel=0.03)
     assert finer == pytest.approx(base, rel=0.03)  # the same time constant: the same creep
     assert friction_time_constant(0.00025) == pytest.approx(FRICTION_STEPS * 0.00025)
+    assert friction_time_constant(0.000125, 0.5) == pytest.approx(0.00025)  # the default: two physics steps
     # above the friction the joint accelerates: no creep law there
     assert _creep_velocity(make_cfg(), load=2.0) > 20 * base
 
@@ -55,12 +56,12 @@ def test_the_default_plant_converges_on_a_short_episode():
     the full study's 30 s mean over five starts, results/convergence.csv, can judge them.)"""
     from impc_bench.study import convergence
 
-    table = convergence.study(("impc", "ctc"), (0.000125, 0.0000625), (1.0, 0.25), duration=2.0, starts=1)
+    table = convergence.study(("impc", "ctc"), (0.000125, 0.0000625), (0.5, 0.25), duration=2.0, starts=1)
     verdict = convergence.default_verdict(table)
     assert len(verdict) == 8
     assert verdict["within"].all(), verdict.to_string()
     coarse = convergence.with_differences(table.assign(finest=table["physics_dt_ms"].eq(0.125)
-                                                       & table["friction_regularization"].eq(1.0)))
+                                                       & table["friction_regularization"].eq(0.5)))
     assert coarse["finest_mean"].notna().all()  # the comparison finds its reference per controller and quantity
 
 

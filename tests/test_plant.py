@@ -69,7 +69,7 @@ def test_zero_order_hold_timing(cfg):
 def test_default_integrator_converges_to_a_fine_solution():
     """RK4 at the default 0.125 ms integrates the same torques within two encoder counts of a 0.01 ms RK4 run over
     0.5 s open loop; Euler at 1 ms, for contrast, does not (the check behind the default). The friction time
-    constant is the default's 0.5 ms in every run (plant.friction_regularization), so only the integration
+    constant is the default's 0.25 ms in every run (plant.friction_regularization), so only the integration
     differs."""
     rng = np.random.default_rng(0)
     torques = np.repeat(rng.uniform(-1.5, 1.5, (50, 3)), 10, axis=0)  # 0.5 s, a new torque every 10 ms
@@ -84,9 +84,9 @@ def test_default_integrator_converges_to_a_fine_solution():
             path[k] = plant.q_true
         return path
 
-    fine = final_state("plant.physics_dt=0.00001", "plant.friction_regularization=12.5")  # 0.5 ms, the default's
+    fine = final_state("plant.physics_dt=0.00001", "plant.friction_regularization=6.25")  # 0.25 ms, the default's
     assert np.abs(final_state() - fine).max() < 2 * count  # (1.2: the friction constraint's solve is per step)
-    euler = final_state("plant.integrator=Euler", "plant.physics_dt=0.001", "plant.friction_regularization=0.125")
+    euler = final_state("plant.integrator=Euler", "plant.physics_dt=0.001", "plant.friction_regularization=0.0625")
 
     assert np.abs(euler - fine).max() > 5 * count
 

@@ -128,8 +128,9 @@ def check_basics(cfg: Any) -> None:
     # the time constant is 4 x physics_dt x the factor: at least one physics step, where the friction law still
     # holds (docs/model.md)
     require(0.25 <= cfg.plant.friction_regularization <= 1000, "plant.friction_regularization",
-            "a factor in [0.25, 1000] (1 = the default, a friction time constant of four physics steps; 0.25 = "
-            "one step, the smallest for which the regularised Coulomb law holds)", cfg.plant.friction_regularization)
+            "a factor in [0.25, 1000] (1 = a friction time constant of four physics steps; 0.5, the default, two; "
+            "0.25 = one step, the smallest for which the regularised Coulomb law holds)",
+            cfg.plant.friction_regularization)
     require(0 <= cfg.seed < 2**63, "seed", "an integer >= 0 (the seed of the episode's random generator)", cfg.seed)
 
 

@@ -225,10 +225,12 @@ class PlantConfig:
     # Coulomb friction is MuJoCo's friction loss: a constraint whose regularisation lets a joint under a load
     # below its Coulomb friction creep at a velocity proportional to the constraint's time constant
     # (docs/model.md). The time constant is tied to the physics step, tau_f = FRICTION_STEPS (4) x physics_dt x
-    # friction_regularization (0.5 ms by default), so the friction converges to hard Coulomb friction as the
-    # step shrinks. A factor in [0.25, 1000]; 1 = the default (four physics steps), 0.25 = one step (the smallest
-    # for which the regularised law holds: below it the creep rises again).
-    friction_regularization: float = 1.0
+    # friction_regularization, so the friction converges to hard Coulomb friction as the step shrinks. A factor
+    # in [0.25, 1000]: 1 = four physics steps (the unit of the convergence study's x1, x0.5, x0.25), 0.25 = one
+    # step (the smallest for which the regularised law holds: below it the creep rises again). The default,
+    # 0.5 (two steps, 0.25 ms; MuJoCo's own smallest time constant, its "refsafe" bound of 2 x timestep), is the
+    # convergence study's choice: at x1 TSMC's joint-2 error is 6-7 % off the finest setting (docs/model.md).
+    friction_regularization: float = 0.5
     # Actuator dynamics, off by default. A first-order current (torque) loop of this bandwidth [Hz] between
     # the command and the motor torque (MuJoCo's exact first-order actuator filter; servo amplifiers of small
     # DC motors close it at 1-5 kHz). 0 = the torque follows the command at once.
