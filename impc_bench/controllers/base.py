@@ -16,6 +16,7 @@ import numpy as np
 from impc_bench.config import LimitsConfig
 from impc_bench.sim.reference import ReferenceTable
 from impc_bench.sim.status import STATUS_FALLBACK, STATUS_OK
+from impc_bench.util.arrays import as_floats
 
 __all__ = ["Controller", "PlantVariations", "TimeDelayBase", "error_gains", "STATUS_OK", "STATUS_FALLBACK"]
 
@@ -89,7 +90,7 @@ class TimeDelayBase(Controller):
 
     def __init__(self, params: Any, ts: float, horizon: int, limits: LimitsConfig, n_joints: int = 3) -> None:
         super().__init__(params, ts, horizon, limits, n_joints)
-        self.inertia_estimate = 1.0 / np.asarray(params.gbar, float)  # gbar^-1, the "M bar" of TDC
+        self.inertia_estimate = 1.0 / as_floats(params.gbar)  # gbar^-1, the "M bar" of TDC
         self.kp, self.kd = error_gains(params)
         inverse = self.inertia_estimate
         self._w_q = -(self.kp * inverse)

@@ -30,6 +30,7 @@ from impc_bench.controllers.base import STATUS_FALLBACK, STATUS_OK, Controller
 from impc_bench.controllers.impc_math import CondensedQP, build_condensed_qp, reference_increment, stacked_state
 from impc_bench.qp import QPBackend, backend_factory
 from impc_bench.sim.reference import ReferenceTable
+from impc_bench.util.arrays import as_floats
 
 SLACK_USED_TOL = 1e-6
 SPLIT_FROM_HORIZON = 20  # split_joints = null (auto): one QP per joint from this horizon on
@@ -71,7 +72,7 @@ class IMPC(Controller):
     def __init__(self, params, ts, horizon, limits, n_joints=3) -> None:
         super().__init__(params, ts, horizon, limits, n_joints)
         self.lookahead = horizon + 1
-        self.gbar = np.asarray(params.gbar, float)
+        self.gbar = as_floats(params.gbar)
         self.backend_cls = backend_factory(params.solver)
         # per-joint input limits (array operands for the per-step clip: cheaper than Python floats)
         self._upper_torque = _per_joint(limits.torque, n_joints)
@@ -150,7 +151,7 @@ class IMPC(Controller):
         limits, n = self.limits, self.n_joints
         count = joints.stop - joints.start
         qp = build_condensed_qp(
-            self.gbar[joints], self.ts, self.horizon, params.q_weights, np.asarray(params.r_weights)[joints],
+            self.gbar[joints], self.ts, self.horizon, params.q_weights, as_floats(params.r_weights)[joints],
             _per_joint(limits.position, n)[joints], _per_joint(limits.velocity, n)[joints],
             _per_joint(limits.torque, n)[joints], state_constraints=bool(params.state_constraints),
             slack_linear=float(params.slack_linear), slack_quadratic=float(params.slack_quadratic))

@@ -37,6 +37,7 @@ import numpy as np
 
 from impc_bench.controllers.base import TimeDelayBase, tdc_law
 from impc_bench.sim.reference import ReferenceTable
+from impc_bench.util.arrays import as_floats
 
 #: floor of |s| in inverse_decay's -alpha/|s| (avoids the division by zero exactly on the manifold)
 S_MIN = 1e-9
@@ -47,7 +48,7 @@ class TSMC(TimeDelayBase):
 
     def __init__(self, params, ts, horizon, limits, n_joints=3) -> None:
         super().__init__(params, ts, horizon, limits, n_joints)
-        self.epsilon = np.asarray(params.epsilon, float)
+        self.epsilon = as_floats(params.epsilon)
         self.alpha = float(params.alpha)
         self.phi = float(params.phi)
         self.law = str(params.law)

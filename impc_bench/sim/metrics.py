@@ -41,9 +41,37 @@ def at_limit(torque: np.ndarray, limit: np.ndarray | float) -> np.ndarray:
     return np.abs(torque) >= np.asarray(limit) * (1.0 - 1e-9)
 
 
+def percentiles(values: np.ndarray, qs: tuple[float, ...]) -> list[float]:
+    """np.percentile's default (linear) quantiles of ``values`` for each q in ``qs`` (percent), from one sort:
+    np.percentile costs ~100x a 1000-element sort per call (numpy 2's generic quantile path), and the batch
+    engine takes three per episode."""
+    ordered = np.sort(np.asarray(values, dtype=float).ravel())
+    last = len(ordered) - 1
+    out = []
+    for q in qs:
+        position = (q / 100.0) * last  # (numpy's order of operations)
+        low = int(position)
+        high = min(low + 1, last)
+        fraction = position - low
+        a, b = float(ordered[low]), float(ordered[high])
+        # numpy's lerp: from the nearer end, so that q = 0 and 100 give the extremes exactly
+        out.append(a + (b - a) * fraction if fraction < 0.5 else b - (b - a) * (1.0 - fraction))
+    return out
+
+
 def timing_stats_us(step_time_ns: np.ndarray) -> dict[str, float]:
     us = step_time_ns / 1e3
-    return {"p50": float(np.percentile(us, 50)), "p99": float(np.percentile(us, 99)), "max": float(us.max())}
+    p50, p99 = percentiles(us, (50.0, 99.0))
+    return {"p50": p50, "p99": p99, "max": float(us.max())}
+
+
+def _timing_counts(step_time_ns: np.ndarray) -> np.ndarray:
+    """np.histogram(step_time_ns, bins=_TIMING_EDGES_NS)[0], half its cost: bins [e_i, e_i+1), the last one
+    closed, values outside the edges not counted."""
+    edges = _TIMING_EDGES_NS
+    inside = step_time_ns[(step_time_ns >= edges[0]) & (step_time_ns <= edges[-1])]
+    index = np.minimum(np.searchsorted(edges, inside, side="right") - 1, len(edges) - 2)
+    return np.bincount(index, minlength=len(edges) - 1)
 
 
 def rms(values: np.ndarray) -> np.ndarray:
@@ -142,10 +170,15 @@ class EpisodeMetrics:
             self.first_fallback = self.steps + int(np.argmax(fallback))
         self.fallbacks += int(fallback.sum())
         self.slack_steps += int(slack.sum())
-        self._timing_hist += np.histogram(step_time_ns, bins=_TIMING_EDGES_NS)[0]
+        # the histogram serves episodes of several chunks only (one chunk: its own step times are exact), so it
+        # is filled from the second chunk on, the first chunk's times added then
+        if self.chunks == 1:
+            self._timing_hist += _timing_counts(self._last_chunk_times)
+        if self.chunks >= 1:
+            self._timing_hist += _timing_counts(step_time_ns)
         self._timing_max_ns = max(self._timing_max_ns, int(step_time_ns.max()))
-        self._last_chunk_times = step_time_ns
-        self.chunk_p50_us.append(float(np.percentile(step_time_ns, 50)) / 1e3)
+        self._last_chunk_times = step_time_ns.copy()  # (the engines' chunk buffers are reused)
+        self.chunk_p50_us.append(percentiles(step_time_ns, (50.0,))[0] / 1e3)
         self._previous = tuple(s[name][-1].copy() for name in ("q_meas", "qd_meas", "q_ref", "qd_ref", "torque"))
         self.steps += len(step_time_ns)
         self.chunks += 1

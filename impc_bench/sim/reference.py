@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from impc_bench.config import REFERENCE_FAMILIES, ConfigError
+from impc_bench.util.arrays import as_floats
 
 
 @dataclass(frozen=True)
@@ -43,7 +44,7 @@ class CosineReference:
 
     @classmethod
     def from_config(cls, cfg) -> CosineReference:
-        return cls(np.asarray(cfg.amplitude, float), float(cfg.period), np.asarray(cfg.offset, float))
+        return cls(as_floats(cfg.amplitude), float(cfg.period), as_floats(cfg.offset))
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity and acceleration at times ``t`` (shape (K,)), each (K, n)."""
@@ -117,7 +118,7 @@ def _quintic(tau: np.ndarray, duration: float) -> tuple[np.ndarray, np.ndarray, 
 
 def _peak_speed(cfg: Any) -> np.ndarray:
     """The cosine's peak speed A_i 2 pi / T per joint: the families move no faster."""
-    return np.abs(np.asarray(cfg.amplitude, float)) * 2.0 * np.pi / float(cfg.period)
+    return np.abs(as_floats(cfg.amplitude)) * 2.0 * np.pi / float(cfg.period)
 
 
 @dataclass(frozen=True)
@@ -150,7 +151,7 @@ class MultisineReference:
         weights = rng.uniform(0.3, 1.0, (n, count))
         phases = rng.uniform(0.0, 2.0 * np.pi, (n, count))
         grid = np.linspace(0.0, float(ms.base_period), 4001)
-        base = cls(np.asarray(cfg.offset, float), np.asarray(cfg.amplitude, float), float(ms.base_period),
+        base = cls(as_floats(cfg.offset), as_floats(cfg.amplitude), float(ms.base_period),
                    float(ms.ramp), harmonics, weights, phases, np.ones(n), np.ones(n))
         norm = np.abs(base._sines(grid)[0]).max(axis=0) * (1.0 + 1e-3)  # + 0.1 %: the peak between grid points
         base = cls(base.offset, base.amplitude, base.period, base.ramp, harmonics, weights, phases, norm, np.ones(n))
@@ -203,7 +204,7 @@ class WaypointsReference:
     def from_config(cls, cfg: Any) -> WaypointsReference:
         wp = cfg.waypoints
         rng = np.random.default_rng([int(cfg.seed), 2])
-        offset, amplitude = np.asarray(cfg.offset, float), np.asarray(cfg.amplitude, float)
+        offset, amplitude = as_floats(cfg.offset), as_floats(cfg.amplitude)
         inner = offset + 2.0 * amplitude * rng.uniform(0.0, 1.0, (int(wp.count), len(offset)))
         points = np.vstack([offset, inner, offset])
         speed = np.maximum(_peak_speed(cfg), 1e-12)
