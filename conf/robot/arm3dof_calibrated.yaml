@@ -15,37 +15,37 @@
 #   encoder_counts: [2000, 8000] (choice): 2000 counts per motor revolution (the paper) read x1 or in quadrature x4
 #   noise_counts: [0, 1] (linear): encoder noise, standard deviation in counts (0 = ideal)
 # Fitted values:
-#   coulomb_1 = 0.875885
-#   coulomb_2 = 1.07829
-#   coulomb_3 = 1.6033
-#   viscous = 1.57838
-#   rotor_inertia = 1.24854
-#   gear_stiffness = 0.3411
-#   current_loop_hz = 4092.57
+#   coulomb_1 = 1.10933
+#   coulomb_2 = 1.86551
+#   coulomb_3 = 0.916201
+#   viscous = 1.8206
+#   rotor_inertia = 0.986379
+#   gear_stiffness = 19.6193
+#   current_loop_hz = 832.205
 #   io_latency_steps = 0
 #   encoder_counts = 2000
-#   noise_counts = 0.0176072
-# Misfit 44.36 (goal <= 1.0); per quantity (squared log ratio, ours vs paper):
-#   tdc rms_1: 4.53 vs 2.38 -> 0.414
-#   tdc rms_2: 407.7 vs 1.5 -> 31.4
-#   tdc rms_3: 8.199 vs 8.56 -> 0.00185
-#   tdc J: 143 vs 16.2475 -> 4.73
-#   impc rms_1: 4.454 vs 1.17 -> 1.79
-#   impc rms_2: 4.637 vs 0.68 -> 3.69
-#   impc rms_3: 2.282 vs 3.93 -> 0.295
-#   impc J: 0.8105 vs 3.3716 -> 2.03
+#   noise_counts = 0.056553
+# Misfit 59.73 (goal <= 1.0); per quantity (squared log ratio, ours vs paper):
+#   tdc rms_1: 90.49 vs 2.38 -> 13.2
+#   tdc rms_2: 190 vs 1.5 -> 23.4
+#   tdc rms_3: 4.883 vs 8.56 -> 0.315
+#   tdc J: 137.8 vs 16.2475 -> 4.57
+#   impc rms_1: 5.895 vs 1.17 -> 2.62
+#   impc rms_2: 22.32 vs 0.68 -> 12.2
+#   impc rms_3: 1.076 vs 3.93 -> 1.68
+#   impc J: 0.9196 vs 3.3716 -> 1.69
 defaults:
   - arm3dof_elastic
 robot:
   name: arm3dof_calibrated
-  coulomb_scale: [0.875885, 1.07829, 1.6033]
-  viscous_scale: 1.57838
-  rotor_inertia_scale: 1.24854
+  coulomb_scale: [1.10933, 1.86551, 0.916201]
+  viscous_scale: 1.8206
+  rotor_inertia_scale: 0.986379
   transmission:
-    stiffness: [1603.17, 1159.74, 341.1]
+    stiffness: [92210.7, 66705.6, 19619.3]
 sensor:
   encoder_counts_per_rev: 2000
-  noise_counts: 0.0176072
+  noise_counts: 0.056553
 plant:
-  current_loop_hz: 4092.57
+  current_loop_hz: 832.205
   io_latency_steps: 0
