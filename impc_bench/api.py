@@ -143,11 +143,35 @@ def _override_list(overrides: Mapping[str, Any] | list[str] | None) -> list[str]
             raise ConfigError(f"overrides[{key!r}] is not allowed: Hydra's settings belong to the CLI; simulate() "
                               "writes its files to output_dir")
     if isinstance(overrides, Mapping):
-        import json
-
-        return [f"{k}={json.dumps(v) if isinstance(v, (list, tuple, bool)) or v is None else v}"
-                for k, v in overrides.items()]
+        return [f"{k}={_override_value(v, str(k), top=True)}" for k, v in overrides.items()]
     return list(overrides)
+
+
+def _override_value(value: Any, key: str, top: bool = False) -> str:
+    """A Python value as the override grammar writes it: numpy arrays and scalars as their Python values,
+    lists ``[a,b]``, mappings ``{name:value}``, None ``null``, booleans ``true``/``false``; a string at the top as
+    given (a group choice, ``scenario: "3"``), inside a list or mapping quoted."""
+    import json
+
+    if hasattr(value, "tolist"):
+        value = value.tolist()
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, str):
+        return value if top else json.dumps(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(_override_value(v, f"{key}[{i}]") for i, v in enumerate(value)) + "]"
+    if isinstance(value, Mapping):
+        bad = [k for k in value if not isinstance(k, str) or not k.isidentifier()]
+        if bad:
+            raise ConfigError(f"overrides[{key!r}] key {bad[0]!r} is not allowed: expected names (identifiers)")
+        return "{" + ",".join(f"{k}:{_override_value(v, f'{key}.{k}')}" for k, v in value.items()) + "}"
+    raise ConfigError(f"overrides[{key!r}]={type(value).__name__} object is not allowed: expected numbers, strings, "
+                      "booleans, None, lists or mappings of them")
 
 
 #: simulate()'s keyword arguments (named in the error for any other)
@@ -174,6 +198,12 @@ def simulate(controller: str | type, scenario: str | int | None = None, horizon:
         name = sorted(unknown)[0]
         raise ConfigError(f"{name}= is not allowed: expected a keyword argument of simulate() "
                           f"({', '.join(SIMULATE_ARGS)}); any other setting goes in overrides={{{name!r}: value}}")
+    if isinstance(controller, Controller):  # (an instance would be stringified into an override)
+        raise ConfigError(f"controller={type(controller).__name__}(...) instance is not allowed: expected a "
+                          f"registered name or the class itself, simulate(controller={type(controller).__name__}) "
+                          "(it builds one instance per episode; its parameters go in params=)")
+    if output_dir is not None and not str(output_dir).strip():
+        raise ConfigError("output_dir='' is not allowed: expected a folder (None: no files written)")
     extra = _override_list(overrides)
     if params is not None and not isinstance(params, Mapping):
         raise ConfigError(f"params={params!r} is not allowed: expected a mapping of parameter names to values")
@@ -194,7 +224,9 @@ def simulate(controller: str | type, scenario: str | int | None = None, horizon:
             if given.get(name) is not None:
                 raise ConfigError(f"overrides[{key!r}] is not allowed beside the keyword argument {name}=: give "
                                   "each setting once")
-    args = [f"scenario={'1' if scenario is None else scenario}"]
+    # scenario= in overrides stands for the keyword (the default "1" only when neither gives one)
+    in_overrides = any(w.split("=", 1)[0].lstrip("+~") == "scenario" for w in extra)
+    args = [] if scenario is None and in_overrides else [f"scenario={'1' if scenario is None else scenario}"]
     if isinstance(controller, type):
         if not issubclass(controller, Controller):
             raise ConfigError(f"controller={controller!r} is not allowed: expected a subclass of "

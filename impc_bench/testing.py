@@ -93,17 +93,23 @@ def _params(cls: type[Controller], params: Mapping[str, Any] | Any | None, cfg: 
 def check_controller(controller: type[Controller] | Controller, params: Mapping[str, Any] | None = None,
                      duration: float = 1.0, scenario: str = "1", raise_on_problem: bool = False) -> list[str]:
     """Check the controller contract (docs/controllers.md); returns one line per broken rule."""
+    from impc_bench.config import ConfigError
     from impc_bench.sim.reference import ReferenceTable, make_reference
     from impc_bench.study.compose import compose_config
     from impc_bench.study.episode import run_episode
     from impc_bench.study.plan import resolve_runs
 
     if params is not None and not isinstance(params, Mapping):
-        from impc_bench.config import ConfigError
-
         raise ConfigError(f"params={params!r} is not allowed: expected a mapping of parameter names to values")
-    cfg = compose_config([f"scenario={scenario}", "controller=tdc", f"duration={duration}"])
-    (spec,) = resolve_runs(cfg)
+    bad_keys = [k for k in (params or {}) if not isinstance(k, str)]
+    if bad_keys:  # (as simulate(): a configuration's keys are names)
+        raise ConfigError(f"params key {bad_keys[0]!r} is not allowed: expected parameter names (strings)")
+    checked = getattr(controller, "__name__", type(controller).__name__)
+    try:  # the episode is composed as a TDC run (the checker swaps the controller in): its errors name the class
+        cfg = compose_config([f"scenario={scenario}", "controller=tdc", f"duration={duration}"])
+        (spec,) = resolve_runs(cfg)
+    except ConfigError as exc:
+        raise ConfigError(str(exc).replace("tdc is estimated", f"a check of {checked} is estimated")) from None
     problems: list[str] = []
     if isinstance(controller, Controller):
         cls, first = type(controller), controller

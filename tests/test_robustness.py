@@ -20,7 +20,9 @@ TIMING_KEYS = {"step_time_us", "deadline_misses", "wall_time_s", "real_time_fact
 
 
 def test_divergence_is_recorded_with_files(tmp_path):
-    proc = run_cli(tmp_path, "controller=tdc", "tdc.kp=-400", "duration=5")  # positive position feedback
+    # a velocity bound the motion passes within a second: the divergence path, recorded (a gain that destabilises
+    # the loop is refused: tdc.kp > 0)
+    proc = run_cli(tmp_path, "controller=tdc", "plant.divergence_velocity=0.05", "duration=5")
     assert proc.returncode == 0, proc.stderr
     run = tmp_path / "run"
     summary = json.loads((run / "summary.json").read_text())

@@ -101,6 +101,10 @@ def measure(controller: str, robot: str, physics_dt: float, batch_size: int, dur
     t0 = time.perf_counter()
     results = batch.simulate_batch(cfgs, specs, plants, controllers, threads=threads)
     engine_s = time.perf_counter() - t0
+    from impc_bench.util import interrupts
+
+    if interrupts.received() is not None:  # stopped by a signal: no floor, no loop (the caller stops)
+        return {}
     steps = round(duration / specs[0].ts)
     floor_s = physics_only_seconds(_built(items)[2], [r.signals["q_ref"][0] for r in results],
                                    [r.signals["torque"] for r in results], steps, threads)
@@ -143,6 +147,7 @@ def main(argv: list[str] | None = None) -> int:
     import pandas as pd
 
     from impc_bench.study.compose import compose_config
+    from impc_bench.util import interrupts
 
     compose_config(["duration=1"])  # (the composition cached before the clock starts)
     rows = []
@@ -151,6 +156,13 @@ def main(argv: list[str] | None = None) -> int:
             for controller in args.controllers:
                 for size in args.batches:
                     row = measure(controller, robot, dt, size, args.duration, args.threads)
+                    if interrupts.received() is not None:  # the batch stopped early: its numbers are not a measure
+                        if rows:  # the measured ones are kept
+                            args.results.mkdir(parents=True, exist_ok=True)
+                            write_csv(args.results / "bench_engine.csv", pd.DataFrame(rows))
+                            print(f"interrupted: {len(rows)} measured rows in {args.results / 'bench_engine.csv'}",
+                                  file=sys.stderr)
+                        raise interrupts.Interrupted(interrupts.received())
                     rows.append(row)
                     print(f"{controller:5s} {robot:8s} dt {dt * 1e3:5.3g} ms  B {size:4d}: "
                           f"{row['episodes_per_s']:8.2f} episodes/s (real time x{row['real_time_factor']:7.1f}), "

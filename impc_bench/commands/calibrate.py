@@ -14,7 +14,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from impc_bench.util.arguments import ArgumentParser, positive_float, positive_int
+from impc_bench.util.arguments import ArgumentParser, nonnegative_int, positive_float, positive_int
 from impc_bench.util.paths import CONF_DIR, work_dir
 
 
@@ -32,7 +32,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=positive_float, default=5.0,
                         help="episode length [s] per controller and trial (one reference period)")
     parser.add_argument("--workers", type=positive_int, default=2, help="trials evaluated at once (processes)")
-    parser.add_argument("--seed", type=int, default=0, help="the sampler's seed")
+    parser.add_argument("--seed", type=nonnegative_int, default=0, help="the sampler's seed")
     parser.add_argument("--uncertainty-plants", type=int, default=24,
                         help="of the plants within 2x the best misfit, the best this many get every claim checked "
                              "(results/uncertainty.csv; 17 episodes each; 0 = skip)")

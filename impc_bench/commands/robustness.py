@@ -27,7 +27,7 @@ from impc_bench.study import launch
 from impc_bench.study.aggregate import collect, group_stats
 from impc_bench.study.multirun import run_multirun
 from impc_bench.study.plan import preflight
-from impc_bench.util.arguments import ArgumentParser, positive_float
+from impc_bench.util.arguments import ArgumentParser, distinct_names, positive_float
 from impc_bench.util.files import write_csv
 from impc_bench.util.paths import work_dir
 
@@ -37,10 +37,23 @@ class Factor:
     name: str
     sweeps: dict[str, list]  # config key -> levels
     seeds: int  # seeds per level (1 where nothing is random)
-    fixed: tuple[str, ...] = ()
+    fixed: tuple[str, ...] = ()  # beside every level but an off one (0): the config refuses keys it would ignore
 
     def overrides(self) -> list[str]:
         return [f"{key}={','.join(map(str, values))}" for key, values in self.sweeps.items()] + list(self.fixed)
+
+    def parts(self) -> list[tuple[list[str], int]]:
+        """The sweeps that run the factor's levels (overrides, runs per controller and seed): one; with ``fixed``
+        keys of a one-key factor, its off level (0) apart, without them (e.g. no pulse start without a pulse)."""
+        levels = 1
+        for values in self.sweeps.values():
+            levels *= len(values)
+        if not self.fixed or len(self.sweeps) != 1:
+            return [(self.overrides(), levels)]
+        ((key, values),) = self.sweeps.items()
+        off, on = [v for v in values if v == 0], [v for v in values if v != 0]
+        out = [([f"{key}={','.join(map(str, off))}"], len(off))] if off else []
+        return out + ([([f"{key}={','.join(map(str, on))}", *self.fixed], len(on))] if on else [])
 
 
 def factors(quick: bool, duration: float) -> list[Factor]:
@@ -64,7 +77,8 @@ def level_label(row: pd.Series, keys: list[str]) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(prog="impc-bench robustness", description=__doc__.split("\n")[1])
     parser.add_argument("--quick", action="store_true", help="few levels and seeds, 2 s episodes")
-    parser.add_argument("--controllers", default="impc,tdc,tsmc,ctc", help="comma-separated controller names")
+    parser.add_argument("--controllers", type=distinct_names, default="impc,tdc,tsmc,ctc",
+                        help="comma-separated controller names")
     parser.add_argument("--tuning", default="tuned", help="parameter preset (conf/tuning): tuned or paper")
     parser.add_argument("--duration", type=positive_float, default=None,
                         help="episode length (default 10 s, quick 2 s)")
@@ -99,8 +113,10 @@ def main(argv: list[str] | None = None) -> int:
                   f"({own[key]})", file=sys.stderr)
             return 2
     try:  # every controller, preset and extra override checked before the first sweep starts
-        preflight([f"controller={args.controllers}", f"tuning={args.tuning}", f"duration={duration}",
-                   *study[0].overrides(), *args.extra], multirun=True)
+        for factor in study:
+            for words, _ in factor.parts():
+                preflight([f"controller={args.controllers}", f"tuning={args.tuning}", f"duration={duration}",
+                           *words, *args.extra], multirun=True)
     except ConfigError as exc:
         print(f"impc-bench robustness: error: {exc}", file=sys.stderr)
         return 2
@@ -111,14 +127,18 @@ def main(argv: list[str] | None = None) -> int:
             count *= len(values)
         print(f"{i}/{len(study)} {factor.name}: {count} runs", flush=True)
         seeds = ",".join(str(s) for s in range(factor.seeds))
-        overrides = [*launcher, "hydra.sweep.subdir=${hydra.job.override_dirname}",
-                     "hydra.job.config.override_dirname.exclude_keys=[output.skip_existing,output.plots]",
-                     f"controller={args.controllers}",
-                     f"seed={seeds}", f"duration={duration}", f"tuning={args.tuning}", "output.plots=false",
-                     f"output.skip_existing={'false' if args.redo else 'true'}", *factor.overrides(), *args.extra]
-        rc, _ = run_multirun(overrides, runs_dir / factor.name, runs_dir / f"{factor.name}.log", count,
-                             quiet_every=max(1, count // 5))
-        failed += rc != 0
+        parts = factor.parts()
+        for number, (words, levels) in enumerate(parts, start=1):
+            log = runs_dir / (f"{factor.name}.log" if len(parts) == 1 else f"{factor.name}-{number}.log")
+            overrides = [*launcher, "hydra.sweep.subdir=${hydra.job.override_dirname}",
+                         "hydra.job.config.override_dirname.exclude_keys=[output.skip_existing,output.plots]",
+                         f"controller={args.controllers}",
+                         f"seed={seeds}", f"duration={duration}", f"tuning={args.tuning}", "output.plots=false",
+                         f"output.skip_existing={'false' if args.redo else 'true'}", *words, *args.extra]
+            part = len(controllers) * factor.seeds * levels
+            rc, _ = run_multirun(overrides, runs_dir / factor.name, log, part,
+                                 quiet_every=max(1, part // 5))
+            failed += rc != 0
         keys = list(factor.sweeps)
         runs = collect(runs_dir / factor.name, config_keys=keys)
         stats = group_stats(runs, ["controller", *keys])

@@ -13,7 +13,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from impc_bench.util.arguments import ArgumentParser, positive_float, positive_int
+from impc_bench.util.arguments import ArgumentParser, nonnegative_int, positive_float, positive_int
 from impc_bench.util.paths import work_dir
 
 
@@ -30,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=positive_float, default=5.0,
                         help="episode length [s] per controller and plant (one reference period: 5 s)")
     parser.add_argument("--workers", type=positive_int, default=2, help="plants evaluated at once")
-    parser.add_argument("--seed", type=int, default=0, help="the Morris design's seed")
+    parser.add_argument("--seed", type=nonnegative_int, default=0, help="the Morris design's seed")
     args = parser.parse_args(argv)
     if args.levels < 2:
         parser.error(f"--levels {args.levels} is not allowed: expected at least 2")

@@ -34,7 +34,7 @@ from impc_bench.config import ConfigError
 from impc_bench.results.run_files import provenance
 from impc_bench.study import storage, tuning
 from impc_bench.study.storage import check_url
-from impc_bench.util.arguments import ArgumentParser
+from impc_bench.util.arguments import ArgumentParser, nonnegative_int
 from impc_bench.util.files import write_csv
 from impc_bench.util.paths import CHECKOUT_ROOT, work_dir
 
@@ -47,7 +47,8 @@ def arguments(argv: list[str] | None = None) -> argparse.Namespace:
                         help="built-ins, entry points, plugin:module:Class; comma-separated")
     parser.add_argument("--trials", type=int, default=None, help="budget per study (default conf/search/common.yaml)")
     parser.add_argument("--duration", type=float, default=None, help="trial episode [s] (default conf/search)")
-    parser.add_argument("--seed", type=int, default=None, help="sampler seed (default conf/search; worker i: + i)")
+    parser.add_argument("--seed", type=nonnegative_int, default=None,
+                        help="sampler seed (default conf/search; worker i: + i)")
     parser.add_argument("--workers", type=int, default=2, help="processes sharing each study")
     parser.add_argument("--batch", type=int, default=None,
                         help="trials a worker evaluates together in the batch engine (default conf/search: 1)")
@@ -61,12 +62,25 @@ def arguments(argv: list[str] | None = None) -> argparse.Namespace:
                              "from the checkout's root; else ./presets, never into the installed package)")
     parser.add_argument("--collect-only", action="store_true", help="only read the studies and write the results")
     parser.add_argument("--worker", action="store_true", help="run as one worker of one study (Slurm array task)")
-    parser.add_argument("--index", type=int, default=int(os.environ.get("SLURM_ARRAY_TASK_ID", 0)),
-                        help="this worker's index, its sampler seed offset (default: $SLURM_ARRAY_TASK_ID or 0)")
+    parser.add_argument("--index", type=int, default=None,
+                        help="with --worker: this worker's index, its sampler seed offset (default: "
+                             "$SLURM_ARRAY_TASK_ID or 0)")
     parser.add_argument("--stale-after", type=float, default=storage.STALE_AFTER_S,
                         help="a running trial whose heartbeat is older than this [s] is a killed worker's: "
                              "failed, not counted, and run again by another worker")
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    if args.index is not None and not args.worker:  # (it would be ignored: only a worker has an index)
+        parser.error(f"--index {args.index} is not allowed without --worker (the index of one worker of one study)")
+    if args.index is None:
+        args.index = int(os.environ.get("SLURM_ARRAY_TASK_ID", 0))
+    if args.collect_only and args.fresh:  # (collecting deletes nothing: --fresh would be ignored)
+        parser.error("--fresh is not allowed with --collect-only: collecting reads the studies, --fresh deletes them")
+    if not args.worker:  # every output place refused before the first trial, not after the tuning
+        parser.writable("--results", args.results, folder=True)
+        parser.writable("--preset-dir", args.preset_dir, folder=True)
+        if not args.storage:
+            parser.writable("--runs-dir", args.runs_dir, folder=True)
+    return args
 
 
 def default_preset_dir() -> Path:
@@ -193,7 +207,12 @@ def main(argv: list[str] | None = None) -> int:
 
     for robot in dict.fromkeys(t.robot for t in targets):
         pareto_figure(all_trials[all_trials["robot"] == robot], args.results / f"fig13_pareto_{robot}.png", robot)
-    print(f"done in {time.time() - t0:.0f} s: {args.results / 'pareto.csv'}, presets in {args.preset_dir}")
+    if not picks:  # every study without a feasible trial: say so, never "presets in ..." with none written
+        print(f"impc-bench tune: error: no feasible trial in any study ({', '.join(t.study_name for t in targets)}): "
+              f"no preset written; trials in {args.results / 'pareto.csv'}", file=sys.stderr)
+        return 1
+    written = ", ".join(f"{t.study_name}" for t in picks)
+    print(f"done in {time.time() - t0:.0f} s: {args.results / 'pareto.csv'}, presets ({written}) in {args.preset_dir}")
     return 0
 
 

@@ -48,7 +48,7 @@ from impc_bench.study.compose import register_configs
 from impc_bench.study.episode import run_or_stop
 from impc_bench.study.objectives import MAX_SATURATED_FRACTION
 from impc_bench.study.plan import resolve_runs
-from impc_bench.util.arguments import ArgumentParser, positive_float
+from impc_bench.util.arguments import ArgumentParser, distinct_names, positive_float
 from impc_bench.util.files import write_csv
 from impc_bench.util.paths import work_dir
 
@@ -113,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=positive_float, default=None,
                         help="episode length [s] (default 10 s; --quick: 2 s unless given)")
     parser.add_argument("--results", type=Path, default=work_dir() / "results")
-    parser.add_argument("--controllers", default="tdc,impc")
+    parser.add_argument("--controllers", type=distinct_names, default="tdc,impc")
     parser.add_argument("--robot", default="default", help="a conf/robot/ name")
     args = parser.parse_args(argv)
     register_configs()

@@ -116,6 +116,23 @@ def _check_family_keys(ref: Any) -> None:
                     value)
 
 
+def _check_unread_disturbance(dist: Any) -> None:
+    """A disturbance key the episode does not read is refused, not ignored: any key but the magnitude while the
+    magnitude is 0 (off), the duration of a step (it lasts from its start on)."""
+    from impc_bench.config.schema import DisturbanceConfig
+
+    default = DisturbanceConfig()
+    if dist.magnitude == 0:
+        for key in ("kind", "joint", "start", "duration"):
+            require(getattr(dist, key) == getattr(default, key), f"disturbance.{key}",
+                    f"its default {getattr(default, key)!r} while disturbance.magnitude=0 (off; set a magnitude "
+                    "in N m to switch it on)", getattr(dist, key))
+    elif dist.kind == "step":
+        require(dist.duration == default.duration, "disturbance.duration",
+                f"its default {default.duration!r} with disturbance.kind=step (a step lasts from its start on; "
+                "disturbance.kind=pulse reads a duration)", dist.duration)
+
+
 def check_basics(cfg: Any) -> None:
     """What must hold before the robot's model is read: every number finite, duration and physics step > 0."""
     check_finite(cfg)
@@ -138,7 +155,8 @@ def check_settings(cfg: Any, n: int) -> None:
     """Every setting of ``cfg`` that does not need the model, for a robot of ``n`` joints."""
     _check_joint_lists(cfg, n)
     ref = cfg.reference
-    require(ref.period > 0, "reference.period", "a number > 0 (seconds)", ref.period)
+    # below two control periods the cosine is aliased (and at 1e-300 s its frequency overflows to inf)
+    require(ref.period >= 2 * cfg.ts, "reference.period", f"a number >= 2 ts = {2 * cfg.ts:g} (seconds)", ref.period)
     require(ref.family in REFERENCE_FAMILIES, "reference.family", f"one of {REFERENCE_FAMILIES}", ref.family)
     require(0 <= ref.seed < 2**32, "reference.seed", "an integer in [0, 2^32)", ref.seed)
     _check_family_keys(ref)
@@ -167,8 +185,10 @@ def check_settings(cfg: Any, n: int) -> None:
     per_joint("sensor.gear_ratio", cfg.sensor.gear_ratio, n)
     require(cfg.sensor.encoder_side in ENCODER_SIDES, "sensor.encoder_side", f"one of {ENCODER_SIDES}",
             cfg.sensor.encoder_side)
-    require(0.0 <= cfg.plant.current_loop_hz <= 1e5, "plant.current_loop_hz",
-            "a bandwidth in [0, 1e5] Hz (0 = off: the torque follows the command at once)", cfg.plant.current_loop_hz)
+    # below 0.01 Hz the loop's pole rounds to 1 per physics step (no torque would ever arrive): refused
+    require(cfg.plant.current_loop_hz == 0.0 or 0.01 <= cfg.plant.current_loop_hz <= 1e5, "plant.current_loop_hz",
+            "0 (off: the torque follows the command at once) or a bandwidth in [0.01, 1e5] Hz",
+            cfg.plant.current_loop_hz)
     require(cfg.plant.io_latency_steps >= 0, "plant.io_latency_steps",
             "an integer >= 0 (physics steps, less than one control period)", cfg.plant.io_latency_steps)
     require(cfg.plant.warmstart in WARMSTARTS, "plant.warmstart", f"one of {WARMSTARTS}", cfg.plant.warmstart)
@@ -179,7 +199,8 @@ def check_settings(cfg: Any, n: int) -> None:
     require(out.record_every >= 1, "output.record_every", "an integer >= 1", out.record_every)
     require(out.chunk_seconds > 0, "output.chunk_seconds", "a number > 0 (seconds)", out.chunk_seconds)
     require(out.max_wall_hours > 0, "output.max_wall_hours", "a number > 0 (hours)", out.max_wall_hours)
-    require(cfg.sensor.noise_counts >= 0, "sensor.noise_counts", "a number >= 0 (counts; 0 = off)",
+    # a million counts is a whole turn of noise on a 200 000-count encoder: above it the reading overflows
+    require(0 <= cfg.sensor.noise_counts <= 1e6, "sensor.noise_counts", "a number in [0, 1e6] (counts; 0 = off)",
              cfg.sensor.noise_counts)
     require(0 <= cfg.plant.actuation_delay <= 10_000, "plant.actuation_delay",
             "an integer in [0, 10000] (control periods)", cfg.plant.actuation_delay)
@@ -190,6 +211,7 @@ def check_settings(cfg: Any, n: int) -> None:
     require(1 <= dist.joint <= n, "disturbance.joint", f"a joint number in 1..{n}", dist.joint)
     require(dist.start >= 0, "disturbance.start", "a time >= 0 (s)", dist.start)
     require(dist.duration > 0, "disturbance.duration", "a number > 0 (s)", dist.duration)
+    _check_unread_disturbance(dist)
     require(cfg.sensor.velocity_filter_hz >= 0, "sensor.velocity_filter_hz",
              "a number >= 0 (Hz; 0 = off, the plain backward difference)", cfg.sensor.velocity_filter_hz)
     for name in ("tdc", "tsmc", "impc"):
@@ -202,6 +224,12 @@ def check_settings(cfg: Any, n: int) -> None:
             "0 with sensor.estimator=kalman (the filter replaces the low-pass)", sensor.velocity_filter_hz)
     require(0 < sensor.kalman_jerk <= 1e9, "sensor.kalman_jerk", "a number in (0, 1e9] (rad s^-3 Hz^-1/2)",
             sensor.kalman_jerk)
+    from impc_bench.config.schema import SensorConfig
+
+    jerk = SensorConfig().kalman_jerk
+    require(sensor.estimator == "kalman" or sensor.kalman_jerk == jerk, "sensor.kalman_jerk",
+            f"its default {jerk!r} with sensor.estimator={sensor.estimator} (only sensor.estimator=kalman reads it)",
+            sensor.kalman_jerk)
     require(cfg.plant.divergence_velocity > 0, "plant.divergence_velocity", "a number > 0 (rad/s)",
             cfg.plant.divergence_velocity)
     require(cfg.plant.divergence_position > 0, "plant.divergence_position", "a number > 0 (rad)",
@@ -213,6 +241,12 @@ def check_settings(cfg: Any, n: int) -> None:
         params = getattr(cfg, name)
         require(params.omega_n > 0, f"{name}.omega_n", "a number > 0 (rad/s)", params.omega_n)
         require(params.zeta > 0, f"{name}.zeta", "a number > 0", params.zeta)
+        # kp = omega_n^2 and kd = 2 zeta omega_n when set directly: the same bounds (a stable error dynamics)
+        for gain in ("kp", "kd"):
+            value = getattr(params, gain)
+            law = "kP = omega_n^2" if gain == "kp" else "kD = 2 zeta omega_n"
+            require(value is None or value > 0, f"{name}.{gain}",
+                    f"null (from omega_n and zeta) or a number > 0 ({law})", value)
     require(cfg.tsmc.law in TSMC_LAWS, "tsmc.law", f"one of {TSMC_LAWS}", cfg.tsmc.law)
     require(cfg.tsmc.gain_max is None or cfg.tsmc.gain_max > 0, "tsmc.gain_max", "null (no ceiling) or a number > 0",
              cfg.tsmc.gain_max)

@@ -152,6 +152,7 @@ class Transmission:
     @classmethod
     def from_config(cls, cfg: Any, n: int) -> Transmission:
         from impc_bench.config import TRANSMISSIONS, per_joint
+        from impc_bench.config.schema import TransmissionConfig
 
         if cfg is None:
             return cls()
@@ -162,6 +163,11 @@ class Transmission:
             if cfg.stiffness is not None:
                 raise ConfigError("robot.transmission.stiffness is not allowed with robot.transmission.kind=rigid: "
                                   "expected null (or kind=elastic)")
+            default = TransmissionConfig().damping_ratio
+            if float(cfg.damping_ratio) != default:  # read by an elastic gear only: refused, not ignored
+                raise ConfigError(f"robot.transmission.damping_ratio={cfg.damping_ratio!r} is not allowed with "
+                                  f"robot.transmission.kind=rigid: expected its default {default} (only an elastic "
+                                  "transmission has a spring to damp)")
             return cls()
         if cfg.stiffness is None:
             raise ConfigError("robot.transmission.stiffness=None is not allowed with kind=elastic: expected the gear's "

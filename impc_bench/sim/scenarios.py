@@ -110,12 +110,16 @@ def derive_limits(base: JointLimits, tighten: list[str], reference: CosineRefere
 REFERENCE_MARGIN = {"position": 0.95, "velocity": 0.95, "torque": 0.9}
 
 
-def reference_extremes(robot: Robot, reference: Any, samples_per_s: int = 200) -> dict[str, np.ndarray]:
+def reference_extremes(robot: Robot, reference: Any, samples_per_s: int = 200,
+                       until: float | None = None) -> dict[str, np.ndarray]:
     """Per joint: max |q|, max |qdot| and the peak joint torque the nominal model needs (inverse dynamics,
-    rigid body, gravity, viscous and kinetic Coulomb friction) over the reference's start-up and one period."""
+    rigid body, gravity, viscous and kinetic Coulomb friction) over the reference's start-up and one period, or
+    only up to ``until`` [s] when that is shorter (what an episode reads: a 1e6 s rest would be 2e8 samples)."""
     import mujoco
 
     span = float(reference.periodic_from) + float(reference.period)
+    if until is not None:
+        span = min(span, float(until))
     t = np.linspace(0.0, span, max(2, int(span * samples_per_s)) + 1)
     q, qd, qdd = reference.sample(t)
     model = robot.model_copy()
@@ -131,10 +135,11 @@ def reference_extremes(robot: Robot, reference: Any, samples_per_s: int = 200) -
     return {"position": np.abs(q).max(axis=0), "velocity": np.abs(qd).max(axis=0), "torque": torque / gear}
 
 
-def check_reference(robot: Robot, reference: Any, limits: JointLimits, key: str) -> None:
+def check_reference(robot: Robot, reference: Any, limits: JointLimits, key: str, until: float | None = None) -> None:
     """A drawn reference inside the robot's Scenario-1 limits with a margin (``REFERENCE_MARGIN``) and
-    within its torque capability; else a ConfigError naming the joint and the numbers."""
-    peaks = reference_extremes(robot, reference)
+    within its torque capability over what an episode of ``until`` seconds reads (None: a whole period); else a
+    ConfigError naming the joint and the numbers."""
+    peaks = reference_extremes(robot, reference, until=until)
     for kind, share in REFERENCE_MARGIN.items():
         bound = share * np.asarray(getattr(limits, kind))
         over = np.flatnonzero(peaks[kind] > bound)

@@ -255,6 +255,10 @@ def main(argv: list[str] | None = None) -> int:
                         "also write per-group mean, std and 95 %% t-interval to <root>/stats.csv (or --stats)")
     parser.add_argument("--stats", type=Path, default=None, help="where --by writes its table")
     args = parser.parse_args(argv)
+    if args.stats is not None and not args.by:  # (the table --by writes: without it nothing would go there)
+        print("impc_bench.aggregate: error: --stats is not allowed without --by (it is where the --by table goes)",
+              file=sys.stderr)
+        return 2
     if not args.root.is_dir():
         print(f"impc_bench.aggregate: error: {args.root} is not a folder", file=sys.stderr)
         return 2

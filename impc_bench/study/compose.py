@@ -113,6 +113,10 @@ MAX_CHECKED_VALUES = 64
 NOT_SELECTABLE = {
     "search": "the searches run through impc-bench tune (impc-bench tune --controllers tdc; docs/tuning.md)",
     "presets": "tuning=tuned selects the chosen robot's preset (conf/presets/tuned_<robot>.yaml)",
+    # labels the chosen group writes: set by hand they would name a preset or scenario the run does not use
+    "preset": "it records which preset tuning= chose; choose one with tuning=paper or tuning=tuned",
+    "scenario.name": "it names the chosen scenario in the records; choose one with scenario=<name> (its limits "
+                     "come with it)",
 }
 
 #: Hydra's command-line flags that take the next word as their value (that word is not an override)

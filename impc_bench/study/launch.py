@@ -47,6 +47,13 @@ class Launcher:
             raise ConfigError(f"--launcher {self.kind!r} is not allowed: expected one of {', '.join(LAUNCHERS)}")
         if self.workers < 1:
             raise ConfigError(f"{self.workers_flag} {self.workers} is not allowed: expected an integer >= 1")
+        if self.kind != "slurm":  # (a local run would ignore them)
+            given = [flag for flag, value, default in (("--slurm-partition", self.partition, None),
+                                                       ("--slurm-time", self.time_min, 60),
+                                                       ("--slurm-cpus", self.cpus, 1)) if value != default]
+            if given:
+                raise ConfigError(f"{given[0]} is not allowed with --launcher {self.kind}: the Slurm options are "
+                                  "for --launcher slurm")
         if self.time_min < 1 or self.cpus < 1:
             raise ConfigError(f"--slurm-time {self.time_min} / --slurm-cpus {self.cpus} are not allowed: expected "
                               "integers >= 1")

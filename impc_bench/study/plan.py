@@ -141,6 +141,13 @@ def resolve_runs(cfg: Any) -> list[RunSpec]:
                 f"at most the actuators' hardware limit {_short(hardware)} N m per joint", list(limits.torque))
         horizon = variant.horizon if variant.horizon is not None else cfg.horizon
         require(1 <= horizon <= MAX_HORIZON, "horizon", f"an integer in [1, {MAX_HORIZON}]", horizon)
+        from impc_bench.config.schema import Config
+
+        # a variant's own period wins (the ts study): a ts given beside it would be ignored, so it is refused
+        require(variant.ts is None or cfg.ts == Config.ts, "ts",
+                f"its default {Config.ts:g} with scenario={scenario.name} (its variants set ts themselves: "
+                f"{prefix}.ts={variant.ts:g}; for one period run scenario=1 ts=...)" if variant.ts is not None else "",
+                cfg.ts)
         ts = variant.ts if variant.ts is not None else cfg.ts
         require(ts > 0, "ts", "a number > 0 (seconds)", ts)
         step = cfg.plant.physics_dt
@@ -181,6 +188,9 @@ def resolve_runs(cfg: Any) -> list[RunSpec]:
                  list(cfg.reference.amplitude))
         names = cfg.controllers if cfg.controllers is not None else (
             variant.controllers if variant.controllers is not None else scenario.controllers)
+        twice = sorted({name for name in names if list(names).count(name) > 1})
+        require(not twice, "controllers", "each controller once (runs of one controller share its folder)",
+                list(names))
         for name in names:
             require(name in available(), "controller", f"one of {available()}", name)
             if name in compose.BROKEN_PLUGINS:
@@ -196,8 +206,10 @@ def resolve_runs(cfg: Any) -> list[RunSpec]:
         from impc_bench.sim.reference import make_reference
 
         s1 = own if own is not None else joint_limits("scenario.limits", LimitsConfig(), n)
+        # what the episodes read: their length and the controllers' look-ahead (the horizon's rows past a step)
+        until = float(cfg.duration) + max((r.horizon + 2) * r.ts for r in runs) if runs else None
         scenarios.check_reference(robot, make_reference(cfg.reference), s1, f"reference={cfg.reference.family} "
-                                  f"reference.seed={cfg.reference.seed}")
+                                  f"reference.seed={cfg.reference.seed}", until=until)
     require(bool(runs), "controllers", "at least one controller (controller=NAME, or the scenario's list)",
             list(cfg.controllers) if cfg.controllers is not None else None)
     _check_budget(cfg, runs)

@@ -32,14 +32,39 @@ def load_runs(path: Path) -> pd.DataFrame:
 
     path = Path(path)
     if path.is_file():
-        frame = pd.read_csv(path, dtype={"scenario": str})
+        frame = _cells(pd.read_csv(path, dtype={"scenario": str}))
     elif (path / "runs.csv").is_file():
-        frame = pd.read_csv(path / "runs.csv", dtype={"scenario": str})
+        frame = _cells(pd.read_csv(path / "runs.csv", dtype={"scenario": str}))
     else:
         frame = collect(path)
     if "scenario" in frame:
         frame["scenario"] = frame["scenario"].astype(str)
     return frame
+
+
+def _cells(frame: pd.DataFrame) -> pd.DataFrame:
+    """A runs.csv read cell by cell where a column is text: one bad cell ("yes" among booleans, "abc" among
+    numbers) makes pandas read its whole column as strings, and the check would blame every row; here "True" and
+    "False" are booleans, a number literal a number, anything else stays text and is refused in its own row."""
+    def cell(value: Any) -> Any:
+        if not isinstance(value, str):
+            return value
+        if value in ("True", "False"):
+            return value == "True"
+        try:
+            return float(value)
+        except ValueError:
+            return value
+
+    for column in frame.columns:
+        if column not in _TEXT_COLUMNS and frame[column].dtype == object:
+            frame[column] = frame[column].map(cell).astype(object)
+    return frame
+
+
+#: columns that are text in a runs.csv (never read as numbers or booleans)
+_TEXT_COLUMNS = ("scenario", "variant", "controller", "robot", "run_dir", "config_hash", "error", "preset",
+                 "controller_params", "setup_params", "divergence_reason", "controller_class", "git_commit")
 
 
 PAPER_ROBOT = "arm3dof"  # robot=default; an entry without `robot` is about it
@@ -54,8 +79,15 @@ def _select(runs: pd.DataFrame, scenario: str, variant: str, controller: str,
     plain = plain[plain.get("preset", pd.Series("paper", index=plain.index)).astype(object).fillna("paper") == "paper"]
     # runs recorded before summaries named their robot are the paper arm's
     robots = plain.get("robot", pd.Series(PAPER_ROBOT, index=plain.index)).fillna(PAPER_ROBOT)
-    return plain[(plain["scenario"] == str(scenario)) & (plain["variant"] == variant)
-                 & (plain["controller"] == controller) & (robots == robot)]
+    chosen = plain[(plain["scenario"] == str(scenario)) & (plain["variant"] == variant)
+                   & (plain["controller"] == controller) & (robots == robot)]
+    # one run is one piece of evidence: a copy of its folder (or its row twice) has its configuration hash and
+    # seed, and the simulation is deterministic, so it is the same run
+    if not {"config_hash", "seed"} <= set(chosen):
+        return chosen
+    known = chosen["config_hash"].notna() & chosen["seed"].notna()  # (a run without them is its own)
+    copies = known & chosen.duplicated(subset=["config_hash", "seed"])
+    return chosen[~copies]
 
 
 class ThresholdsError(ValueError):
@@ -119,13 +151,43 @@ def _check_entry(path: Path, where: str, entry: Any, allowed: tuple[str, ...], r
         return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
     for key in _NUMBER_KEYS:
-        if key in entry and not finite(entry[key]):
+        if key in entry and not (finite(entry[key]) and entry[key] > 0):  # a bound or a setting: positive
             raise ThresholdsError(f"--thresholds {path}: {where}.{key}={entry[key]!r} is not allowed: expected a "
-                                  "finite number")
+                                  "finite number > 0")
     if "rms_error_deg" in entry and not (isinstance(entry["rms_error_deg"], list) and entry["rms_error_deg"]
-                                         and all(finite(v) for v in entry["rms_error_deg"])):
+                                         and all(finite(v) and v > 0 for v in entry["rms_error_deg"])):
         raise ThresholdsError(f"--thresholds {path}: {where}.rms_error_deg={entry['rms_error_deg']!r} is not "
-                              "allowed: expected a list of finite numbers, one per joint")
+                              "allowed: expected a list of finite numbers > 0, one per joint")
+    # names that no run can have: an entry that could only ever be "missing" (or skipped by --present-only)
+    names = _known_names()
+    for key, kind in (("scenario", "scenarios"), ("controller", "controllers"), ("better", "controllers"),
+                      ("robot", "robots")):
+        if key in entry and str(entry[key]) not in names[kind]:
+            raise ThresholdsError(f"--thresholds {path}: {where}.{key}={entry[key]!r} is not allowed: expected one "
+                                  f"of {sorted(names[kind])}")
+    for key, kind in (("worse", "controllers"), ("scenarios", "scenarios")):
+        for value in entry.get(key, []) if isinstance(entry.get(key), list) else []:
+            if str(value) not in names[kind]:
+                raise ThresholdsError(f"--thresholds {path}: {where}.{key} holds {value!r}, not allowed: expected "
+                                      f"names of {sorted(names[kind])}")
+
+
+def _known_names() -> dict[str, set[str]]:
+    """The scenarios (conf/scenario), controllers (built-in and installed) and robot labels (conf/robot: the
+    model file's stem, "_elastic" for an elastic one, or robot.name) a run can record."""
+    from impc_bench.controllers.registry import available
+    from impc_bench.study.compose import group_choices
+    from impc_bench.util.paths import CONF_DIR
+
+    robots = {PAPER_ROBOT}
+    for file in (CONF_DIR / "robot").glob("*.yaml"):
+        data = yaml.safe_load(file.read_text()) or {}
+        section = data.get("robot", {}) if isinstance(data, dict) else {}
+        stem = Path(str(section.get("model_path", "arm3dof.xml"))).stem
+        robots |= {stem, f"{stem}_elastic"}
+        if section.get("name"):
+            robots.add(str(section["name"]))
+    return {"scenarios": set(group_choices("scenario")), "controllers": set(available()), "robots": robots}
 
 
 def _name(robot: str, scenario: Any, variant: str, controller: str) -> str:
@@ -137,6 +199,8 @@ def _name(robot: str, scenario: Any, variant: str, controller: str) -> str:
 SETTINGS = ("duration", "ts", "horizon")
 #: a summary's fields as the check reads them: booleans, numbers (or None where a run gave none)
 _NUMERIC_PREFIXES = ("cost_J", "rms_error_deg_", "max_abs_torque_")
+#: a summary's settings and counts, numbers
+_NUMERIC_FIELDS = ("seed", "duration", "ts", "horizon", "simulated_s", "steps")
 
 
 class SettingsMismatch(ThresholdsError):
@@ -152,6 +216,10 @@ def summary_problem(row: pd.Series) -> str | None:
     diverged = row.get("diverged")
     if not isinstance(diverged, (bool, np.bool_)):
         return f"diverged={diverged!r} is not a boolean"
+    for column in _NUMERIC_FIELDS:  # a number stored as a string is refused, never read
+        value = row.get(column)
+        if isinstance(value, (str, bool, np.bool_)):
+            return f"{column}={value!r} is not a number"
     completed = row.get("completed")
     if completed is not True and completed is not np.True_:  # an interrupted run is no evidence that a bound holds
         return f"the run did not complete (completed={completed!r})"

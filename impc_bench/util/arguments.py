@@ -52,6 +52,24 @@ def positive_int(text: str) -> int:
     return value
 
 
+def nonnegative_int(text: str) -> int:
+    """An argparse type: a whole number >= 0 (a seed)."""
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected a whole number >= 0")
+    return value
+
+
+def distinct_names(text: str) -> str:
+    """An argparse type: comma-separated names (any, e.g. plugins), none empty, each once; kept as given."""
+    words = [w.strip() for w in text.split(",")]
+    if not all(words):
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected comma-separated names, none empty")
+    if len(set(words)) < len(words):
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: a name is given twice (each once)")
+    return ",".join(words)
+
+
 def word_list(allowed: tuple[str, ...]):
     """An argparse type: comma-separated names, each one of ``allowed``, each once."""
 
