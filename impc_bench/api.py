@@ -250,10 +250,16 @@ def simulate(controller: str | type, scenario: str | int | None = None, horizon:
         raise ConfigError(f"scenario={scenario!r} is not allowed here: it has {len(runs)} runs (variants); "
                           "simulate runs one episode")
     run_dir = Path(output_dir) if output_dir is not None else None
-    if run_dir is not None and run_dir.exists() and not run_dir.is_dir():  # before simulating, not after
-        raise ConfigError(f"output_dir={str(run_dir)!r} is not allowed: it is a file, expected a folder")
-    if run_dir is not None:  # a folder that cannot be made: refused before simulating
-        try:
+    if run_dir is not None:
+        from impc_bench.util.files import path_problem
+
+        too_long = path_problem(run_dir)
+        if too_long:
+            raise ConfigError(f"output_dir={str(run_dir)[:60]!r}... is not allowed: {too_long}")
+    if run_dir is not None:  # a file, or a folder that cannot be made (a name over 255 bytes): refused before
+        try:                 # simulating
+            if run_dir.exists() and not run_dir.is_dir():
+                raise ConfigError(f"output_dir={str(run_dir)!r} is not allowed: it is a file, expected a folder")
             run_dir.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise ConfigError(f"output_dir={str(run_dir)!r} is not allowed: it cannot be created "

@@ -325,7 +325,7 @@ def release_claims() -> None:
     while CLAIMED:
         claim = CLAIMED.pop()
         with contextlib.suppress(OSError):
-            if claim.read_text().strip() == str(os.getpid()):
+            if claim.read_text().split()[:1] == [str(os.getpid())]:  # ("pid start")
                 claim.unlink()
 
 
@@ -356,6 +356,24 @@ def check_flags(argv: list[str]) -> None:
         if flag in ("--info", "-i") and value is not None and not value.startswith("-") and value not in INFO_CHOICES:
             raise ConfigError(f"{flag} {value} is not allowed: expected {flag} alone or one of "
                               f"{', '.join(INFO_CHOICES)} after it (put overrides before {flag})")
+        if flag in ("--resolve", "-r") and not any(a in argv for a in ("--cfg", "-c")):
+            raise ConfigError(f"{flag} is not allowed without --cfg: it resolves the interpolations of the "
+                              "configuration --cfg job prints")
+        if flag in ("--package", "-p"):
+            if not any(a in argv for a in ("--cfg", "-c")) or value is None or value.startswith("-"):
+                raise ConfigError(f"{flag} is not allowed here: expected --cfg job {flag} <key>, e.g. --package tdc")
+            from omegaconf import OmegaConf
+
+            from impc_bench.study.compose import compose_overrides
+
+            composed = compose_overrides(override_words_of(argv))
+            if value != "_global_" and OmegaConf.select(composed, value) is None:
+                raise ConfigError(f"{flag} {value} is not allowed: expected a key of the configuration, e.g. one of "
+                                  f"{', '.join(sorted(str(k) for k in composed))}")
+        if flag in ("--shell-completion", "-sc") and (value is None or value.split("=", 1)[0] not in
+                                                       ("install", "uninstall", "query")):
+            raise ConfigError(f"{flag} {value} is not allowed: expected {flag} install=bash (or uninstall=bash, "
+                              "install=zsh, install=fish)")
         if flag == "--hydra-help" and override_words_of(argv):
             raise ConfigError("--hydra-help with overrides is not allowed: it prints Hydra's own flags; give it "
                               "alone (--cfg job shows the configuration your overrides compose)")

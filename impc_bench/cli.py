@@ -131,7 +131,8 @@ def interrupted(name: str, signum: int | None = None) -> int:
 
 
 #: flags of the subcommands that name where they write (a folder, or a file for -o/--output/--stats)
-OUTPUT_FLAGS = {"--results": False, "--runs-dir": False, "--output": True, "-o": True, "--stats": True}
+OUTPUT_FLAGS = {"--results": False, "--runs-dir": False, "--preset-dir": False, "--output": True, "-o": True,
+                "--stats": True}
 
 
 def check_output_flags(rest: list[str]) -> None:
@@ -149,6 +150,11 @@ def check_output_flags(rest: list[str]) -> None:
         value = value or (rest[i + 1] if i + 1 < len(rest) else "")
         if not value or value.startswith("-"):
             continue
+        from impc_bench.util.files import path_problem
+
+        too_long = path_problem(value)
+        if too_long:
+            raise ConfigError(f"{flag} {value[:60]}... is not allowed: {too_long}")
         target = Path(value)
         probe = target.parent if OUTPUT_FLAGS[flag] else target
         if OUTPUT_FLAGS[flag] and target.is_dir():

@@ -107,7 +107,11 @@ def main(argv: list[str] | None = None) -> int:
                                .get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)))
         print(f"{i}/{len(problems)} tune {target.robot}/{target.label}: {settings.trials} trials on "
               f"{len(protocol.train)} training references", flush=True)
-        study = tuning.run_study(problem, journal, args.workers, args.storage, args.fresh)
+        try:
+            study = tuning.run_study(problem, journal, args.workers, args.storage, args.fresh)
+        except tuning.WorkerFailed as exc:
+            print(f"impc-bench benchmark: error: {exc}", file=sys.stderr)
+            return 1
         table = tuning.trials_table(study, target, settings)
         table["pick"] = False
         if table["pareto"].any():

@@ -169,6 +169,26 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"impc-bench tune: error: {exc}", file=sys.stderr)
         return 2
+    claim = None
+    if not args.worker and not args.storage:  # two local runs would each fail the other's running trials
+        from impc_bench.results.run_files import claim_folder
+
+        try:
+            claim = claim_folder(args.runs_dir / "journal", key="--runs-dir",
+                                 hint="wait for it, or use another --runs-dir (workers that share one study on "
+                                      "purpose: --storage, docs/tuning.md)")
+        except ConfigError as exc:
+            print(f"impc-bench tune: error: {exc}", file=sys.stderr)
+            return 2
+    try:
+        return _run(args, settings, targets, problems)
+    finally:
+        if claim is not None:
+            claim.unlink(missing_ok=True)
+
+
+def _run(args: argparse.Namespace, settings: tuning.Settings, targets: list, problems: dict) -> int:
+    """Every study of ``targets`` to its budget, then pareto.csv, tuning_cost.csv, the presets and fig13."""
     prov = provenance()  # before this script writes anything: the commit the trials ran on
     t0 = time.time()
     tables, costs, picks = [], [], {}
@@ -182,6 +202,9 @@ def main(argv: list[str] | None = None) -> int:
         except ConfigError as exc:
             print(f"impc-bench tune: error: {exc}", file=sys.stderr)
             return 2
+        except tuning.WorkerFailed as exc:
+            print(f"impc-bench tune: error: {exc}", file=sys.stderr)
+            return 1
         table = tuning.trials_table(study, target, settings)
         paper = pd.DataFrame([tuning.paper_row(problem)])
         tables.append(pd.concat([table, paper], ignore_index=True))

@@ -167,16 +167,21 @@ def _setup_of(config: Any) -> dict[str, Any]:
 CLAIM = ".impc-claim"
 
 
-def claim_folder(run_dir: Path, key: str = "hydra.run.dir") -> Path:
+def claim_folder(run_dir: Path, key: str = "hydra.run.dir",
+                 hint: str = "choose a new folder (the default is unique per run)") -> Path:
     """Claim ``run_dir`` for this process (a CLAIM file holding the pid, put in place whole by a hard link, so a
     reader never sees it empty); a ConfigError when a live other process holds it. A claim whose process is gone
     (killed) is taken over. Returns the claim file (the caller removes it when its records are written)."""
     from impc_bench.config import ConfigError
-    from impc_bench.util.interrupts import process_alive
+    from impc_bench.util.interrupts import holder_alive, process_start
 
-    run_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # a name over 255 bytes, no permission, a file in the way: one line, before any work
+        raise ConfigError(f"{key}={run_dir} is not allowed: it cannot be created ({exc.strerror or exc}); "
+                          "expected a folder you can write to") from None
     claim, mine = run_dir / CLAIM, run_dir / f"{CLAIM}.{os.getpid()}"
-    mine.write_text(str(os.getpid()))
+    mine.write_text(f"{os.getpid()} {process_start(os.getpid())}")  # the pid and its start time: one process
     try:
         for _ in range(3):
             try:
@@ -184,14 +189,16 @@ def claim_folder(run_dir: Path, key: str = "hydra.run.dir") -> Path:
                 return claim
             except FileExistsError:
                 try:
-                    holder = int(claim.read_text().strip() or 0)
+                    words = claim.read_text().split()
+                    holder = int(words[0]) if words else 0
+                    start = int(words[1]) if len(words) > 1 and words[1] != "None" else None
                 except (OSError, ValueError):
-                    holder = 0
+                    holder, start = 0, None
                 if holder == os.getpid():
                     return claim
-                if holder > 0 and process_alive(holder):
+                if holder > 0 and holder_alive(holder, start):
                     raise ConfigError(f"{key}={run_dir} is not allowed: another run (pid {holder}) is writing into "
-                                      "it; choose a new folder (the default is unique per run)") from None
+                                      f"it; {hint}") from None
                 claim.unlink(missing_ok=True)  # its process is gone: a stale claim
         raise ConfigError(f"{key}={run_dir} is not allowed: it could not be claimed (another run keeps claiming it)")
     finally:

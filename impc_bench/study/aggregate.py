@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from impc_bench.util.arguments import ArgumentParser
@@ -106,7 +107,12 @@ def group_stats(runs: pd.DataFrame, by: list[str], metrics: tuple[str, ...] | No
     runs["rms_delta_u_mean"] = runs[du_cols].mean(axis=1) if du_cols else float("nan")
     runs["max_abs_torque_max"] = runs[tau_cols].max(axis=1) if tau_cols else float("nan")
     failed = runs["error"].notna() if "error" in runs else pd.Series(False, index=runs.index)
-    diverged = runs["diverged"].fillna(False).astype(bool) & ~failed
+    # a run stopped before its first step (a signal at start-up) records neither flag: not a divergence, and like
+    # any run that did not complete it is no sample of the metric (counted as failed)
+    if "completed" in runs:
+        failed = failed | runs["completed"].map(lambda v: v is False or v is np.False_)
+    flags = runs["diverged"] if "diverged" in runs else pd.Series(False, index=runs.index)
+    diverged = flags.fillna(False).astype(bool) & ~failed
     runs["_ok"] = ~failed & ~diverged
     rows = []
     for key, group in runs.groupby(by, dropna=False, sort=True):

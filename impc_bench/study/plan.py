@@ -231,6 +231,22 @@ def _check_output_dir(argv: list[str], multirun: bool) -> Path | None:
     key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
     given = [w.split("=", 1)[1] for w in compose.override_words(argv) if w.split("=", 1)[0].lstrip("+") == key]
     folder = Path(given[-1] if given and "${" not in given[-1] else ("multirun" if multirun else "outputs"))
+    from impc_bench.util.files import path_problem
+
+    too_long = path_problem(folder)
+    if too_long:
+        raise ConfigError(f"{key}={str(folder)[:60]}... is not allowed: {too_long}")
+    subdir = [w.split("=", 1)[1] for w in compose.override_words(argv)
+              if w.split("=", 1)[0].lstrip("+") == "hydra.sweep.subdir"]
+    if multirun and subdir and "${" not in subdir[-1]:  # one folder for every job: each would refuse the next
+        jobs = 1
+        for word in compose.override_words(argv):
+            if not word.split("=", 1)[0].lstrip("+~").startswith("hydra"):
+                jobs *= len(compose._values(compose.parse_override(word)) or [None])
+        if jobs > 1:
+            raise ConfigError(f"hydra.sweep.subdir={subdir[-1]!r} is not allowed: the sweep's {jobs} jobs would share "
+                              "one folder; expected a name with an interpolation, e.g. ${hydra.job.num} (the "
+                              "default) or ${hydra.job.override_dirname}")
     # a sweep folder holding another sweep: refused (its report would count the other's runs, its
     # multirun.yaml be overwritten), unless output.skip_existing is given: a results folder several sweeps fill
     # on purpose, job folders apart (reproduce's), each job still refusing another run's record
@@ -334,6 +350,20 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
         if launcher.get("backend") not in (None, "loky"):  # Hydra's joblib launcher always runs loky
             raise ConfigError(f"hydra.launcher.backend={launcher.get('backend')} is not allowed: expected loky or "
                               "null (Hydra's joblib launcher runs loky whatever is set)")
+        # joblib's own values (joblib.Parallel), refused here rather than in a traceback after the jobs launch
+        choices = {"prefer": (None, "processes", "threads"), "require": (None, "sharedmem"),
+                   "mmap_mode": (None, "r+", "r", "w+", "c")}
+        for key, allowed in choices.items():
+            if launcher.get(key) not in allowed:
+                raise ConfigError(f"hydra.launcher.{key}={launcher.get(key)} is not allowed: expected one of "
+                                  f"{', '.join('null' if a is None else a for a in allowed)}")
+        timeout = launcher.get("timeout")
+        if timeout is not None and (isinstance(timeout, bool) or not isinstance(timeout, (int, float))
+                                    or not timeout > 0):
+            raise ConfigError(f"hydra.launcher.timeout={timeout} is not allowed: expected null or seconds > 0")
+        verbose = launcher.get("verbose")
+        if isinstance(verbose, bool) or not isinstance(verbose, int) or verbose < 0:
+            raise ConfigError(f"hydra.launcher.verbose={verbose} is not allowed: expected an integer >= 0")
 
 
 def _check_preset_exists(words: list[str]) -> None:
@@ -368,7 +398,12 @@ def preflight(argv: list[str], multirun: bool) -> Path | None:
             if sweeps:  # this job's list lengths (a robot sweep changes them)
                 compose.check_overrides(words)
             _check_preset_exists(words)
-            resolve_runs(compose.compose_overrides(words))
+            runs = resolve_runs(compose.compose_overrides(words))
+            plugin_keys = [w.split("=", 1)[0].lstrip("+~") for w in words
+                           if w.split("=", 1)[0].lstrip("+~").startswith("plugin.")]
+            if plugin_keys and not any(r.controller == "plugin" for r in runs):  # read by controller=plugin only
+                raise ConfigError(f"{plugin_keys[0]}= is not allowed without controller=plugin (the runs are "
+                                  f"{', '.join(sorted({r.controller for r in runs}))}: none reads plugin.*)")
         except ConfigError as exc:
             if sweeps:
                 raise ConfigError(f"{exc} (in the sweep, with {' '.join(words)})") from None

@@ -613,7 +613,28 @@ def run_study(problem: Problem, journal: Path, workers: int = 2, storage_url: st
                 with contextlib.suppress(Exception):
                     storage_mod.fail_running_trial(study, int(current[index]))
         raise
-    if any(p.exitcode for p in processes):
-        raise RuntimeError(f"a worker of {problem.target.study_name} failed (exit codes "
-                           f"{[p.exitcode for p in processes]})")
-    return open_study(problem.target, problem.settings, storage_for(storage_url, journal))
+    codes = [p.exitcode for p in processes]
+    crashed = [c for c in codes if c not in (0, *SIGNAL_EXITS)]
+    if crashed:
+        raise WorkerFailed(f"a worker of {problem.target.study_name} failed (exit codes {codes}); the study is kept "
+                           "in its storage: rerun to continue it")
+    study = open_study(problem.target, problem.settings, storage_for(storage_url, journal))
+    if any(c in SIGNAL_EXITS for c in codes) and counted(study) < problem.settings.trials:
+        # a worker stopped by a signal of its own (not the parent's): it failed and replaced its trial; the
+        # budget is finished here, as one more worker (the study goes on past one stopped worker)
+        if progress:
+            print(f"  {problem.target.study_name}: a worker was stopped by a signal (exit codes {codes}); the "
+                  f"remaining {problem.settings.trials - counted(study)} trials run in this process", flush=True)
+        run_worker(problem, open_study(problem.target, problem.settings, storage_for(storage_url, journal),
+                                       worker=workers, local=False))
+        study = open_study(problem.target, problem.settings, storage_for(storage_url, journal))
+    return study
+
+
+#: a worker's exit after SIGTERM or SIGINT (its own handler: 143/130; the default action: -15/-2)
+SIGNAL_EXITS = (143, 130, -15, -2)
+
+
+class WorkerFailed(RuntimeError):
+    """A tuning worker that ended with an error (not a signal): the study is kept, the command says so in one
+    line."""

@@ -96,3 +96,19 @@ def read_json(path: Path) -> Any | None:
         return json.loads(path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError):
         return None
+
+
+#: the longest file name and path the file system takes (Linux: NAME_MAX, PATH_MAX)
+NAME_MAX, PATH_MAX = 255, 4096
+
+
+def path_problem(path: Any) -> str | None:
+    """Why ``path`` can never be a file or folder (a name longer than NAME_MAX bytes, a path longer than
+    PATH_MAX), or None: said before anything stats it (os.stat raises ENAMETOOLONG, a traceback)."""
+    text = os.fsencode(str(path))
+    if len(text) >= PATH_MAX:
+        return f"the path is {len(text)} bytes long (at most {PATH_MAX - 1})"
+    longest = max((len(part) for part in text.split(b"/")), default=0)
+    if longest > NAME_MAX:
+        return f"a name in it is {longest} bytes long (at most {NAME_MAX})"
+    return None

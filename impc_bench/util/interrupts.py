@@ -228,6 +228,30 @@ def held() -> Iterator[Held]:
         signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
+def process_start(pid: int) -> int | None:
+    """The start time of process ``pid`` (clock ticks since boot, /proc/<pid>/stat field 22), or None: with the pid
+    it names one process for good (a pid is reused, a pid and its start time are not)."""
+    try:
+        return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[19])
+    except (OSError, IndexError, ValueError):
+        return None
+
+
+def holder_alive(pid: int, start: int | None) -> bool:
+    """Whether the process that wrote a claim or marker (``pid``, and its ``start`` time when recorded) still runs:
+    a live process with another start time is another process that reuses the pid; without a recorded start
+    time the live process must be one of ours (its command line names impc_bench)."""
+    if not process_alive(pid):
+        return False
+    if start is not None:
+        return process_start(pid) == start
+    try:
+        command = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ")
+    except OSError:
+        return False
+    return b"impc" in command
+
+
 def process_alive(pid: int) -> bool:
     """Whether process ``pid`` runs (a zombie, exited but not yet reaped, does not)."""
     try:
