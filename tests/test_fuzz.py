@@ -12,9 +12,12 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import os
+import re
 import signal
 from pathlib import Path
 
+import pandas as pd
 import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
@@ -112,6 +115,23 @@ HYDRA_CASES = [
     (["--cfg", "nosuch"], "--cfg nosuch"),
     (["-m", "plant.io_latency_steps=0,7", "ts=0.001,0.0005"], "plant.io_latency_steps=7"),
     (["controller=impc", "impc.tolerance=1e-30"], "impc.tolerance"),
+    # the ninth pass: direct gains, keys read only when a feature is on, labels of a group, ranges, Hydra flags
+    (["tdc.kp=-100"], "tdc.kp"), (["tsmc.kd=0"], "tsmc.kd"), (["-m", "tdc.kd=1,-1"], "tdc.kd"),
+    (["disturbance.kind=step"], "disturbance.kind"), (["disturbance.joint=2"], "disturbance.joint"),
+    (["disturbance.start=0.02"], "disturbance.start"),
+    (["disturbance.kind=step", "disturbance.duration=0.5", "disturbance.magnitude=1"], "disturbance.duration"),
+    (["robot.transmission.damping_ratio=0.5"], "robot.transmission.damping_ratio"),
+    (["sensor.kalman_jerk=5"], "sensor.kalman_jerk"), (["preset=tuned"], "preset="),
+    (["scenario.name=3"], "scenario.name="), (["sensor.noise_counts=1e300"], "sensor.noise_counts"),
+    (["reference.period=1e-300"], "reference.period"), (["plant.current_loop_hz=1e-15"], "plant.current_loop_hz"),
+    (["scenario=ts_sweep", "ts=0.002"], "ts=0.002"), (["controllers=[tdc,tdc]"], "controllers="),
+    (["controller=tdc", "plugin.cls=x:Y"], "plugin.cls="),
+    (["-m", "seed=0,1", "hydra.sweep.subdir=same"], "hydra.sweep.subdir"),
+    (["--cfg", "job", "--package", "nosuch"], "--package nosuch"), (["--resolve"], "--resolve"),
+    (["--shell-completion", "controller=tdc"], "--shell-completion"),
+    (["-m", "hydra/launcher=joblib", "hydra.launcher.prefer=nope", "seed=0,1"], "hydra.launcher.prefer"),
+    (["-m", "hydra/launcher=joblib", "hydra.launcher.timeout=-5", "seed=0,1"], "hydra.launcher.timeout"),
+    ([f"hydra.run.dir=/tmp/{'a' * 300}"], "hydra.run.dir"),
 ]
 
 
@@ -196,6 +216,13 @@ SUBCOMMAND_CASES = [
     ["bench-latency", "--quick", "--out", "/proc/x"],
     ["calibrate", "--robot-file", "/proc/impc_x.yaml", "--trials", "2"], ["tune", "--controllers", "tdc,tdc"],
     ["benchmark", "--quick", "--protocol", "paper_arm", "--robots", "planar2"],
+    # the ninth pass
+    ["tune", "--trials", "2", "--preset-dir", "/proc/impc_x"], ["tune", "--trials", "1", "--index", "3"],
+    ["tune", "--collect-only", "--fresh"], ["benchmark", "--quick", "--slurm-partition", "foo"],
+    ["robustness", "--quick", "--slurm-time", "5"], ["robustness", "--quick", "--controllers", "tdc,tdc"],
+    ["tune-gbar", "--quick", "--controllers", "tdc,tdc"], ["sensitivity", "--seed", "-1"],
+    ["calibrate", "--seed", "-1"], ["aggregate", ".", "--stats", "s.csv"],
+    ["tune", "--runs-dir", f"/tmp/{'a' * 300}", "--trials", "1"],
 ]
 
 
@@ -615,3 +642,106 @@ def test_a_changed_plant_in_the_same_folder_is_another_run_and_scenario_edits_be
     simulate("tdc", duration=0.05, params=None, overrides={"tdc.omega_n": 9.0}, output_dir=tmp_path / "one")  # its own
     run = simulate("tdc", duration=0.05, scenario="3", overrides={"scenario.limits.torque": 3})
     assert run.summary["limits"]["torque"] == [3.0, 3.0, 3.0]
+
+
+# --- the ninth pass: the API, regress, claims, robustness's off level -----------------------------------------
+
+def test_simulate_takes_mappings_and_arrays_in_overrides_and_refuses_an_instance_or_an_empty_folder():
+    import numpy as np
+
+    from impc_bench import Controller, simulate
+
+    base = simulate("tdc", duration=0.01).summary["cost_J"]
+    as_array = simulate("tdc", duration=0.01, overrides={"tdc.gbar": np.array([14.0, 32.0, 80.0])})
+    assert as_array.summary["cost_J"] == base  # the paper's gbar, given as an array
+    limits = simulate("tdc", duration=0.01, overrides={"robot.limits": {"position": 2, "velocity": 2, "torque": 3}})
+    assert limits.composed.robot.limits.torque == 3
+
+    class Hold(Controller):
+        def reset(self, reference, q0):
+            self.out = np.zeros(self.n_joints)
+
+        def step(self, k, q, qd, u_prev):
+            return self.out
+
+    with pytest.raises(ConfigError, match="instance is not allowed"):
+        simulate(object.__new__(Hold), duration=0.01)
+    with pytest.raises(ConfigError, match="output_dir='' is not allowed"):
+        simulate("tdc", duration=0.01, output_dir="")
+    assert simulate(Hold, duration=0.01, overrides={"plugin.params": {"kp": 5.0}}).composed.plugin.params.kp == 5.0
+
+
+def test_check_controller_refuses_a_number_key_and_names_the_class_in_its_budget():
+    import numpy as np
+
+    from impc_bench import Controller, check_controller
+
+    class Quiet(Controller):
+        def reset(self, reference, q0):
+            self.out = np.zeros(self.n_joints)
+
+        def step(self, k, q, qd, u_prev):
+            return self.out
+
+    with pytest.raises(ConfigError, match="params key 1"):
+        check_controller(Quiet, params={1: 2})
+    with pytest.raises(ConfigError, match="a check of Quiet is estimated"):
+        check_controller(Quiet, duration=1e7)
+
+
+def test_regress_counts_a_copied_run_once_and_blames_only_the_bad_cell(tmp_path, own_signal_handlers, capsys):
+    from impc_bench.study import regress
+
+    good = {**GOOD_SUMMARY, "cost_J": 0.5, "seed": 0, "rms_error_deg": [0.01] * 3}
+    for name in ("a", "a_copy"):
+        (tmp_path / "runs" / name).mkdir(parents=True)
+        (tmp_path / "runs" / name / "summary.json").write_text(json.dumps(good))
+    thresholds = tmp_path / "t.yaml"
+    thresholds.write_text(yaml.safe_dump({"runs": [{"scenario": "1", "controller": "tdc", "cost_J": 1.0,
+                                                    "rms_error_deg": [0.069] * 3, "duration": 30.0}]}))
+    assert regress.main([str(tmp_path / "runs"), "--thresholds", str(thresholds)]) == 0
+    assert "1 run" in capsys.readouterr().out  # one run, not two pieces of evidence
+    table = pd.DataFrame([{**{k: v for k, v in good.items() if k not in ("config", "rms_error_deg",
+                                                                          "max_abs_torque")},
+                           "rms_error_deg_1": 0.01, "rms_error_deg_2": 0.01, "rms_error_deg_3": 0.01,
+                           "controller": c, "seed": i} for i, c in enumerate(["tdc", "tsmc"])])
+    table["completed"] = table["completed"].astype(object)
+    table.loc[0, "completed"] = "yes"
+    table.to_csv(tmp_path / "runs.csv", index=False)
+    frame = regress.load_runs(tmp_path / "runs.csv")
+    assert frame.loc[1, "completed"] is True and frame.loc[0, "completed"] == "yes"
+
+
+@pytest.mark.parametrize(("change", "needle"), [({"cost_J": -1}, "cost_J=-1"), ({"controller": "nosuch"}, "nosuch"),
+                                                 ({"scenario": "7"}, "scenario='7'"), ({"duration": -30}, "-30"),
+                                                 ({"robot": "nosuchbot"}, "nosuchbot")])
+def test_a_thresholds_entry_that_no_run_can_meet_is_refused(tmp_path, change, needle):
+    from impc_bench.study import regress
+
+    path = tmp_path / "t.yaml"
+    path.write_text(yaml.safe_dump({"runs": [{"scenario": "1", "controller": "tdc", "cost_J": 1.0, **change}]}))
+    with pytest.raises(regress.ThresholdsError, match=re.escape(needle)):
+        regress.read_thresholds(path)
+
+
+def test_a_summary_with_a_number_stored_as_text_is_refused():
+    from impc_bench.study import regress
+
+    assert "seed='0'" in regress.summary_problem(pd.Series({**GOOD_SUMMARY, "seed": "0"}))
+
+
+def test_a_claim_of_a_live_process_that_is_not_a_run_is_taken_over(tmp_path):
+    from impc_bench.results.run_files import CLAIM, claimed
+
+    (tmp_path / CLAIM).write_text("1")  # pid 1 lives, but it is not one of ours
+    with claimed(tmp_path) as claim:
+        assert claim.read_text().split()[0] == str(os.getpid())
+
+
+def test_robustness_runs_the_off_level_of_a_factor_without_its_fixed_keys():
+    from impc_bench.commands.robustness import factors
+
+    (disturbance,) = [f for f in factors(False, 10.0) if f.name == "disturbance"]
+    (off, one), (on, _) = disturbance.parts()
+    assert off == ["disturbance.magnitude=0.0"] and one == 1
+    assert on[0] == "disturbance.magnitude=2.0" and "disturbance.start=5.0" in on

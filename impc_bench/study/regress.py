@@ -57,7 +57,8 @@ def _cells(frame: pd.DataFrame) -> pd.DataFrame:
             return value
 
     for column in frame.columns:
-        if column not in _TEXT_COLUMNS and frame[column].dtype == object:
+        text = frame[column].dtype == object or pd.api.types.is_string_dtype(frame[column])
+        if column not in _TEXT_COLUMNS and text:
             frame[column] = frame[column].map(cell).astype(object)
     return frame
 
