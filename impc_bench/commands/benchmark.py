@@ -45,6 +45,16 @@ def _evaluate(task: tuple) -> list[dict]:
             for trial, metrics in zip(trials, results)]
 
 
+def plant_record() -> dict:
+    """The plant these results were made on (the defaults of plant.*, the numerics every episode used): REPORT
+    says so beside them, and results of an earlier plant are labelled as such."""
+    from dataclasses import asdict
+
+    from impc_bench.config.schema import PlantConfig
+
+    return {k: v for k, v in asdict(PlantConfig()).items() if isinstance(v, (int, float, str, bool))}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(prog="impc-bench benchmark", description=__doc__.split("\n")[1])
     parser.add_argument("--protocol", default="default", help="a conf/protocol/ name or a protocol file")
@@ -185,7 +195,8 @@ def main(argv: list[str] | None = None) -> int:
         "trials": protocol.trials, "batch": protocol.batch,
         "train": [r.label for r in protocol.train], "test": [r.label for r in protocol.test],
         "train_duration": protocol.train_duration, "test_duration": protocol.test_duration,
-        "test_sensing": [proto.sensing_label(x) for x in protocol.test_sensing]}, sort_keys=False))
+        "test_sensing": [proto.sensing_label(x) for x in protocol.test_sensing],
+        "plant": plant_record()}, sort_keys=False))
     from impc_bench.results.benchmark_figures import benchmark_figure, summary_text
 
     for robot in robots:

@@ -235,7 +235,7 @@ def _run(args: argparse.Namespace, settings: tuning.Settings, targets: list, pro
               f"no preset written; trials in {args.results / 'pareto.csv'}", file=sys.stderr)
         return 1
     written = ", ".join(f"{t.study_name}" for t in picks)
-    print(f"done in {time.time() - t0:.0f} s: {args.results / 'pareto.csv'}, presets ({written}) in {args.preset_dir}")
+    print(f"done in {time.time() - t0:.0f} s: {args.results / 'pareto.csv'}, presets in {args.preset_dir} ({written})")
     return 0
 
 

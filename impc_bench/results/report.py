@@ -425,11 +425,25 @@ def benchmark_section(add, results: Path) -> None:
     tests = pd.read_csv(folder / "tests.csv")
     fronts = tests.groupby(["robot", "controller", "sensing", "trial"], as_index=False).mean(numeric_only=True)
     timing = pd.read_csv(folder / "timing.csv") if (folder / "timing.csv").is_file() else None
-    name = "default"
+    name, recorded = "default", None
     meta = folder / "protocol.yaml"
     if meta.is_file():
-        name = (yaml.safe_load(meta.read_text()) or {}).get("name", name)
+        data = yaml.safe_load(meta.read_text()) or {}
+        name, recorded = data.get("name", name), data.get("plant")
     add(f"## The benchmark protocol: tuned on training trajectories, ranked on held-out ones (`{name}`)\n")
+    from dataclasses import asdict
+
+    from impc_bench.config.schema import PlantConfig
+
+    now = {k: v for k, v in asdict(PlantConfig()).items() if isinstance(v, (int, float, str, bool))}
+    if recorded != now:  # never shown as if they were the current plant's
+        add("**These protocol results were made on an earlier plant** "
+            + ("(before results/benchmark/protocol.yaml recorded it: a 1 ms physics step with MuJoCo's 20 ms friction "
+               "time constant, 2026-12-15)" if recorded is None else
+               f"({', '.join(f'{k}={v}' for k, v in recorded.items() if now.get(k) != v)}; now "
+               f"{', '.join(f'{k}={now[k]}' for k in recorded if now.get(k) != recorded[k] and k in now)})")
+            + ", not the converged default of the sections above; `impc-bench benchmark` reruns them (about two "
+            "hours on two cores at the converged plant, docs/speed.md). Read them as the ranking on that plant.\n")
     add("Every controller tuned on every robot with the same budget on the protocol's training references (the "
         "objectives' mean over them), then its pick and whole feasible training front re-run on held-out "
         "references, one family (waypoints) never seen in training, with and without encoder noise "
