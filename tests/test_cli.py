@@ -69,7 +69,7 @@ def test_multirun_sweep(tmp_path):
     (["duration=-1"], "duration", "> 0"),
     (["scenario.limits.torque=-2"], "scenario.limits.torque", "positive"),
     (["reference.amplitude=[0.5,0.2]"], "reference.amplitude", "list of 3"),
-    (["reference.period=0"], "reference.period", "> 0"),
+    (["reference.period=0"], "reference.period", ">= 2 ts"),
     (["reference.offset=[0,0,2.5]"], "reference.offset", "inside"),
     (["robot.payload_mass=-1"], "robot.payload_mass", ">= 0"),
     (["robot.mass_scale=-1"], "robot.mass_scale", "> 0"),

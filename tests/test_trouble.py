@@ -36,9 +36,10 @@ def test_with_nothing_random_the_seed_changes_nothing():
 
 @pytest.mark.default_plant
 def test_no_delay_is_todays_loop_exactly():
-    # J of this episode on the converged plant of issue 27 (0.125 ms physics step, 0.5 ms friction time constant;
-    # 31.851841026133126 on the plant before it), pinned: the sources of trouble off change no bit
-    assert _run("plant.actuation_delay=0").summary["cost_J"] == pytest.approx(42.42049856827409, rel=1e-12)
+    # J of this episode on the converged plant of issue 27 (0.125 ms physics step, 0.25 ms friction time constant;
+    # 42.42049856827409 at 0.5 ms, 31.851841026133126 on the plant before the study), pinned: the sources of
+    # trouble off change no bit
+    assert _run("plant.actuation_delay=0").summary["cost_J"] == pytest.approx(41.97970307117327, rel=1e-12)
     assert _same(_run(), _run("plant.actuation_delay=0", "disturbance.magnitude=0", "sensor.noise_counts=0"))
 
 
