@@ -45,6 +45,40 @@ def _evaluate(task: tuple) -> list[dict]:
             for trial, metrics in zip(trials, results)]
 
 
+CLAIMS_MARK = "## Claims per controller"
+
+
+def write_claims(results: Path, focus: str | None) -> int:
+    """results/claims.csv and SUMMARY.md's claims section (replaced, the rest of SUMMARY.md kept): for each focus
+    controller its paired, Holm-corrected claims against every other one and the best built-in
+    (results/claims.py)."""
+    from impc_bench.results import claims
+
+    tests_path = results / "tests.csv"
+    if not tests_path.is_file():
+        print(f"impc-bench benchmark: error: --results {results} holds no tests.csv (run the protocol first)",
+              file=sys.stderr)
+        return 2
+    tests = pd.read_csv(tests_path)
+    names = list(dict.fromkeys(tests["controller"])) if focus is None else focus.split(",")
+    try:
+        tables = [claims.claims_table(tests, name) for name in names]
+    except ValueError as exc:
+        print(f"impc-bench benchmark: error: {exc}", file=sys.stderr)
+        return 2
+    write_csv(results / "claims.csv", pd.concat(tables, ignore_index=True))
+    summary = results / "SUMMARY.md"
+    kept = summary.read_text().split(CLAIMS_MARK)[0].rstrip() + "\n\n" if summary.is_file() else ""
+    section = [CLAIMS_MARK, "", "Paired over the test references (every controller ran the same ones): the mean log "
+               "ratio with a bootstrap 95 % interval, Holm-corrected per focus controller (results/claims.py, "
+               "docs/benchmark.md).", ""]
+    for table in tables:
+        section += [*claims.claims_markdown(table), ""]
+    write_text(summary, kept + "\n".join(section))
+    print(f"claims of {', '.join(names)}: {results / 'claims.csv'}, {summary}")
+    return 0
+
+
 def plant_record() -> dict:
     """The plant these results were made on (the defaults of plant.*, the numerics every episode used): REPORT
     says so beside them, and results of an earlier plant are labelled as such."""
@@ -69,8 +103,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fresh", action="store_true", help="start the protocol's studies anew")
     parser.add_argument("--runs-dir", type=Path, default=None, help="journals (default outputs/benchmark/<name>)")
     parser.add_argument("--results", type=Path, default=work_dir() / "results" / "benchmark")
+    parser.add_argument("--focus", default=None,
+                        help="the controller(s) whose claims table SUMMARY.md and claims.csv get, comma-separated "
+                             "(default: every controller in turn)")
+    parser.add_argument("--claims-only", action="store_true",
+                        help="only (re)write claims.csv and SUMMARY.md's claims from --results' tests.csv")
     launch.add_arguments(parser)
     args = parser.parse_args(argv)
+    if args.claims_only:
+        return write_claims(args.results, args.focus)
     try:
         protocol = proto.Protocol.load(args.protocol)
         if args.quick:
@@ -202,6 +243,8 @@ def main(argv: list[str] | None = None) -> int:
     for robot in robots:
         benchmark_figure(tests, trials, robot, args.results / f"fig_benchmark_{robot}.png")
     write_text(args.results / "SUMMARY.md", summary_text(protocol, board, tests, wall, args.quick))
+    if write_claims(args.results, args.focus) != 0:
+        return 2
     print(f"done in {wall:.0f} s: {args.results / 'leaderboard.csv'}")
     print("\n".join(proto.verdicts(board, tests.groupby(["robot", "controller", "sensing", "trial"], as_index=False)
                                    .mean(numeric_only=True))))
