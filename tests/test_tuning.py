@@ -103,6 +103,16 @@ def test_an_interrupted_study_continues_to_its_budget(tmp_path):
 
 
 def test_the_example_plugin_is_tuned_and_its_preset_loads(tmp_path):
+    """... beside a built-in tuned before: its rows of pareto.csv and its preset section with its own
+    provenance line stay as they were (issue 28: outputs merged, provenance per section)."""
+    import pandas as pd
+
+    pd.DataFrame([{"robot": "default", "controller": "tdc", "source": "search", "trial": 7, "cost_J": 0.5},
+                  {"robot": "planar2", "controller": "impc", "source": "search", "trial": 3, "cost_J": 0.1}]
+                 ).to_csv(tmp_path / "pareto.csv", index=False)
+    (tmp_path / "tuned_default.yaml").write_text(
+        "# @package _global_\n# Tuned presets of robot=default.\n# [tdc] tdc: found on 2026-01-01 at commit abc; "
+        "250 trials\npreset: tuned\ntdc:\n  omega_n: 9.5\n")
     proc = subprocess.run([sys.executable, "scripts/tune.py", "--robots", "default", "--controllers", PLUGIN,
                            "--trials", "5", "--duration", "0.3", "--workers", "1", "--runs-dir", str(tmp_path / "r"),
                            "--results", str(tmp_path), "--preset-dir", str(tmp_path)], cwd=ROOT,
@@ -112,6 +122,13 @@ def test_the_example_plugin_is_tuned_and_its_preset_loads(tmp_path):
     params = tuning.load_preset(preset, "plugin.params")
     assert set(params) == {"kp", "kd", "ki"} and all(len(v) == 3 for v in params.values())
     assert tuning.load_preset(preset, "plugin")["cls"] == "examples.pid_gravity.pid_gravity:PIDGravity"
+    text = preset.read_text()
+    assert "# [tdc] tdc: found on 2026-01-01 at commit abc; 250 trials" in text  # the built-in's line, untouched
+    assert "# [plugin.params] " in text and tuning.load_preset(preset, "tdc") == {"omega_n": 9.5}
+    pareto = pd.read_csv(tmp_path / "pareto.csv")
+    kept = pareto[pareto["controller"].isin(["tdc", "impc"])]
+    assert sorted(zip(kept["robot"], kept["trial"])) == [("default", 7), ("planar2", 3)]
+    assert (pareto["controller"] != "tdc").sum() > 2  # the plugin's trials beside them
     sys.path.insert(0, str(ROOT))
     from examples.pid_gravity.pid_gravity import PIDGravity
     from impc_bench import simulate

@@ -218,7 +218,7 @@ def _run(args: argparse.Namespace, settings: tuning.Settings, targets: list, pro
     all_trials["sampler"] = f"TPE multivariate, constraints, {settings.startup_trials} startup"
     all_trials["sampler_seed"] = settings.seed
     all_trials["optuna"] = metadata.version("optuna")
-    write_csv(args.results / "pareto.csv", all_trials)
+    write_csv(args.results / "pareto.csv", merged_trials(args.results / "pareto.csv", all_trials))
     if not args.collect_only:  # what this run cost, beside the rows of studies run before (kept)
         cost_path = args.results / "tuning_cost.csv"
         old = pd.read_csv(cost_path) if cost_path.is_file() else pd.DataFrame(columns=["robot", "controller"])
@@ -247,26 +247,39 @@ def write_presets(args: argparse.Namespace, settings: tuning.Settings, picks: di
         counts = table[(table["robot"] == robot) & (table["source"] == "search")].groupby("controller").size()
         feasible = table[(table["robot"] == robot) & (table["source"] == "search")].groupby("controller")[
             "feasible"].sum()
-        header = [
-            f"Tuned presets of robot={robot}: found by impc-bench tune (docs/tuning.md); selected by tuning=tuned.",
-            f"Found on {time.strftime('%Y-%m-%d')} at commit {(prov['git_commit'] or 'unknown')[:10]}"
-            f"{' (dirty tree)' if prov['git_dirty'] else ''}; Optuna {metadata.version('optuna')} TPE "
-            f"(multi-objective, multivariate, Trial.set_constraint; {settings.startup_trials} startup trials), seed "
-            f"{settings.seed} (worker i: seed + i).",
-            f"Budget per controller: {settings.trials} trials; episode: Scenario {settings.scenario}, "
-            f"{settings.duration:g} s; trials {counts.to_dict()}, feasible {feasible.astype(int).to_dict()}.",
-            f"Objectives (both minimised): {', '.join(settings.objectives)}. Constraint: no divergence or run error, "
-            f"torque at the hardware limit on at most {settings.max_saturated_fraction:.0%} of steps.",
-            "Pick: on each controller's feasible Pareto front, the trial with the lowest J of eq. (39) (metric.*).",
-            *[f"{t.label}: trial {int(r['trial'])}, RMS error {r['rms_error_mean_deg']:.4g} deg, "
-              f"RMS du {r['rms_delta_u_mean']:.4g} N m, J {r['cost_J']:.4g}" for t, (_, r) in chosen.items()],
-        ]
+        found = (f"found on {time.strftime('%Y-%m-%d')} at commit {(prov['git_commit'] or 'unknown')[:10]}"
+                 f"{' (dirty tree)' if prov['git_dirty'] else ''}; Optuna {metadata.version('optuna')} TPE "
+                 f"(multi-objective, multivariate, constraints; {settings.startup_trials} startup trials), seed "
+                 f"{settings.seed} (worker i: seed + i); budget {settings.trials} trials, episode Scenario "
+                 f"{settings.scenario}, {settings.duration:g} s; objectives {', '.join(settings.objectives)}; "
+                 f"feasible: no divergence or run error, torque at the hardware limit on at most "
+                 f"{settings.max_saturated_fraction:.0%} of steps; pick: the feasible front's lowest J (eq. 39)")
+        # one provenance line per section: a later run for other controllers keeps these lines as they are
+        own = {t.section: f"[{t.section}] {t.label}: {found}; {int(counts.get(t.label, 0))} trials, "
+                          f"{int(feasible.get(t.label, 0))} feasible; trial {int(r['trial'])}, RMS error "
+                          f"{r['rms_error_mean_deg']:.4g} deg, RMS du {r['rms_delta_u_mean']:.4g} N m, J "
+                          f"{r['cost_J']:.4g}" for t, (_, r) in chosen.items()}
+        header = [f"Tuned presets of robot={robot}: found by impc-bench tune (docs/tuning.md); selected by "
+                  "tuning=tuned. Each section's provenance is its own line [section]."]
         sections = {t.section: tuning.preset_section(p, r) for t, (p, r) in chosen.items()}
         for t in chosen:  # an ad hoc plugin: its class with its parameters (one per robot's preset)
             if t.name.startswith("plugin:"):
                 sections["plugin.cls"] = t.name.split(":", 1)[1]
         sections["preset"] = "tuned"
-        tuning.write_preset(tuning.preset_path(robot, args.preset_dir), sections, header)
+        tuning.write_preset(tuning.preset_path(robot, args.preset_dir), sections, header, own)
+
+
+def merged_trials(path: Path, new: pd.DataFrame) -> pd.DataFrame:
+    """pareto.csv: this run's trials beside the rows of the studies it did not run (other robots or
+    controllers, kept as they are), never in place of them."""
+    if not path.is_file():
+        return new
+    old = pd.read_csv(path)
+    if not {"robot", "controller"} <= set(old.columns):
+        return new
+    ran = set(zip(new["robot"], new["controller"]))
+    keep = old[[(r, c) not in ran for r, c in zip(old["robot"], old["controller"])]]
+    return pd.concat([keep, new], ignore_index=True) if len(keep) else new
 
 
 if __name__ == "__main__":

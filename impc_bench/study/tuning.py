@@ -488,13 +488,23 @@ def preset_path(robot: str, directory: Path = PRESET_DIR) -> Path:
     return Path(directory) / f"tuned_{robot}.yaml"
 
 
-def write_preset(path: Path, sections: dict[str, dict[str, Any]], header: list[str]) -> None:
+def write_preset(path: Path, sections: dict[str, dict[str, Any]], header: list[str],
+                 provenance: dict[str, str] | None = None) -> None:
     """A robot's tuned preset: each controller's picked parameters (Hydra, global package). Sections of
-    controllers not tuned this time are kept from the file."""
+    controllers not tuned this time are kept from the file, and so are their provenance lines (``# [section]
+    ...``); ``provenance``: this run's line per section it writes."""
     body: dict[str, Any] = {}
+    kept: list[str] = []
     if Path(path).is_file():
-        old = yaml.safe_load(Path(path).read_text()) or {}
+        text = Path(path).read_text()
+        old = yaml.safe_load(text) or {}
         body.update({k: v for k, v in old.items() if k not in sections})
+        mine = {s.split(".")[0] for s in sections}
+        for line in text.splitlines():  # the other sections' own provenance lines, as they were
+            if line.startswith("# [") and "]" in line and line[3:line.index("]")].split(".")[0] not in mine:
+                kept.append(line[2:])
+    provenance = provenance or {}
+    header = [*header, *sorted(kept + list(provenance.values()))]
     for section, values in sections.items():
         node = body
         *parents, leaf = section.split(".")
