@@ -44,6 +44,8 @@ def format_table(summaries: list[dict[str, Any]]) -> str:
         state = "diverged" if s["diverged"] else ("ok" if s["completed"] else "incomplete")
         if s["qp_failures"]:
             state += f" ({s['qp_failures']} QP fallbacks)"
+        if s.get("warnings"):
+            state += " (warning: constant torque)"
         lines.append(f"{s['label']:<18} {rms:<29} {cost:>9} {tau:<19} {s['step_time_us']['p99']:>8.1f} "
                      f"{state:<10}")
     return "\n".join(lines)

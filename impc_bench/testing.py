@@ -91,8 +91,10 @@ def _params(cls: type[Controller], params: Mapping[str, Any] | Any | None, cfg: 
 
 
 def check_controller(controller: type[Controller] | Controller, params: Mapping[str, Any] | None = None,
-                     duration: float = 1.0, scenario: str = "1", raise_on_problem: bool = False) -> list[str]:
-    """Check the controller contract (docs/controllers.md); returns one line per broken rule."""
+                     duration: float = 1.0, scenario: str = "1", raise_on_problem: bool = False,
+                     robot: str | None = None, overrides: Mapping[str, Any] | list[str] | None = None) -> list[str]:
+    """Check the controller contract (docs/controllers.md); returns one line per broken rule. ``robot``: a
+    conf/robot choice (default: the paper's arm); ``overrides``: any other setting, as for ``simulate``."""
     from impc_bench.config import ConfigError
     from impc_bench.sim.reference import ReferenceTable, make_reference
     from impc_bench.study.compose import compose_config
@@ -106,7 +108,16 @@ def check_controller(controller: type[Controller] | Controller, params: Mapping[
         raise ConfigError(f"params key {bad_keys[0]!r} is not allowed: expected parameter names (strings)")
     checked = getattr(controller, "__name__", type(controller).__name__)
     try:  # the episode is composed as a TDC run (the checker swaps the controller in): its errors name the class
-        cfg = compose_config([f"scenario={scenario}", "controller=tdc", f"duration={duration}"])
+        from impc_bench.api import _override_list
+
+        extra = _override_list(overrides)
+        for word in extra:  # the checker's own settings are its keyword arguments
+            key = word.split("=", 1)[0].lstrip("+~")
+            if key in ("controller", "scenario", "duration", "robot") or key.startswith("plugin"):
+                raise ConfigError(f"overrides[{key!r}] is not allowed: check_controller sets it itself (its keyword "
+                                  "arguments scenario=, duration=, robot=; the class is the controller)")
+        cfg = compose_config([f"scenario={scenario}", "controller=tdc", f"duration={duration}",
+                              *([f"robot={robot}"] if robot is not None else []), *extra])
         (spec,) = resolve_runs(cfg)
     except ConfigError as exc:
         raise ConfigError(str(exc).replace("tdc is estimated", f"a check of {checked} is estimated")) from None
@@ -148,6 +159,10 @@ def check_controller(controller: type[Controller] | Controller, params: Mapping[
     calls, outputs = recorder.calls, np.array(recorder.outputs)
     if not calls:
         problems.append("the episode made no controller call")
+    elif len(outputs) > 1 and outputs.ndim == 2 and np.isfinite(outputs).all() and np.ptp(outputs, axis=0).max() == 0:
+        value = ", ".join(f"{v:g}" for v in outputs[0])
+        problems.append(f"the torque never changes: ({value}) N m at every one of the {len(outputs)} steps "
+                        "(a controller that ignores its inputs; zero: no output at all)")
     if not calls or malformed:  # the replays would compare torques the controller never returned
         return _finish(cls, problems, raise_on_problem)
     reference = make_reference(cfg.reference)

@@ -243,3 +243,23 @@ def test_worked_example_runs(tmp_path):
     table = pd.read_csv(tmp_path / "comparison.csv")
     assert list(table["controller"]) == ["impc", "tdc", "tsmc", "pid_gravity"]
     assert (tmp_path / "comparison.png").stat().st_size > 10_000
+
+
+def test_a_controller_whose_torque_never_changes_is_flagged_by_the_checker_and_the_run():
+    """Issue 28: a constant (here zero) output is no "ok" run: check_controller says so, and the run's summary
+    carries a warning that the CLI's status shows; a real controller gets neither."""
+    import numpy as np
+
+    from impc_bench import Controller, check_controller, simulate
+
+    class Zero(Controller):
+        def reset(self, reference, q0):
+            self.out = np.zeros(self.n_joints)
+
+        def step(self, k, q, qd, u_prev):
+            return self.out
+
+    (problem,) = check_controller(Zero, duration=0.2, robot="planar2")
+    assert problem.startswith("the torque never changes: (0, 0) N m")
+    assert "warnings" in simulate(Zero, duration=0.05).summary
+    assert "warnings" not in simulate("tdc", duration=0.05).summary

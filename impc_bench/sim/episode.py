@@ -383,4 +383,8 @@ def summarise(cfg: Any, spec: RunSpec, acc: metrics.EpisodeMetrics, failure: str
     }
     if acc.chunks > 1:  # drift over a long episode: the median step time of every chunk
         summary["step_time_p50_per_chunk_us"] = acc.chunk_p50_us
+    if acc.steps > 1 and acc.torque_changes == 0 and acc.first_torque is not None and failure is None:
+        # a controller that ignores its inputs (zero: no output at all) is no "ok" run to read numbers from
+        value = ", ".join(f"{v:g}" for v in acc.first_torque)
+        summary["warnings"] = [f"the torque never changed: ({value}) N m at every one of the {acc.steps} steps"]
     return summary

@@ -135,6 +135,8 @@ class EpisodeMetrics:
         self.fallbacks = 0
         self.first_fallback: int | None = None
         self.slack_steps = 0
+        self.torque_changes = 0  # steps whose torque differs from the step before (0: a constant output)
+        self.first_torque: np.ndarray | None = None
         self.chunk_p50_us: list[float] = []
         self._timing_hist = np.zeros(len(_TIMING_EDGES_NS) - 1, dtype=np.int64)
         self._timing_max_ns = 0
@@ -161,6 +163,12 @@ class EpisodeMetrics:
         self.sum_sq_du += np.sum(np.diff(np.vstack([u_prev, s["torque"]]), axis=0) ** 2, axis=0)
         for name, values in self.max_abs.items():
             np.maximum(values, np.abs(s[name]).max(axis=0), out=values)
+        torque = s["torque"]
+        if self.first_torque is None and len(torque):
+            self.first_torque = torque[0].copy()
+        self.torque_changes += int((torque[1:] != torque[:-1]).any(axis=1).sum())
+        if self._previous is not None and len(torque):
+            self.torque_changes += int((torque[0] != self._previous[4]).any())
         limited = at_limit(s["torque"], self.hardware_limit)
         self.at_limit_any += int(limited.any(axis=1).sum())
         self.at_limit_joint += limited.sum(axis=0)

@@ -23,7 +23,9 @@ def _state(summary: dict) -> str:
     if summary.get("diverged"):
         return "diverged"
     rejected = (summary.get("trial") or {}).get("rejected")
-    return f"rejected ({rejected})" if rejected else "ok"
+    if rejected:
+        return f"rejected ({rejected})"
+    return "ok (warning: constant torque)" if summary.get("warnings") else "ok"
 
 
 def run_multirun(overrides: list[str], sweep_dir: Path, log_path: Path, expected: int,
