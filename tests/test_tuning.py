@@ -3,6 +3,7 @@ workers on one journal storage, resumable and reproducible studies, spaces sized
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -145,3 +146,18 @@ def test_a_controller_without_a_space_is_refused_in_one_line(tmp_path):
                                                                             "PATH": "/usr/bin:/bin"})
     assert proc.returncode == 2 and "search_space" in proc.stderr and "Traceback" not in proc.stderr
     assert make_cfg().preset == "paper"
+
+
+def test_a_study_whose_every_trial_fails_exits_1_with_the_commonest_reason(tmp_path):
+    """Issue 28: a broken plugin (its step raises) is no tuning with a warning: exit 1, the reason named."""
+    (tmp_path / "broken_ctl.py").write_text(
+        "import numpy as np\nfrom impc_bench import Controller\n\nclass Broken(Controller):\n"
+        "    search_space = {'kp': 'interval(1, 20)'}\n\n    def reset(self, reference, q0):\n        pass\n\n"
+        "    def step(self, k, q, qd, u_prev):\n        raise RuntimeError('broken on purpose')\n")
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "tune.py"), "--robots", "default", "--controllers",
+                           "plugin:broken_ctl:Broken", "--trials", "3", "--duration", "0.1", "--workers", "1",
+                           "--runs-dir", str(tmp_path / "r"), "--results", str(tmp_path), "--preset-dir",
+                           str(tmp_path)], cwd=tmp_path, capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "PYTHONPATH": str(tmp_path)})
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert "every trial of default-Broken failed" in proc.stderr and "broken on purpose" in proc.stderr

@@ -192,6 +192,7 @@ def _run(args: argparse.Namespace, settings: tuning.Settings, targets: list, pro
     prov = provenance()  # before this script writes anything: the commit the trials ran on
     t0 = time.time()
     tables, costs, picks = [], [], {}
+    failed: dict[str, str] = {}  # studies every trial of which failed: their commonest reason
     for i, target in enumerate(targets, start=1):
         print(f"{i}/{len(targets)} {target.study_name}: " + ("collecting" if args.collect_only else
               f"{settings.trials} trials, {args.workers} workers"), flush=True)
@@ -206,6 +207,9 @@ def _run(args: argparse.Namespace, settings: tuning.Settings, targets: list, pro
             print(f"impc-bench tune: error: {exc}", file=sys.stderr)
             return 1
         table = tuning.trials_table(study, target, settings)
+        reason = tuning.all_failed(table)
+        if reason:
+            failed[target.study_name] = reason
         paper = pd.DataFrame([tuning.paper_row(problem)])
         tables.append(pd.concat([table, paper], ignore_index=True))
         try:
@@ -230,6 +234,11 @@ def _run(args: argparse.Namespace, settings: tuning.Settings, targets: list, pro
 
     for robot in dict.fromkeys(t.robot for t in targets):
         pareto_figure(all_trials[all_trials["robot"] == robot], args.results / f"fig13_pareto_{robot}.png", robot)
+    for name, reason in failed.items():  # a broken controller: exit 1 however many other studies were fine
+        print(f"impc-bench tune: error: every trial of {name} failed; the commonest reason: {reason}",
+              file=sys.stderr)
+    if failed:
+        return 1
     if not picks:  # every study without a feasible trial: say so, never "presets in ..." with none written
         print(f"impc-bench tune: error: no feasible trial in any study ({', '.join(t.study_name for t in targets)}): "
               f"no preset written; trials in {args.results / 'pareto.csv'}", file=sys.stderr)

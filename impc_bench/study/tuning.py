@@ -244,7 +244,7 @@ class Problem:
     def _score(self, summaries: list[dict[str, Any]], error: str | None, wall: float) -> dict[str, Any]:
         """A trial's objectives (means over its episodes), constraint and what the results record."""
         reasons = [r for r in (rejection(s, self.settings.max_saturated_fraction) for s in summaries) if r]
-        rejected = error or (reasons[0] if reasons else None)
+        rejected = f"{RUN_ERROR}{error}" if error else (reasons[0] if reasons else None)
         values = []
         for name in self.settings.objectives:
             per_episode = [OBJECTIVES[name](s) for s in summaries] if summaries else []
@@ -643,6 +643,22 @@ def run_study(problem: Problem, journal: Path, workers: int = 2, storage_url: st
 
 #: a worker's exit after SIGTERM or SIGINT (its own handler: 143/130; the default action: -15/-2)
 SIGNAL_EXITS = (143, 130, -15, -2)
+
+
+#: the start of a trial's rejection when its episode raised (not a divergence or the saturation constraint)
+RUN_ERROR = "run error: "
+
+
+def all_failed(table: pd.DataFrame) -> str | None:
+    """The commonest reason when every trial of a study failed with a run error (a broken plugin: no trial
+    to pick from, whatever the budget), else None."""
+    if table.empty or "rejected" not in table:
+        return None
+    reasons = table["rejected"].astype(str)
+    if not reasons.str.startswith(RUN_ERROR).all():
+        return None
+    commonest = reasons.value_counts().idxmax()
+    return f"{commonest[len(RUN_ERROR):]} ({int((reasons == commonest).sum())} of {len(table)} trials)"
 
 
 class WorkerFailed(RuntimeError):
