@@ -86,7 +86,10 @@ def _params(cls: type[Controller], params: Mapping[str, Any] | Any | None, cfg: 
     if params is None and cls.__dict__.get("name") in CONTROLLERS and CONTROLLERS[cls.name] is cls:
         return cfg[cls.name]  # a built-in: its default section
     if params is None or isinstance(params, Mapping):
-        return OmegaConf.create(dict(params or {}))
+        from impc_bench.controllers.registry import with_defaults
+
+        given = with_defaults(cls, dict(params or {}), cfg, key="params")  # its Params' defaults, as on every path
+        return OmegaConf.create(given) if isinstance(given, dict) else given
     return params
 
 

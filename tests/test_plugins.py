@@ -263,3 +263,39 @@ def test_a_controller_whose_torque_never_changes_is_flagged_by_the_checker_and_t
     assert problem.startswith("the torque never changes: (0, 0) N m")
     assert "warnings" in simulate(Zero, duration=0.05).summary
     assert "warnings" not in simulate("tdc", duration=0.05).summary
+
+
+def test_a_class_s_defaults_apply_on_every_path_and_a_misspelt_parameter_is_refused():
+    """Issue 28: a Params dataclass, or the section of the built-in a class extends, gives its defaults ad
+    hoc, as a class object in simulate() and in check_controller, as for an entry point; a key it does not
+    have is refused, never passed on silently."""
+    from dataclasses import dataclass
+
+    import numpy as np
+
+    from impc_bench import Controller, check_controller, simulate
+    from impc_bench.config import ConfigError
+    from impc_bench.controllers.tdc import TDC
+
+    class MyTDC(TDC):  # no Params of its own: TDC's section
+        pass
+
+    assert simulate(MyTDC, duration=0.1).summary["cost_J"] == simulate("tdc", duration=0.1).summary["cost_J"]
+    assert check_controller(MyTDC, duration=0.2) == []
+    with pytest.raises(ConfigError, match="omgea_n"):
+        simulate(MyTDC, duration=0.1, params={"omgea_n": 12.0})
+
+    class Typed(Controller):
+        @dataclass
+        class Params:
+            gain: float = 3.0
+
+        def reset(self, reference, q0):
+            self.seen = float(self.params.gain)
+
+        def step(self, k, q, qd, u_prev):
+            return np.full(self.n_joints, 0.0) - self.seen * qd
+
+    assert simulate(Typed, duration=0.05).summary["completed"]
+    with pytest.raises(ConfigError, match="gain"):
+        simulate(Typed, duration=0.05, params={"gian": 1.0})

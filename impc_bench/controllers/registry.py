@@ -92,14 +92,54 @@ def controller_class(name: str, cfg: Any) -> type[Controller]:
     raise ConfigError(f"controller={name!r} is not allowed: expected one of {available()}")
 
 
-def controller_params(cfg: Any, name: str) -> Any:
+def default_params(cls: type, cfg: Any) -> Any | None:
+    """The parameters a class starts from wherever it runs (entry point, ad hoc, a class object, simulate,
+    check_controller): its ``Params`` dataclass (typed: an unknown or mistyped key is an error), or, for a
+    subclass of a built-in without one, that built-in's section of ``cfg``; None for a class with neither."""
+    import dataclasses
+
+    from omegaconf import OmegaConf
+
+    params_cls = getattr(cls, "Params", None)
+    if params_cls is not None and dataclasses.is_dataclass(params_cls):
+        return OmegaConf.structured(params_cls)
+    for base in cls.__mro__:
+        if base in CONTROLLERS.values():
+            section = OmegaConf.create(OmegaConf.to_container(cfg[base.name], resolve=True))
+            OmegaConf.set_struct(section, True)  # its keys only: a misspelt one is refused, not added
+            return section
+    return None
+
+
+def with_defaults(cls: type, given: Any, cfg: Any, key: str = "plugin.params") -> Any:
+    """``given`` (a mapping) over ``default_params(cls, cfg)``; without defaults ``given`` as it is. A key the
+    defaults do not have, or a value of another type, is a ConfigError naming ``key``."""
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    from impc_bench.config import ConfigError
+
+    defaults = default_params(cls, cfg)
+    if defaults is None:
+        return given
+    try:
+        return OmegaConf.merge(defaults, OmegaConf.create(dict(given or {})))
+    except OmegaConfBaseException as exc:
+        allowed = ", ".join(sorted(str(k) for k in defaults))
+        raise ConfigError(f"{key} is not allowed as given ({' '.join(str(exc).split()[:12])}): expected the "
+                          f"parameters of {cls.__name__}: {allowed}") from None
+
+
+def controller_params(cfg: Any, name: str, cls: type | None = None) -> Any:
     """The parameters a controller is built with: its config section; ad hoc (``plugin.params``) a plain
-    dict of plain values (lists as lists, mappings as dicts), as the user gave them."""
+    dict of plain values (lists as lists, mappings as dicts), as the user gave them, over the class's defaults
+    when it has them (``default_params``: then a config node, as for an entry point)."""
     if name == PLUGIN:
         from omegaconf import OmegaConf
 
         params = cfg.plugin.params
-        return OmegaConf.to_container(params, resolve=True) if OmegaConf.is_config(params) else dict(params or {})
+        given = OmegaConf.to_container(params, resolve=True) if OmegaConf.is_config(params) else dict(params or {})
+        return with_defaults(cls, given, cfg) if cls is not None else given
     return getattr(cfg, name)
 
 
@@ -122,5 +162,5 @@ def build_controller(cfg: Any, spec: RunSpec, n_joints: int | None = None,
     if n_joints is None or getattr(cls, "wants_robot", False):
         robot = spec.robot if spec.robot is not None else Robot.from_config(cfg.robot)
         n_joints = robot.n_joints if n_joints is None else n_joints
-    return construct(cls, controller_params(cfg, spec.controller), spec, n_joints, robot,
+    return construct(cls, controller_params(cfg, spec.controller, cls), spec, n_joints, robot,
                      PlantVariations(cfg.robot, randomized))
