@@ -82,3 +82,25 @@ def test_a_diverged_runs_huge_values_raise_no_numpy_warning():
         acc = _fold([[10_000] * 5], values=1e200)
         acc_inf = _fold([[10_000] * 5], values=np.inf)  # inf - inf: invalid
     assert np.isinf(acc.cost_J()) and np.isnan(acc_inf.cost_J())
+
+
+def test_the_share_of_steps_past_each_scenario_limit_is_counted_from_the_recorded_signals():
+    """Issue 28: the scenario's input limit counts, not only the hardware's: limit_excess_fraction is the share
+    of steps with any joint past the scenario's position, velocity or input limit, by hand from the record."""
+    import numpy as np
+
+    from impc_bench import simulate
+
+    run = simulate("tdc", duration=2.0, scenario="3")  # (joint 3 passes 1.1 rad in its second second)
+    frame, limits = run.timeseries, run.summary["limits"]
+
+    def share(prefix: str, bound: list[float]) -> float:
+        columns = [c for c in frame.columns if c.startswith(prefix)]
+        values = frame[columns].to_numpy()
+        return float((np.abs(values) > np.asarray(bound) * (1 + 1e-9)).any(axis=1).mean())
+
+    got = run.summary["limit_excess_fraction"]
+    assert got["input"] == share("torque_", limits["torque"]) and got["input"] > 0  # TDC ignores the 4 N m
+    assert got["position"] == share("q_meas_", limits["position"]) and got["position"] > 0
+    assert got["velocity"] == share("qd_meas_", limits["velocity"])
+    assert simulate("impc", duration=1.0).summary["limit_excess_fraction"]["input"] == 0.0

@@ -193,8 +193,8 @@ def simulate_batch(cfgs: Sequence[Any], specs: Sequence[RunSpec], plants: Sequen
     status = np.zeros((b_count, size), dtype=np.int8)
     iterations = np.zeros((b_count, size), dtype=np.int32)
     slack = np.zeros((b_count, size), dtype=bool)
-    accumulators = [metrics.EpisodeMetrics(n, c.metric, ts, p.torque_limit, STATUS_FALLBACK)
-                    for c, p in zip(cfgs, plants)]
+    accumulators = [metrics.EpisodeMetrics(n, c.metric, ts, p.torque_limit, STATUS_FALLBACK, spec.limits)
+                    for c, p, spec in zip(cfgs, plants, specs)]
     kept: list[list[Chunk]] = [[] for _ in range(b_count)]
     failure: list[str | None] = [None] * b_count
     failed_at: list[int | None] = [None] * b_count

@@ -190,7 +190,7 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
     hardware = plant.torque_limit
     hardware_low = -hardware
     applied = plant.holding_torque()  # at rest before t = 0: the torque that held the arm at q(0)
-    accumulator = metrics.EpisodeMetrics(n, cfg.metric, ts, hardware, STATUS_FALLBACK)
+    accumulator = metrics.EpisodeMetrics(n, cfg.metric, ts, hardware, STATUS_FALLBACK, spec.limits)
     kept: list[Chunk] = []
     stride = max(1, math.ceil(n_steps / PREVIEW_ROWS)) if (sink is not None and size < n_steps) else 1
     failure: str | None = None
@@ -362,6 +362,9 @@ def summarise(cfg: Any, spec: RunSpec, acc: metrics.EpisodeMetrics, failure: str
         # steps where the applied torque sits at the actuator's hardware limit (any joint / per joint)
         "hardware_limit_fraction": acc.at_limit_any / acc.steps,
         "hardware_limit_fraction_per_joint": (acc.at_limit_joint / acc.steps).tolist(),
+        # the share of steps past each of the scenario's limits (any joint): Table I's input limit counts too, not
+        # only the hardware's (a controller without constraint handling exceeds it without diverging)
+        "limit_excess_fraction": {k: v / acc.steps for k, v in acc.beyond.items()} if acc.steps else None,
         "constraint_violation": {
             "position": metrics.limit_excess(acc.max_abs["q_meas"], np.asarray(lim.position)).tolist(),
             "velocity": metrics.limit_excess(acc.max_abs["qd_meas"], np.asarray(lim.velocity)).tolist(),

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from impc_bench.sim.incremental import reference_increment, stacked_state, weight_matrices
@@ -115,8 +117,14 @@ class EpisodeMetrics:
     (the functions above); over several chunks the sums agree to rounding (the step-time
     percentiles then come from a fixed log histogram, bins 0.23 % wide)."""
 
-    def __init__(self, n: int, metric, ts: float, hardware_limit: np.ndarray, fallback_status: int) -> None:
+    def __init__(self, n: int, metric, ts: float, hardware_limit: np.ndarray, fallback_status: int,
+                 limits: Any = None) -> None:
+        """``limits``: the scenario's (position, velocity, torque per joint; None: not counted): the steps past
+        each are counted (``limit_excess_fraction``), a limit a controller may not enforce itself."""
         self.n, self.ts = n, ts
+        self.scenario_limits = None if limits is None else tuple(
+            np.asarray(getattr(limits, kind), float) for kind in ("position", "velocity", "torque"))
+        self.beyond = {"position": 0, "velocity": 0, "input": 0}
         self.metric = (list(metric.gbar), list(metric.q_weights), list(metric.r_weights))
         self.hardware_limit = hardware_limit
         self.fallback_status = fallback_status
@@ -164,6 +172,10 @@ class EpisodeMetrics:
         for name, values in self.max_abs.items():
             np.maximum(values, np.abs(s[name]).max(axis=0), out=values)
         torque = s["torque"]
+        if self.scenario_limits is not None:  # steps past a limit of the scenario (any joint), with at_limit's margin
+            for name, values, bound in zip(("position", "velocity", "input"), (s["q_meas"], s["qd_meas"], torque),
+                                           self.scenario_limits):
+                self.beyond[name] += int((np.abs(values) > bound * (1.0 + 1e-9)).any(axis=1).sum())
         if self.first_torque is None and len(torque):
             self.first_torque = torque[0].copy()
         self.torque_changes += int((torque[1:] != torque[:-1]).any(axis=1).sum())
