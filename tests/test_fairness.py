@@ -202,8 +202,11 @@ def test_tiny_tuning_run_writes_well_formed_files(tmp_path):
     if preset_file.is_file():
         preset = yaml.safe_load(preset_file.read_text())
         assert set(preset) <= {"tdc", "tsmc", "impc", "ctc", "preset"} and preset["preset"] == "tuned"
-        assert preset_file.read_text().startswith("# @package _global_") and "Budget per controller" in \
-            preset_file.read_text()
+        text = preset_file.read_text()
+        assert text.startswith("# @package _global_")
+        for section in set(preset) - {"preset"}:  # each section's own provenance line: budget, episode, pick
+            (line,) = [x for x in text.splitlines() if x.startswith(f"# [{section}] ")]
+            assert "budget" in line and "trials" in line and "found on" in line
     assert (tmp_path / "fig13_pareto_default.png").stat().st_size > 10_000
     cost = pd.read_csv(tmp_path / "tuning_cost.csv")
     assert set(cost["controller"]) == {"impc", "tdc", "tsmc", "ctc"} and (cost["trials_per_s"] > 0).all()

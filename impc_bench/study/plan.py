@@ -393,19 +393,32 @@ def preflight(argv: list[str], multirun: bool) -> Path | None:
     if sweeps and not multirun:
         raise ConfigError(f"{sweeps[0]!r} is not allowed without -m: a sweep (a,b / range() / ...) runs as a "
                           "multirun: python -m impc_bench -m ...")
+    used: set[str] = set()  # the controllers any job of the sweep runs
     for words in compose.sweep_representatives(argv):
         try:
             if sweeps:  # this job's list lengths (a robot sweep changes them)
                 compose.check_overrides(words)
             _check_preset_exists(words)
-            runs = resolve_runs(compose.compose_overrides(words))
-            plugin_keys = [w.split("=", 1)[0].lstrip("+~") for w in words
-                           if w.split("=", 1)[0].lstrip("+~").startswith("plugin.")]
-            if plugin_keys and not any(r.controller == "plugin" for r in runs):  # read by controller=plugin only
-                raise ConfigError(f"{plugin_keys[0]}= is not allowed without controller=plugin (the runs are "
-                                  f"{', '.join(sorted({r.controller for r in runs}))}: none reads plugin.*)")
+            used |= {r.controller for r in resolve_runs(compose.compose_overrides(words))}
         except ConfigError as exc:
             if sweeps:
                 raise ConfigError(f"{exc} (in the sweep, with {' '.join(words)})") from None
             raise
+    _check_unread_sections(argv, used)
     return folder
+
+
+def _check_unread_sections(argv: list[str], used: set[str]) -> None:
+    """A controller's settings that no run of the command reads are refused, not ignored: ``tdc.kp=100`` beside
+    ``controller=impc``, ``plugin.*`` without ``controller=plugin``. Over the whole sweep: ``-m
+    controller=impc,tdc tdc.kp=100`` sets what its TDC jobs read."""
+    from impc_bench.controllers.registry import CONTROLLERS, PLUGIN, entry_points
+
+    sections = {*CONTROLLERS, *entry_points(), PLUGIN}
+    for word in compose.override_words(argv):
+        key = word.split("=", 1)[0].lstrip("+~")
+        section = key.split(".")[0]
+        if "." in key and section in sections and section not in used:
+            runs = ", ".join(sorted(used)) or "none"
+            raise ConfigError(f"{key}= is not allowed here: only controller={section} reads {section}.* and the "
+                              f"runs are {runs}")
