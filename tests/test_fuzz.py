@@ -125,7 +125,7 @@ HYDRA_CASES = [
     (["scenario.name=3"], "scenario.name="), (["sensor.noise_counts=1e300"], "sensor.noise_counts"),
     (["reference.period=1e-300"], "reference.period"), (["plant.current_loop_hz=1e-15"], "plant.current_loop_hz"),
     (["scenario=ts_sweep", "ts=0.002"], "ts=0.002"), (["controllers=[tdc,tdc]"], "controllers="),
-    (["controller=tdc", "plugin.cls=x:Y"], "plugin.cls="),
+    (["controller=tdc", "plugin.cls=x:Y"], "plugin.cls="), (["controller=impc", "tdc.kp=100"], "tdc.kp="),
     (["-m", "seed=0,1", "hydra.sweep.subdir=same"], "hydra.sweep.subdir"),
     (["--cfg", "job", "--package", "nosuch"], "--package nosuch"), (["--resolve"], "--resolve"),
     (["--shell-completion", "controller=tdc"], "--shell-completion"),
