@@ -20,6 +20,12 @@ METRIC_LABELS = {"rms_error_mean_deg": "RMS error [deg]", "rms_delta_u_mean": "R
                  "max_constraint_excess": "max constraint excess", "step_time_p50_us": "step p50 [us]"}
 
 
+def shown(name: str) -> str:
+    """A controller's name as tables and plots print it: the paper's acronyms upper-cased, any other (a plugin)
+    exactly as given."""
+    return name.upper() if name in ("impc", "tdc", "tsmc", "ctc") else str(name)
+
+
 def benchmark_figure(tests: pd.DataFrame, trials: pd.DataFrame, robot: str, path: Path) -> None:
     """One panel per sensing level: each controller's test-set front (mean over the test references, with the
     95 % interval of both objectives), its pick as a diamond, its training front faint."""
@@ -40,10 +46,10 @@ def benchmark_figure(tests: pd.DataFrame, trials: pd.DataFrame, robot: str, path
             xerr = np.vstack([frame["x"] - frame["xlo"], frame["xhi"] - frame["x"]]).clip(min=0)
             yerr = np.vstack([frame["y"] - frame["ylo"], frame["yhi"] - frame["y"]]).clip(min=0)
             ax.errorbar(frame["x"], frame["y"], xerr=np.nan_to_num(xerr), yerr=np.nan_to_num(yerr), fmt="o", ms=3,
-                        color=color, alpha=0.55, lw=0.7, label=f"{controller.upper()}: test front ({len(frame)})")
+                        color=color, alpha=0.55, lw=0.7, label=f"{shown(controller)}: test front ({len(frame)})")
             pick = frame[frame["pick"]]
             ax.scatter(pick["x"], pick["y"], marker="D", s=90, color=color, edgecolor="k", zorder=5,
-                       label=f"{controller.upper()} pick")
+                       label=f"{shown(controller)} pick")
             train = trials[(trials["robot"] == robot) & (trials["controller"] == controller)
                            & trials["pareto"].astype(bool)].sort_values("rms_error_mean_deg")
             ax.plot(train["rms_error_mean_deg"], train["rms_delta_u_mean"], "--", color=color, lw=0.8, alpha=0.5)
@@ -65,7 +71,7 @@ def leaderboard_lines(board: pd.DataFrame) -> list[str]:
     lines = ["| robot | sensing | controller | RMS error [deg] | RMS du [N m] | J | max excess | train->test J | "
              "feasible trials |", "|---|---|---|---|---|---|---|---|---|"]
     for _, row in board.iterrows():
-        lines.append(f"| {row['robot']} | {row['sensing']} | {row['controller'].upper()} | "
+        lines.append(f"| {row['robot']} | {row['sensing']} | {shown(row['controller'])} | "
                      f"{_cell(row, 'rms_error_mean_deg')} | {_cell(row, 'rms_delta_u_mean')} | "
                      f"{_cell(row, 'cost_J')} | "
                      f"{row['max_constraint_excess_mean']:.3g} | {row['cost_J_ratio']:.3g} | "
