@@ -74,3 +74,31 @@ def test_leaderboard_intervals_and_ranks():
     assert proto.dominated_share(np.array([[1.0, 1.0]]), np.array([[2.0, 2.0], [0.5, 3.0]])) == (1, 2)
 
 
+
+
+def test_report_labels_protocol_results_of_an_earlier_plant(tmp_path):
+    """REPORT never shows the benchmark's ranking as the current plant's when protocol.yaml records another plant
+    (or none: results from before it recorded one); results of the current plant carry no such label."""
+    import shutil
+
+    import yaml
+
+    from impc_bench.commands.benchmark import plant_record
+    from impc_bench.results.report import benchmark_section
+
+    source = Path(__file__).resolve().parents[1] / "results" / "benchmark"
+    folder = tmp_path / "benchmark"
+    shutil.copytree(source, folder)
+    meta = yaml.safe_load((folder / "protocol.yaml").read_text())
+
+    def section(plant) -> str:
+        (folder / "protocol.yaml").write_text(yaml.safe_dump({**meta, "plant": plant} if plant else
+                                                             {k: v for k, v in meta.items() if k != "plant"}))
+        lines: list[str] = []
+        benchmark_section(lines.append, tmp_path)
+        return "\n".join(lines)
+
+    assert "earlier plant" in section(None)
+    assert "earlier plant" in section({**plant_record(), "physics_dt": 0.001})
+    assert "physics_dt=0.001" in section({**plant_record(), "physics_dt": 0.001})
+    assert "earlier plant" not in section(plant_record())
