@@ -34,7 +34,7 @@ from impc_bench.config import ConfigError
 from impc_bench.results.run_files import provenance
 from impc_bench.study import storage, tuning
 from impc_bench.study.storage import check_url
-from impc_bench.util.arguments import ArgumentParser
+from impc_bench.util.arguments import ArgumentParser, nonnegative_int
 from impc_bench.util.files import write_csv
 from impc_bench.util.paths import CHECKOUT_ROOT, work_dir
 
@@ -47,7 +47,8 @@ def arguments(argv: list[str] | None = None) -> argparse.Namespace:
                         help="built-ins, entry points, plugin:module:Class; comma-separated")
     parser.add_argument("--trials", type=int, default=None, help="budget per study (default conf/search/common.yaml)")
     parser.add_argument("--duration", type=float, default=None, help="trial episode [s] (default conf/search)")
-    parser.add_argument("--seed", type=int, default=None, help="sampler seed (default conf/search; worker i: + i)")
+    parser.add_argument("--seed", type=nonnegative_int, default=None,
+                        help="sampler seed (default conf/search; worker i: + i)")
     parser.add_argument("--workers", type=int, default=2, help="processes sharing each study")
     parser.add_argument("--batch", type=int, default=None,
                         help="trials a worker evaluates together in the batch engine (default conf/search: 1)")
@@ -61,12 +62,25 @@ def arguments(argv: list[str] | None = None) -> argparse.Namespace:
                              "from the checkout's root; else ./presets, never into the installed package)")
     parser.add_argument("--collect-only", action="store_true", help="only read the studies and write the results")
     parser.add_argument("--worker", action="store_true", help="run as one worker of one study (Slurm array task)")
-    parser.add_argument("--index", type=int, default=int(os.environ.get("SLURM_ARRAY_TASK_ID", 0)),
-                        help="this worker's index, its sampler seed offset (default: $SLURM_ARRAY_TASK_ID or 0)")
+    parser.add_argument("--index", type=int, default=None,
+                        help="with --worker: this worker's index, its sampler seed offset (default: "
+                             "$SLURM_ARRAY_TASK_ID or 0)")
     parser.add_argument("--stale-after", type=float, default=storage.STALE_AFTER_S,
                         help="a running trial whose heartbeat is older than this [s] is a killed worker's: "
                              "failed, not counted, and run again by another worker")
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    if args.index is not None and not args.worker:  # (it would be ignored: only a worker has an index)
+        parser.error(f"--index {args.index} is not allowed without --worker (the index of one worker of one study)")
+    if args.index is None:
+        args.index = int(os.environ.get("SLURM_ARRAY_TASK_ID", 0))
+    if args.collect_only and args.fresh:  # (collecting deletes nothing: --fresh would be ignored)
+        parser.error("--fresh is not allowed with --collect-only: collecting reads the studies, --fresh deletes them")
+    if not args.worker:  # every output place refused before the first trial, not after the tuning
+        parser.writable("--results", args.results, folder=True)
+        parser.writable("--preset-dir", args.preset_dir, folder=True)
+        if not args.storage:
+            parser.writable("--runs-dir", args.runs_dir, folder=True)
+    return args
 
 
 def default_preset_dir() -> Path:
@@ -155,9 +169,30 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"impc-bench tune: error: {exc}", file=sys.stderr)
         return 2
+    claim = None
+    if not args.worker and not args.storage:  # two local runs would each fail the other's running trials
+        from impc_bench.results.run_files import claim_folder
+
+        try:
+            claim = claim_folder(args.runs_dir / "journal", key="--runs-dir",
+                                 hint="wait for it, or use another --runs-dir (workers that share one study on "
+                                      "purpose: --storage, docs/tuning.md)")
+        except ConfigError as exc:
+            print(f"impc-bench tune: error: {exc}", file=sys.stderr)
+            return 2
+    try:
+        return _run(args, settings, targets, problems)
+    finally:
+        if claim is not None:
+            claim.unlink(missing_ok=True)
+
+
+def _run(args: argparse.Namespace, settings: tuning.Settings, targets: list, problems: dict) -> int:
+    """Every study of ``targets`` to its budget, then pareto.csv, tuning_cost.csv, the presets and fig13."""
     prov = provenance()  # before this script writes anything: the commit the trials ran on
     t0 = time.time()
     tables, costs, picks = [], [], {}
+    failed: dict[str, str] = {}  # studies every trial of which failed: their commonest reason
     for i, target in enumerate(targets, start=1):
         print(f"{i}/{len(targets)} {target.study_name}: " + ("collecting" if args.collect_only else
               f"{settings.trials} trials, {args.workers} workers"), flush=True)
@@ -168,7 +203,13 @@ def main(argv: list[str] | None = None) -> int:
         except ConfigError as exc:
             print(f"impc-bench tune: error: {exc}", file=sys.stderr)
             return 2
+        except tuning.WorkerFailed as exc:
+            print(f"impc-bench tune: error: {exc}", file=sys.stderr)
+            return 1
         table = tuning.trials_table(study, target, settings)
+        reason = tuning.all_failed(table)
+        if reason:
+            failed[target.study_name] = reason
         paper = pd.DataFrame([tuning.paper_row(problem)])
         tables.append(pd.concat([table, paper], ignore_index=True))
         try:
@@ -181,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
     all_trials["sampler"] = f"TPE multivariate, constraints, {settings.startup_trials} startup"
     all_trials["sampler_seed"] = settings.seed
     all_trials["optuna"] = metadata.version("optuna")
-    write_csv(args.results / "pareto.csv", all_trials)
+    write_csv(args.results / "pareto.csv", merged_trials(args.results / "pareto.csv", all_trials))
     if not args.collect_only:  # what this run cost, beside the rows of studies run before (kept)
         cost_path = args.results / "tuning_cost.csv"
         old = pd.read_csv(cost_path) if cost_path.is_file() else pd.DataFrame(columns=["robot", "controller"])
@@ -193,7 +234,17 @@ def main(argv: list[str] | None = None) -> int:
 
     for robot in dict.fromkeys(t.robot for t in targets):
         pareto_figure(all_trials[all_trials["robot"] == robot], args.results / f"fig13_pareto_{robot}.png", robot)
-    print(f"done in {time.time() - t0:.0f} s: {args.results / 'pareto.csv'}, presets in {args.preset_dir}")
+    for name, reason in failed.items():  # a broken controller: exit 1 however many other studies were fine
+        print(f"impc-bench tune: error: every trial of {name} failed; the commonest reason: {reason}",
+              file=sys.stderr)
+    if failed:
+        return 1
+    if not picks:  # every study without a feasible trial: say so, never "presets in ..." with none written
+        print(f"impc-bench tune: error: no feasible trial in any study ({', '.join(t.study_name for t in targets)}): "
+              f"no preset written; trials in {args.results / 'pareto.csv'}", file=sys.stderr)
+        return 1
+    written = ", ".join(f"{t.study_name}" for t in picks)
+    print(f"done in {time.time() - t0:.0f} s: {args.results / 'pareto.csv'}, presets in {args.preset_dir} ({written})")
     return 0
 
 
@@ -205,26 +256,39 @@ def write_presets(args: argparse.Namespace, settings: tuning.Settings, picks: di
         counts = table[(table["robot"] == robot) & (table["source"] == "search")].groupby("controller").size()
         feasible = table[(table["robot"] == robot) & (table["source"] == "search")].groupby("controller")[
             "feasible"].sum()
-        header = [
-            f"Tuned presets of robot={robot}: found by impc-bench tune (docs/tuning.md); selected by tuning=tuned.",
-            f"Found on {time.strftime('%Y-%m-%d')} at commit {(prov['git_commit'] or 'unknown')[:10]}"
-            f"{' (dirty tree)' if prov['git_dirty'] else ''}; Optuna {metadata.version('optuna')} TPE "
-            f"(multi-objective, multivariate, Trial.set_constraint; {settings.startup_trials} startup trials), seed "
-            f"{settings.seed} (worker i: seed + i).",
-            f"Budget per controller: {settings.trials} trials; episode: Scenario {settings.scenario}, "
-            f"{settings.duration:g} s; trials {counts.to_dict()}, feasible {feasible.astype(int).to_dict()}.",
-            f"Objectives (both minimised): {', '.join(settings.objectives)}. Constraint: no divergence or run error, "
-            f"torque at the hardware limit on at most {settings.max_saturated_fraction:.0%} of steps.",
-            "Pick: on each controller's feasible Pareto front, the trial with the lowest J of eq. (39) (metric.*).",
-            *[f"{t.label}: trial {int(r['trial'])}, RMS error {r['rms_error_mean_deg']:.4g} deg, "
-              f"RMS du {r['rms_delta_u_mean']:.4g} N m, J {r['cost_J']:.4g}" for t, (_, r) in chosen.items()],
-        ]
+        found = (f"found on {time.strftime('%Y-%m-%d')} at commit {(prov['git_commit'] or 'unknown')[:10]}"
+                 f"{' (dirty tree)' if prov['git_dirty'] else ''}; Optuna {metadata.version('optuna')} TPE "
+                 f"(multi-objective, multivariate, constraints; {settings.startup_trials} startup trials), seed "
+                 f"{settings.seed} (worker i: seed + i); budget {settings.trials} trials, episode Scenario "
+                 f"{settings.scenario}, {settings.duration:g} s; objectives {', '.join(settings.objectives)}; "
+                 f"feasible: no divergence or run error, torque at the hardware limit on at most "
+                 f"{settings.max_saturated_fraction:.0%} of steps; pick: the feasible front's lowest J (eq. 39)")
+        # one provenance line per section: a later run for other controllers keeps these lines as they are
+        own = {t.section: f"[{t.section}] {t.label}: {found}; {int(counts.get(t.label, 0))} trials, "
+                          f"{int(feasible.get(t.label, 0))} feasible; trial {int(r['trial'])}, RMS error "
+                          f"{r['rms_error_mean_deg']:.4g} deg, RMS du {r['rms_delta_u_mean']:.4g} N m, J "
+                          f"{r['cost_J']:.4g}" for t, (_, r) in chosen.items()}
+        header = [f"Tuned presets of robot={robot}: found by impc-bench tune (docs/tuning.md); selected by "
+                  "tuning=tuned. Each section's provenance is its own line [section]."]
         sections = {t.section: tuning.preset_section(p, r) for t, (p, r) in chosen.items()}
         for t in chosen:  # an ad hoc plugin: its class with its parameters (one per robot's preset)
             if t.name.startswith("plugin:"):
                 sections["plugin.cls"] = t.name.split(":", 1)[1]
         sections["preset"] = "tuned"
-        tuning.write_preset(tuning.preset_path(robot, args.preset_dir), sections, header)
+        tuning.write_preset(tuning.preset_path(robot, args.preset_dir), sections, header, own)
+
+
+def merged_trials(path: Path, new: pd.DataFrame) -> pd.DataFrame:
+    """pareto.csv: this run's trials beside the rows of the studies it did not run (other robots or
+    controllers, kept as they are), never in place of them."""
+    if not path.is_file():
+        return new
+    old = pd.read_csv(path)
+    if not {"robot", "controller"} <= set(old.columns):
+        return new
+    ran = set(zip(new["robot"], new["controller"]))
+    keep = old[[(r, c) not in ran for r, c in zip(old["robot"], old["controller"])]]
+    return pd.concat([keep, new], ignore_index=True) if len(keep) else new
 
 
 if __name__ == "__main__":

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from impc_bench.sim.incremental import reference_increment, stacked_state, weight_matrices
@@ -115,8 +117,14 @@ class EpisodeMetrics:
     (the functions above); over several chunks the sums agree to rounding (the step-time
     percentiles then come from a fixed log histogram, bins 0.23 % wide)."""
 
-    def __init__(self, n: int, metric, ts: float, hardware_limit: np.ndarray, fallback_status: int) -> None:
+    def __init__(self, n: int, metric, ts: float, hardware_limit: np.ndarray, fallback_status: int,
+                 limits: Any = None) -> None:
+        """``limits``: the scenario's (position, velocity, torque per joint; None: not counted): the steps past
+        each are counted (``limit_excess_fraction``), a limit a controller may not enforce itself."""
         self.n, self.ts = n, ts
+        self.scenario_limits = None if limits is None else tuple(
+            np.asarray(getattr(limits, kind), float) for kind in ("position", "velocity", "torque"))
+        self.beyond = {"position": 0, "velocity": 0, "input": 0}
         self.metric = (list(metric.gbar), list(metric.q_weights), list(metric.r_weights))
         self.hardware_limit = hardware_limit
         self.fallback_status = fallback_status
@@ -135,6 +143,8 @@ class EpisodeMetrics:
         self.fallbacks = 0
         self.first_fallback: int | None = None
         self.slack_steps = 0
+        self.torque_changes = 0  # steps whose torque differs from the step before (0: a constant output)
+        self.first_torque: np.ndarray | None = None
         self.chunk_p50_us: list[float] = []
         self._timing_hist = np.zeros(len(_TIMING_EDGES_NS) - 1, dtype=np.int64)
         self._timing_max_ns = 0
@@ -161,6 +171,16 @@ class EpisodeMetrics:
         self.sum_sq_du += np.sum(np.diff(np.vstack([u_prev, s["torque"]]), axis=0) ** 2, axis=0)
         for name, values in self.max_abs.items():
             np.maximum(values, np.abs(s[name]).max(axis=0), out=values)
+        torque = s["torque"]
+        if self.scenario_limits is not None:  # steps past a limit of the scenario (any joint), with at_limit's margin
+            for name, values, bound in zip(("position", "velocity", "input"), (s["q_meas"], s["qd_meas"], torque),
+                                           self.scenario_limits):
+                self.beyond[name] += int((np.abs(values) > bound * (1.0 + 1e-9)).any(axis=1).sum())
+        if self.first_torque is None and len(torque):
+            self.first_torque = torque[0].copy()
+        self.torque_changes += int((torque[1:] != torque[:-1]).any(axis=1).sum())
+        if self._previous is not None and len(torque):
+            self.torque_changes += int((torque[0] != self._previous[4]).any())
         limited = at_limit(s["torque"], self.hardware_limit)
         self.at_limit_any += int(limited.any(axis=1).sum())
         self.at_limit_joint += limited.sum(axis=0)

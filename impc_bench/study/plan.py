@@ -141,6 +141,13 @@ def resolve_runs(cfg: Any) -> list[RunSpec]:
                 f"at most the actuators' hardware limit {_short(hardware)} N m per joint", list(limits.torque))
         horizon = variant.horizon if variant.horizon is not None else cfg.horizon
         require(1 <= horizon <= MAX_HORIZON, "horizon", f"an integer in [1, {MAX_HORIZON}]", horizon)
+        from impc_bench.config.schema import Config
+
+        # a variant's own period wins (the ts study): a ts given beside it would be ignored, so it is refused
+        require(variant.ts is None or cfg.ts == Config.ts, "ts",
+                f"its default {Config.ts:g} with scenario={scenario.name} (its variants set ts themselves: "
+                f"{prefix}.ts={variant.ts:g}; for one period run scenario=1 ts=...)" if variant.ts is not None else "",
+                cfg.ts)
         ts = variant.ts if variant.ts is not None else cfg.ts
         require(ts > 0, "ts", "a number > 0 (seconds)", ts)
         step = cfg.plant.physics_dt
@@ -181,6 +188,9 @@ def resolve_runs(cfg: Any) -> list[RunSpec]:
                  list(cfg.reference.amplitude))
         names = cfg.controllers if cfg.controllers is not None else (
             variant.controllers if variant.controllers is not None else scenario.controllers)
+        twice = sorted({name for name in names if list(names).count(name) > 1})
+        require(not twice, "controllers", "each controller once (runs of one controller share its folder)",
+                list(names))
         for name in names:
             require(name in available(), "controller", f"one of {available()}", name)
             if name in compose.BROKEN_PLUGINS:
@@ -196,8 +206,10 @@ def resolve_runs(cfg: Any) -> list[RunSpec]:
         from impc_bench.sim.reference import make_reference
 
         s1 = own if own is not None else joint_limits("scenario.limits", LimitsConfig(), n)
+        # what the episodes read: their length and the controllers' look-ahead (the horizon's rows past a step)
+        until = float(cfg.duration) + max((r.horizon + 2) * r.ts for r in runs) if runs else None
         scenarios.check_reference(robot, make_reference(cfg.reference), s1, f"reference={cfg.reference.family} "
-                                  f"reference.seed={cfg.reference.seed}")
+                                  f"reference.seed={cfg.reference.seed}", until=until)
     require(bool(runs), "controllers", "at least one controller (controller=NAME, or the scenario's list)",
             list(cfg.controllers) if cfg.controllers is not None else None)
     _check_budget(cfg, runs)
@@ -219,6 +231,22 @@ def _check_output_dir(argv: list[str], multirun: bool) -> Path | None:
     key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
     given = [w.split("=", 1)[1] for w in compose.override_words(argv) if w.split("=", 1)[0].lstrip("+") == key]
     folder = Path(given[-1] if given and "${" not in given[-1] else ("multirun" if multirun else "outputs"))
+    from impc_bench.util.files import path_problem
+
+    too_long = path_problem(folder)
+    if too_long:
+        raise ConfigError(f"{key}={str(folder)[:60]}... is not allowed: {too_long}")
+    subdir = [w.split("=", 1)[1] for w in compose.override_words(argv)
+              if w.split("=", 1)[0].lstrip("+") == "hydra.sweep.subdir"]
+    if multirun and subdir and "${" not in subdir[-1]:  # one folder for every job: each would refuse the next
+        jobs = 1
+        for word in compose.override_words(argv):
+            if not word.split("=", 1)[0].lstrip("+~").startswith("hydra"):
+                jobs *= len(compose._values(compose.parse_override(word)) or [None])
+        if jobs > 1:
+            raise ConfigError(f"hydra.sweep.subdir={subdir[-1]!r} is not allowed: the sweep's {jobs} jobs would share "
+                              "one folder; expected a name with an interpolation, e.g. ${hydra.job.num} (the "
+                              "default) or ${hydra.job.override_dirname}")
     # a sweep folder holding another sweep: refused (its report would count the other's runs, its
     # multirun.yaml be overwritten), unless output.skip_existing is given: a results folder several sweeps fill
     # on purpose, job folders apart (reproduce's), each job still refusing another run's record
@@ -322,6 +350,20 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
         if launcher.get("backend") not in (None, "loky"):  # Hydra's joblib launcher always runs loky
             raise ConfigError(f"hydra.launcher.backend={launcher.get('backend')} is not allowed: expected loky or "
                               "null (Hydra's joblib launcher runs loky whatever is set)")
+        # joblib's own values (joblib.Parallel), refused here rather than in a traceback after the jobs launch
+        choices = {"prefer": (None, "processes", "threads"), "require": (None, "sharedmem"),
+                   "mmap_mode": (None, "r+", "r", "w+", "c")}
+        for key, allowed in choices.items():
+            if launcher.get(key) not in allowed:
+                raise ConfigError(f"hydra.launcher.{key}={launcher.get(key)} is not allowed: expected one of "
+                                  f"{', '.join('null' if a is None else a for a in allowed)}")
+        timeout = launcher.get("timeout")
+        if timeout is not None and (isinstance(timeout, bool) or not isinstance(timeout, (int, float))
+                                    or not timeout > 0):
+            raise ConfigError(f"hydra.launcher.timeout={timeout} is not allowed: expected null or seconds > 0")
+        verbose = launcher.get("verbose")
+        if isinstance(verbose, bool) or not isinstance(verbose, int) or verbose < 0:
+            raise ConfigError(f"hydra.launcher.verbose={verbose} is not allowed: expected an integer >= 0")
 
 
 def _check_preset_exists(words: list[str]) -> None:
@@ -351,14 +393,32 @@ def preflight(argv: list[str], multirun: bool) -> Path | None:
     if sweeps and not multirun:
         raise ConfigError(f"{sweeps[0]!r} is not allowed without -m: a sweep (a,b / range() / ...) runs as a "
                           "multirun: python -m impc_bench -m ...")
+    used: set[str] = set()  # the controllers any job of the sweep runs
     for words in compose.sweep_representatives(argv):
         try:
             if sweeps:  # this job's list lengths (a robot sweep changes them)
                 compose.check_overrides(words)
             _check_preset_exists(words)
-            resolve_runs(compose.compose_overrides(words))
+            used |= {r.controller for r in resolve_runs(compose.compose_overrides(words))}
         except ConfigError as exc:
             if sweeps:
                 raise ConfigError(f"{exc} (in the sweep, with {' '.join(words)})") from None
             raise
+    _check_unread_sections(argv, used)
     return folder
+
+
+def _check_unread_sections(argv: list[str], used: set[str]) -> None:
+    """A controller's settings that no run of the command reads are refused, not ignored: ``tdc.kp=100`` beside
+    ``controller=impc``, ``plugin.*`` without ``controller=plugin``. Over the whole sweep: ``-m
+    controller=impc,tdc tdc.kp=100`` sets what its TDC jobs read."""
+    from impc_bench.controllers.registry import CONTROLLERS, PLUGIN, entry_points
+
+    sections = {*CONTROLLERS, *entry_points(), PLUGIN}
+    for word in compose.override_words(argv):
+        key = word.split("=", 1)[0].lstrip("+~")
+        section = key.split(".")[0]
+        if "." in key and section in sections and section not in used:
+            runs = ", ".join(sorted(used)) or "none"
+            raise ConfigError(f"{key}= is not allowed here: only controller={section} reads {section}.* and the "
+                              f"runs are {runs}")

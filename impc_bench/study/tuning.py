@@ -244,7 +244,7 @@ class Problem:
     def _score(self, summaries: list[dict[str, Any]], error: str | None, wall: float) -> dict[str, Any]:
         """A trial's objectives (means over its episodes), constraint and what the results record."""
         reasons = [r for r in (rejection(s, self.settings.max_saturated_fraction) for s in summaries) if r]
-        rejected = error or (reasons[0] if reasons else None)
+        rejected = f"{RUN_ERROR}{error}" if error else (reasons[0] if reasons else None)
         values = []
         for name in self.settings.objectives:
             per_episode = [OBJECTIVES[name](s) for s in summaries] if summaries else []
@@ -488,13 +488,23 @@ def preset_path(robot: str, directory: Path = PRESET_DIR) -> Path:
     return Path(directory) / f"tuned_{robot}.yaml"
 
 
-def write_preset(path: Path, sections: dict[str, dict[str, Any]], header: list[str]) -> None:
+def write_preset(path: Path, sections: dict[str, dict[str, Any]], header: list[str],
+                 provenance: dict[str, str] | None = None) -> None:
     """A robot's tuned preset: each controller's picked parameters (Hydra, global package). Sections of
-    controllers not tuned this time are kept from the file."""
+    controllers not tuned this time are kept from the file, and so are their provenance lines (``# [section]
+    ...``); ``provenance``: this run's line per section it writes."""
     body: dict[str, Any] = {}
+    kept: list[str] = []
     if Path(path).is_file():
-        old = yaml.safe_load(Path(path).read_text()) or {}
+        text = Path(path).read_text()
+        old = yaml.safe_load(text) or {}
         body.update({k: v for k, v in old.items() if k not in sections})
+        mine = {s.split(".")[0] for s in sections}
+        for line in text.splitlines():  # the other sections' own provenance lines, as they were
+            if line.startswith("# [") and "]" in line and line[3:line.index("]")].split(".")[0] not in mine:
+                kept.append(line[2:])
+    provenance = provenance or {}
+    header = [*header, *sorted(kept + list(provenance.values()))]
     for section, values in sections.items():
         node = body
         *parents, leaf = section.split(".")
@@ -613,7 +623,44 @@ def run_study(problem: Problem, journal: Path, workers: int = 2, storage_url: st
                 with contextlib.suppress(Exception):
                     storage_mod.fail_running_trial(study, int(current[index]))
         raise
-    if any(p.exitcode for p in processes):
-        raise RuntimeError(f"a worker of {problem.target.study_name} failed (exit codes "
-                           f"{[p.exitcode for p in processes]})")
-    return open_study(problem.target, problem.settings, storage_for(storage_url, journal))
+    codes = [p.exitcode for p in processes]
+    crashed = [c for c in codes if c not in (0, *SIGNAL_EXITS)]
+    if crashed:
+        raise WorkerFailed(f"a worker of {problem.target.study_name} failed (exit codes {codes}); the study is kept "
+                           "in its storage: rerun to continue it")
+    study = open_study(problem.target, problem.settings, storage_for(storage_url, journal))
+    if any(c in SIGNAL_EXITS for c in codes) and counted(study) < problem.settings.trials:
+        # a worker stopped by a signal of its own (not the parent's): it failed and replaced its trial; the
+        # budget is finished here, as one more worker (the study goes on past one stopped worker)
+        if progress:
+            print(f"  {problem.target.study_name}: a worker was stopped by a signal (exit codes {codes}); the "
+                  f"remaining {problem.settings.trials - counted(study)} trials run in this process", flush=True)
+        run_worker(problem, open_study(problem.target, problem.settings, storage_for(storage_url, journal),
+                                       worker=workers, local=False))
+        study = open_study(problem.target, problem.settings, storage_for(storage_url, journal))
+    return study
+
+
+#: a worker's exit after SIGTERM or SIGINT (its own handler: 143/130; the default action: -15/-2)
+SIGNAL_EXITS = (143, 130, -15, -2)
+
+
+#: the start of a trial's rejection when its episode raised (not a divergence or the saturation constraint)
+RUN_ERROR = "run error: "
+
+
+def all_failed(table: pd.DataFrame) -> str | None:
+    """The commonest reason when every trial of a study failed with a run error (a broken plugin: no trial
+    to pick from, whatever the budget), else None."""
+    if table.empty or "rejected" not in table:
+        return None
+    reasons = table["rejected"].astype(str)
+    if not reasons.str.startswith(RUN_ERROR).all():
+        return None
+    commonest = reasons.value_counts().idxmax()
+    return f"{commonest[len(RUN_ERROR):]} ({int((reasons == commonest).sum())} of {len(table)} trials)"
+
+
+class WorkerFailed(RuntimeError):
+    """A tuning worker that ended with an error (not a signal): the study is kept, the command says so in one
+    line."""
