@@ -2,66 +2,66 @@ margin: 0.2
 runs:
 - scenario: '1'
   controller: impc
-  cost_J: 0.8687
+  cost_J: 0.871
   rms_error_deg:
-  - 0.05898
-  - 0.07382
-  - 0.01417
+  - 0.0579
+  - 0.07402
+  - 0.01418
   duration: 30.0
   ts: 0.001
   horizon: 15.0
 - scenario: '1'
   controller: tdc
-  cost_J: 46.28
+  cost_J: 46.68
   rms_error_deg:
-  - 0.1956
-  - 0.08579
-  - 0.07411
+  - 0.1897
+  - 0.08593
+  - 0.07414
   duration: 30.0
   ts: 0.001
 - scenario: '1'
   controller: tsmc
-  cost_J: 850.4
+  cost_J: 851.4
   rms_error_deg:
-  - 0.06271
-  - 0.07161
-  - 0.1938
+  - 0.06276
+  - 0.07455
+  - 0.1828
   duration: 30.0
   ts: 0.001
 - scenario: '2'
   controller: impc
-  cost_J: 153.5
+  cost_J: 155.1
   rms_error_deg:
-  - 1.237
-  - 33.04
-  - 0.01394
+  - 1.23
+  - 33.22
+  - 0.01395
   duration: 30.0
   ts: 0.001
   horizon: 15.0
 - scenario: '5'
   controller: impc
-  cost_J: 202.7
+  cost_J: 204.1
   rms_error_deg:
-  - 1.255
-  - 32.65
-  - 19.29
+  - 1.242
+  - 32.79
+  - 19.3
   duration: 30.0
   ts: 0.001
   horizon: 15.0
 - robot: planar2
   scenario: '1'
   controller: impc
-  cost_J: 0.007353
+  cost_J: 0.007339
   rms_error_deg:
   - 0.01951
-  - 0.00567
+  - 0.005671
   duration: 30.0
   ts: 0.001
   horizon: 15.0
 - robot: planar2
   scenario: '1'
   controller: tdc
-  cost_J: 0.2164
+  cost_J: 0.2189
   rms_error_deg:
   - 0.01078
   - 0.01426
@@ -70,7 +70,7 @@ runs:
 - robot: planar2
   scenario: '1'
   controller: tsmc
-  cost_J: 0.2164
+  cost_J: 0.2189
   rms_error_deg:
   - 0.01078
   - 0.01426
@@ -79,7 +79,7 @@ runs:
 - robot: panda7
   scenario: '1'
   controller: impc
-  cost_J: 0.2785
+  cost_J: 0.2786
   rms_error_deg:
   - 0.02858
   - 0.3806
@@ -87,36 +87,36 @@ runs:
   - 0.04845
   - 0.02292
   - 0.01653
-  - 0.008461
+  - 0.008463
   duration: 30.0
   ts: 0.001
   horizon: 15.0
 - robot: panda7
   scenario: '1'
   controller: tdc
-  cost_J: 11440.0
+  cost_J: 11260.0
   rms_error_deg:
-  - 0.04315
-  - 0.008741
-  - 2.553
-  - 0.005696
-  - 0.08819
-  - 0.03335
-  - 0.01354
+  - 0.04176
+  - 0.008507
+  - 2.391
+  - 0.005729
+  - 0.08836
+  - 0.0329
+  - 0.01353
   duration: 30.0
   ts: 0.001
 - robot: panda7
   scenario: '1'
   controller: tsmc
-  cost_J: 324900.0
+  cost_J: 328600.0
   rms_error_deg:
-  - 0.2135
-  - 0.02654
-  - 0.1549
-  - 0.05212
-  - 0.1058
-  - 0.09576
-  - 0.2107
+  - 0.2357
+  - 0.02603
+  - 0.1546
+  - 0.0524
+  - 0.1052
+  - 0.09934
+  - 0.1869
   duration: 30.0
   ts: 0.001
 relations:
