@@ -111,6 +111,8 @@ def test_every_robot_runs_scenario_1_within_limits_and_tracks(robot):
     # the acceptance: 5 s, IMPC, TDC and TSMC, no divergence, arrays of the robot's joint
     # count, IMPC's torque within its limit and its RMS error below 1 deg on every joint
     cfg = make_cfg(f"robot={robot}", "duration=5")
+    if cfg.robot.transmission.kind == "elastic":  # a gear spring needs the product's step (the calibrated arm's
+        cfg = make_cfg(f"robot={robot}", "duration=5", "plant.physics_dt=0.000125")  # x20 stiffness: 1 ms diverges
     n = joint_count(cfg.robot.model_path)
     for spec in resolve_runs(cfg):
         s = run_episode(cfg, spec).summary

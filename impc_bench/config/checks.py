@@ -85,12 +85,17 @@ def check_finite(node: Any, key: str = "") -> None:
         require(math.isfinite(node), key, "a finite number", node)
 
 
+#: the per-joint lists every configuration sizes to its robot's joints, whichever controllers run (an own arm's
+#: run sets them all: study.plan's check of unread controller settings lets these through)
+JOINT_LIST_KEYS = ("reference.amplitude", "reference.offset", "tdc.gbar", "tsmc.gbar", "impc.gbar", "tsmc.epsilon",
+                   "impc.r_weights", "metric.gbar", "metric.r_weights")
+
+
 def _check_joint_lists(cfg: Any, n: int) -> None:
     """Every per-joint setting is a list of the model's n joints."""
-    for key, value in (("reference.amplitude", cfg.reference.amplitude), ("reference.offset", cfg.reference.offset),
-                       ("tdc.gbar", cfg.tdc.gbar), ("tsmc.gbar", cfg.tsmc.gbar), ("impc.gbar", cfg.impc.gbar),
-                       ("tsmc.epsilon", cfg.tsmc.epsilon), ("impc.r_weights", cfg.impc.r_weights),
-                       ("metric.gbar", cfg.metric.gbar), ("metric.r_weights", cfg.metric.r_weights)):
+    for key in JOINT_LIST_KEYS:
+        section, name = key.split(".")
+        value = getattr(getattr(cfg, section), name)
         require(len(value) == n, key, f"a list of {n} numbers (one per joint of robot.model_path)", list(value))
 
 

@@ -412,13 +412,15 @@ def _check_unread_sections(argv: list[str], used: set[str]) -> None:
     """A controller's settings that no run of the command reads are refused, not ignored: ``tdc.kp=100`` beside
     ``controller=impc``, ``plugin.*`` without ``controller=plugin``. Over the whole sweep: ``-m
     controller=impc,tdc tdc.kp=100`` sets what its TDC jobs read."""
+    from impc_bench.config.checks import JOINT_LIST_KEYS
     from impc_bench.controllers.registry import CONTROLLERS, PLUGIN, entry_points
 
     sections = {*CONTROLLERS, *entry_points(), PLUGIN}
     for word in compose.override_words(argv):
         key = word.split("=", 1)[0].lstrip("+~")
         section = key.split(".")[0]
-        if "." in key and section in sections and section not in used:
+        sized = key in JOINT_LIST_KEYS or key.rsplit(".", 1)[0] in JOINT_LIST_KEYS  # every run sizes these
+        if "." in key and section in sections and section not in used and not sized:
             runs = ", ".join(sorted(used)) or "none"
             raise ConfigError(f"{key}= is not allowed here: only controller={section} reads {section}.* and the "
                               f"runs are {runs}")
