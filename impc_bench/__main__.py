@@ -16,7 +16,13 @@ except (KeyboardInterrupt, ImportError) as exc:
     if not isinstance(exc, KeyboardInterrupt) and interrupts.received() is None:
         raise
     print("impc_bench: interrupted while starting; nothing was run", file=sys.stderr)
-    sys.exit(interrupts.exit_code(getattr(exc, "signum", None) or interrupts.received()))
+    sys.stderr.flush()
+    # nothing was run, so no hook has anything to write: ended at once, without the interpreter's teardown and
+    # exit hooks, in which a module whose import the signal cut short can still run (a CI dry run printed a
+    # traceback there, an EOFError from code of a half-imported module)
+    import os
+
+    os._exit(interrupts.exit_code(getattr(exc, "signum", None) or interrupts.received()))
 
 if __name__ == "__main__":
     try:
