@@ -132,6 +132,9 @@ HYDRA_CASES = [
     (["-m", "hydra/launcher=joblib", "hydra.launcher.prefer=nope", "seed=0,1"], "hydra.launcher.prefer"),
     (["-m", "hydra/launcher=joblib", "hydra.launcher.timeout=-5", "seed=0,1"], "hydra.launcher.timeout"),
     ([f"hydra.run.dir=/tmp/{'a' * 300}"], "hydra.run.dir"),
+    # the tenth pass
+    (["hydra.run.dir="], "hydra.run.dir="), (["hydra.job.name=a/b"], "hydra.job.name"),
+    (["-m", "seed=0,1", "hydra.sweeper.max_batch_size=0"], "hydra.sweeper.max_batch_size"),
 ]
 
 
@@ -223,6 +226,7 @@ SUBCOMMAND_CASES = [
     ["tune-gbar", "--quick", "--controllers", "tdc,tdc"], ["sensitivity", "--seed", "-1"],
     ["calibrate", "--seed", "-1"], ["aggregate", ".", "--stats", "s.csv"],
     ["tune", "--runs-dir", f"/tmp/{'a' * 300}", "--trials", "1"],
+    ["benchmark", "--quick", "--focus", "nosuch"],
 ]
 
 

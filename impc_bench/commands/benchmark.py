@@ -124,6 +124,10 @@ def main(argv: list[str] | None = None) -> int:
             protocol = replace(protocol, batch=args.batch)
         robots = args.robots.split(",") if args.robots else list(protocol.robots)
         controllers = args.controllers.split(",") if args.controllers else list(protocol.controllers)
+        unknown = [f for f in (args.focus.split(",") if args.focus else []) if f not in controllers]
+        if unknown:  # before the protocol runs, not after it
+            raise ConfigError(f"--focus {unknown[0]} is not allowed: expected one of {', '.join(controllers)} (the "
+                              "controllers this benchmark runs)")
         outside = [r for r in robots if r not in protocol.robots]
         if outside:  # --robots picks among the protocol's robots (its help); another arm is another protocol
             raise ConfigError(f"--robots {','.join(robots)} is not allowed: expected names from the protocol's "

@@ -230,6 +230,8 @@ def _check_output_dir(argv: list[str], multirun: bool) -> Path | None:
 
     key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
     given = [w.split("=", 1)[1] for w in compose.override_words(argv) if w.split("=", 1)[0].lstrip("+") == key]
+    if given and not given[-1].strip().strip("'\""):  # (an empty folder would be the current one)
+        raise ConfigError(f"{key}= (empty) is not allowed: expected a folder (leave it out for a new, unique one)")
     folder = Path(given[-1] if given and "${" not in given[-1] else ("multirun" if multirun else "outputs"))
     from impc_bench.util.files import path_problem
 
@@ -335,6 +337,11 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
             reason = " ".join(str(exc).split("\n")[0].split())
             raise ConfigError(f"{key} is not allowed as given: {reason}") from None
     name = str(cfg.hydra.job.name)
+    if "/" in name or name in ("", ".", ".."):  # it names the job's log file, inside the run folder
+        raise ConfigError(f"hydra.job.name={name!r} is not allowed: expected a file name (no '/')")
+    batch = cfg.hydra.sweeper.get("max_batch_size") if "sweeper" in cfg.hydra else None
+    if batch is not None and (isinstance(batch, bool) or not isinstance(batch, int) or batch < 1):
+        raise ConfigError(f"hydra.sweeper.max_batch_size={batch} is not allowed: expected null or an integer >= 1")
     if len(name.encode()) > MAX_JOB_NAME:
         raise ConfigError(f"hydra.job.name is not allowed with {len(name.encode())} bytes: expected at most "
                           f"{MAX_JOB_NAME} (it names the job's log file)")
