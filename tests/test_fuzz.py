@@ -650,10 +650,25 @@ def test_a_changed_plant_in_the_same_folder_is_another_run_and_scenario_edits_be
 
 # --- the ninth pass: the API, regress, claims, robustness's off level -----------------------------------------
 
+def _zero_output_class(name: str = "Hold") -> type:
+    """A minimal plugin class (zero torque), named ``name``."""
+    import numpy as np
+
+    from impc_bench import Controller
+
+    def reset(self, reference, q0):
+        self.out = np.zeros(self.n_joints)
+
+    def step(self, k, q, qd, u_prev):
+        return self.out
+
+    return type(name, (Controller,), {"reset": reset, "step": step})
+
+
 def test_simulate_takes_mappings_and_arrays_in_overrides_and_refuses_an_instance_or_an_empty_folder():
     import numpy as np
 
-    from impc_bench import Controller, simulate
+    from impc_bench import simulate
 
     base = simulate("tdc", duration=0.01).summary["cost_J"]
     as_array = simulate("tdc", duration=0.01, overrides={"tdc.gbar": np.array([14.0, 32.0, 80.0])})
@@ -661,13 +676,7 @@ def test_simulate_takes_mappings_and_arrays_in_overrides_and_refuses_an_instance
     limits = simulate("tdc", duration=0.01, overrides={"robot.limits": {"position": 2, "velocity": 2, "torque": 3}})
     assert limits.composed.robot.limits.torque == 3
 
-    class Hold(Controller):
-        def reset(self, reference, q0):
-            self.out = np.zeros(self.n_joints)
-
-        def step(self, k, q, qd, u_prev):
-            return self.out
-
+    Hold = _zero_output_class()
     with pytest.raises(ConfigError, match="instance is not allowed"):
         simulate(object.__new__(Hold), duration=0.01)
     with pytest.raises(ConfigError, match="output_dir='' is not allowed"):
@@ -676,17 +685,9 @@ def test_simulate_takes_mappings_and_arrays_in_overrides_and_refuses_an_instance
 
 
 def test_check_controller_refuses_a_number_key_and_names_the_class_in_its_budget():
-    import numpy as np
+    from impc_bench import check_controller
 
-    from impc_bench import Controller, check_controller
-
-    class Quiet(Controller):
-        def reset(self, reference, q0):
-            self.out = np.zeros(self.n_joints)
-
-        def step(self, k, q, qd, u_prev):
-            return self.out
-
+    Quiet = _zero_output_class("Quiet")
     with pytest.raises(ConfigError, match="params key 1"):
         check_controller(Quiet, params={1: 2})
     with pytest.raises(ConfigError, match="a check of Quiet is estimated"):
