@@ -5,7 +5,15 @@ The public interface (docs/controllers.md): ``simulate`` (run an episode, get it
 ``check_controller`` (the contract, executable), ``ConfigError`` (bad settings).
 """
 
-from typing import Any
+import sys
+
+if sys.orig_argv[sys.orig_argv.index("-m") + 1:][:1] == ["impc_bench"] if "-m" in sys.orig_argv else False:
+    # ``python -m impc_bench``: the command line's own process (never a notebook's or a script's import)
+    from impc_bench.util._early import early_start
+
+    early_start()
+
+from typing import Any  # noqa: E402
 
 __version__ = "0.1.0"
 __all__ = ["simulate", "SimulationResult", "Controller", "ReferenceTable", "check_controller", "ConfigError",

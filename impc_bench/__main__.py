@@ -3,6 +3,7 @@ import sys
 from impc_bench.util import interrupts
 
 interrupts.install()  # first: a Ctrl-C while the CLI's imports load is one line too
+interrupts.starting()  # until the first run begins: a signal ends the process at once (nothing was run)
 if __name__ == "__main__":
     from impc_bench.commands.run_help import help_text, wants_fast_help
 

@@ -107,27 +107,22 @@ def _run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> li
                                                    plots=cfg.output.plots)
         except ConfigError:
             raise
-        except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM outside the loop: a valid record, never a lost one
-            with interrupts.deferred():
-                written = outputs.read_summary(run_dir)
-                if written is not None and written.get("config_hash") == outputs.config_hash(cfg, spec.label) \
-                        and "rms_error_deg" in written:
-                    summary = written  # the run's whole record was written before the signal was let through
-                    summary["interrupted_after"] = str(exc) or "SIGINT"
-                else:  # before any step was recorded: the configuration, hash and provenance, no metrics
-                    summary = {"controller": spec.controller, "scenario": spec.scenario, "variant": spec.variant,
-                               "completed": False, "interrupted": str(exc) or "SIGINT", "simulated_s": 0.0,
-                               "config_hash": outputs.config_hash(cfg, spec.label),
-                               "provenance": outputs.provenance(),
-                               "config": OmegaConf.to_container(cfg, resolve=True)}
-                    outputs.write_json(run_dir / "summary.json", summary)
-        except Exception as exc:  # a broken run (a plugin's exception too) is recorded, never lost
-            reason = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
-            log.error("run %s failed: %s (traceback in the log file)", spec.label, reason)
-            log_to_file(f"run {spec.label} failed:\n{traceback.format_exc()}")
-            summary = {"error": reason, "controller": spec.controller, "scenario": spec.scenario,
-                       "variant": spec.variant, "completed": False}
-            outputs.write_json(run_dir / "summary.json", summary)
+        except BaseException as caught:
+            if not isinstance(caught, Exception | KeyboardInterrupt):
+                raise  # (SystemExit, GeneratorExit)
+            exc: BaseException = caught
+            if not isinstance(caught, KeyboardInterrupt) and interrupts.received() is not None:
+                # a library turned the signal into its own error (a lazy import's ImportError): the interrupt
+                exc = interrupts.Interrupted(interrupts.received())
+            if isinstance(exc, KeyboardInterrupt):
+                summary = _interrupted_record(cfg, spec, run_dir, exc)
+            else:  # a broken run (a plugin's exception too) is recorded, never lost
+                reason = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+                log.error("run %s failed: %s (traceback in the log file)", spec.label, reason)
+                log_to_file(f"run {spec.label} failed:\n{traceback.format_exc()}")
+                summary = {"error": reason, "controller": spec.controller, "scenario": spec.scenario,
+                           "variant": spec.variant, "completed": False}
+                outputs.write_json(run_dir / "summary.json", summary)
         summary["label"] = spec.label
         summaries.append(summary)
         if not summary.get("completed", True) and "error" not in summary:
@@ -149,10 +144,31 @@ def _run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> li
     return summaries
 
 
+def _interrupted_record(cfg: Any, spec: RunSpec, run_dir: Path, exc: KeyboardInterrupt) -> dict[str, Any]:
+    """Ctrl-C or SIGTERM outside the loop: a valid record, never a lost one."""
+    from impc_bench.results import run_files as outputs
+
+    with interrupts.deferred():
+        written = outputs.read_summary(run_dir)
+        if written is not None and written.get("config_hash") == outputs.config_hash(cfg, spec.label) \
+                and "rms_error_deg" in written:
+            summary = written  # the run's whole record was written before the signal was let through
+            summary["interrupted_after"] = str(exc) or "SIGINT"
+        else:  # before any step was recorded: the configuration, hash and provenance, no metrics
+            summary = {"controller": spec.controller, "scenario": spec.scenario, "variant": spec.variant,
+                       "completed": False, "interrupted": str(exc) or "SIGINT", "simulated_s": 0.0,
+                       "config_hash": outputs.config_hash(cfg, spec.label),
+                       "provenance": outputs.provenance(),
+                       "config": OmegaConf.to_container(cfg, resolve=True)}
+            outputs.write_json(run_dir / "summary.json", summary)
+    return summary
+
+
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     # a sweep's job in a pool worker (joblib's loky, submitit): the CLI's signal handling is this job's for
     # its duration, so that a signal the sweep's parent passes on (callbacks.py) ends it with its record
+    interrupts.started()  # a run begins: from now on a signal is raised and every started run keeps its record
     in_worker = not interrupts.installed_here()
     if not in_worker:
         with record_if_stopped_early(cfg):
@@ -193,11 +209,23 @@ def record_if_stopped_early(cfg: DictConfig) -> Iterator[None]:
     try:
         yield
     except KeyboardInterrupt as exc:
-        try:
-            _write_early_record(cfg, exc)
-        except Exception:  # the signal cut a library's import (pandas half-initialised): no record, still 130/143
-            pass
+        _try_early_record(cfg, exc)
         raise
+    except Exception as exc:
+        if interrupts.received() is None:
+            raise
+        # a library turned the signal into its own error (a lazy import's ImportError "initialization failed",
+        # OmegaConf's wrapping): it is the interrupt, and Hydra would print it as a traceback and exit 1
+        stop = interrupts.Interrupted(interrupts.received())
+        _try_early_record(cfg, stop)
+        raise stop from exc
+
+
+def _try_early_record(cfg: DictConfig, exc: KeyboardInterrupt) -> None:
+    try:
+        _write_early_record(cfg, exc)
+    except Exception:  # the signal cut a library's import (pandas half-initialised): no record, still 130/143
+        pass
 
 
 def _write_early_record(cfg: DictConfig, exc: KeyboardInterrupt) -> None:
@@ -263,6 +291,7 @@ def cli() -> None:
     from impc_bench.study.plan import preflight
 
     interrupts.install()
+    interrupts.starting(release_claims)  # (again: install reset the state) a signal before the first run: one line
     try:
         sys.argv[1:] = flags_first(open_free_mappings(quote_numeric_groups(sys.argv[1:])))
         argv = sys.argv[1:]

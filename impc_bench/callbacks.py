@@ -20,6 +20,7 @@ class SweepReport(Callback):
         from impc_bench.study.launch import cancel_sweep_jobs
         from impc_bench.util import interrupts
 
+        interrupts.started()  # the sweep's parent: from now on a signal is passed on and the records are kept
         target = str(config.hydra.launcher.get("_target_", ""))
         # an earlier, interrupted run of this sweep left its stop marker: this run starts afresh
         (Path(str(config.hydra.sweep.dir)) / interrupts.STOPPING_MARKER).unlink(missing_ok=True)

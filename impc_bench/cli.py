@@ -60,6 +60,7 @@ def _run(argv: list[str]) -> int:
     from impc_bench.util import interrupts
 
     interrupts.install()
+    interrupts.starting()  # until the first run begins: a signal ends the process at once (nothing was run)
     from impc_bench.commands.run_help import help_text, wants_fast_help
 
     if wants_fast_help(argv):  # without Hydra's start (commands/run_help.py)
@@ -174,7 +175,9 @@ def entry() -> None:
     """The ``impc-bench`` console script: ``main``, then the process ends without the interpreter's
     teardown (util/interrupts.exit_now), so that a signal in its last moments is still 130 / 143."""
     from impc_bench.util import interrupts
+    from impc_bench.util._early import early_start
 
+    early_start()  # (a signal before main installs its handling: one line; MuJoCo's OpenGL bindings not loaded)
     try:
         code: int | str | None = main()
     except SystemExit as exc:

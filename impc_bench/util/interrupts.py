@@ -54,6 +54,16 @@ def _handler(signum: int, frame: object) -> None:
             os._exit(exit_code(signum))
         return
     _state["signal"] = signum
+    if _state.get("starting"):  # the CLI's start: nothing was run, nothing is left to record (``starting``)
+        print(f"impc_bench: interrupted ({signal.Signals(signum).name}) while starting; nothing was run",
+              file=sys.stderr)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        cleanup = _state.get("starting_cleanup")
+        if cleanup is not None:
+            with contextlib.suppress(Exception):
+                cleanup()
+        os._exit(exit_code(signum))
     if _state.get("holding"):  # inside held(): noted, raised (or acted on) when the block ends
         _state["held"] = signum
         _state["unwinding"] = not _state.get("forwarding")  # the caller stops: later signals wait for the record
@@ -94,6 +104,27 @@ def install() -> tuple[Any, Any]:
     _state["extra"] = 0
     _state["pid"] = os.getpid()
     return previous
+
+
+def starting(cleanup: Callable[[], None] | None = None) -> None:
+    """The command line's start (its imports, the overrides' checks, Hydra's composition): a signal now ends
+    the process at once with one line and 130 / 143, after ``cleanup`` (the folder claims). Nothing was run,
+    so there is nothing to record, and an exception raised into a library's import or its composition would
+    come out as that library's error (an ImportError of a half-initialised extension, OmegaConf's wrapping),
+    a traceback instead of the line (seen in CI). ``started`` ends this phase, before the first record."""
+    _state["starting"] = True
+    if cleanup is not None:
+        _state["starting_cleanup"] = cleanup
+
+
+def started() -> None:
+    """The first run or sweep begins: from now on a signal raises ``Interrupted`` and the records are kept."""
+    _state["starting"] = False
+    _state.pop("starting_cleanup", None)
+
+
+def is_starting() -> bool:
+    return bool(_state.get("starting"))
 
 
 def raise_on_sigterm() -> None:
