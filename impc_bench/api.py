@@ -246,6 +246,13 @@ def simulate(controller: str | type, scenario: str | int | None = None, horizon:
     if isinstance(controller, type) and params:  # as given: no string conversion, no interpolation
         OmegaConf.update(cfg, "plugin.params", literal, merge=True, force_add=True)
     runs = resolve_runs(cfg)
+    from impc_bench.controllers.registry import reads_horizon
+    from impc_bench.study.plan import check_unread
+
+    check_unread(extra, {r.controller for r in runs}, any(r.robot.own_limits is not None for r in runs))
+    if horizon is not None and not any(reads_horizon(r.controller) for r in runs):
+        raise ConfigError(f"horizon={horizon!r} is not allowed with controller={runs[0].controller!r}: only a "
+                          "controller with a prediction horizon reads it (impc, or a controller class)")
     if len(runs) != 1:
         raise ConfigError(f"scenario={scenario!r} is not allowed here: it has {len(runs)} runs (variants); "
                           "simulate runs one episode")

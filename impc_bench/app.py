@@ -171,8 +171,12 @@ def main(cfg: DictConfig) -> None:
     interrupts.started()  # a run begins: from now on a signal is raised and every started run keeps its record
     in_worker = not interrupts.installed_here()
     if not in_worker:
+        during_setup = interrupts.release_job_setup()  # a signal while Hydra made this job's folder
         with record_if_stopped_early(cfg):
+            if during_setup is not None:
+                raise interrupts.Interrupted(during_setup)
             run_job(cfg)
+        interrupts.hold_between_jobs()  # (an in-process sweep: until the next job's task begins)
         return
     previous = interrupts.install()
     hydra_cfg = HydraConfig.get()

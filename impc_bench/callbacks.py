@@ -22,6 +22,8 @@ class SweepReport(Callback):
 
         interrupts.started()  # the sweep's parent: from now on a signal is passed on and the records are kept
         target = str(config.hydra.launcher.get("_target_", ""))
+        if target.endswith("BasicLauncher"):  # the jobs run in this process, one after another
+            interrupts.hold_job_setup(sweep=True)
         # an earlier, interrupted run of this sweep left its stop marker: this run starts afresh
         (Path(str(config.hydra.sweep.dir)) / interrupts.STOPPING_MARKER).unlink(missing_ok=True)
         if "joblib" in target:
@@ -33,11 +35,25 @@ class SweepReport(Callback):
             folder = Path(str(config.hydra.launcher.submitit_folder)).parent
             interrupts.set_forwarder(lambda signum: cancel_sweep_jobs(folder))
 
+    def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
+        """A single run: Hydra makes its folder and writes .hydra/ and the log next; a signal meanwhile is held
+        and handed to the run, which writes its record (util/interrupts.hold_job_setup)."""
+        from impc_bench.util import interrupts
+
+        interrupts.started()
+        interrupts.hold_job_setup()
+
+    def on_run_end(self, config: DictConfig, **kwargs: Any) -> None:
+        from impc_bench.util import interrupts
+
+        interrupts.end_job_holds()
+
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         from impc_bench.study.aggregate import collect
         from impc_bench.util import interrupts
 
         interrupts.set_forwarder(None)
+        interrupts.end_job_holds()
 
         root = Path(config.hydra.sweep.dir)
         if not root.is_dir():

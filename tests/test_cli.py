@@ -42,8 +42,7 @@ def test_scenario1_writes_files_per_controller(tmp_path):
 
 
 def test_single_controller_and_top_level_keys(tmp_path):
-    proc = run_cli(tmp_path, "scenario=3", "controller=tdc", "tdc.kp=100", "horizon=12", "duration=0.2",
-                   "ts=0.002")
+    proc = run_cli(tmp_path, "scenario=3", "controller=tdc", "tdc.kp=100", "duration=0.2", "ts=0.002")
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["controller"] == "tdc" and summary["scenario"] == "3" and summary["ts"] == 0.002

@@ -135,6 +135,14 @@ HYDRA_CASES = [
     # the tenth pass
     (["hydra.run.dir="], "hydra.run.dir="), (["hydra.job.name=a/b"], "hydra.job.name"),
     (["-m", "seed=0,1", "hydra.sweeper.max_batch_size=0"], "hydra.sweeper.max_batch_size"),
+    # the tenth pass, the rest: a horizon no controller reads, limits the paper's arm does not derive, a sweep
+    # folder whose interpolation does not resolve
+    (["controller=tdc", "horizon=12"], "horizon="), (["controller=tdc", "scenario=6"], "scenario=6"),
+    (["-m", "controller=tdc,tsmc", "horizon=8,12"], "horizon="),
+    (["scenario=2", "scenario.tighten=[]"], "scenario.tighten="),
+    (["scenario.derive.torque_fraction=0.5"], "scenario.derive.torque_fraction="),
+    (["-m", "seed=0,1", "hydra.sweep.subdir=${controller}"], "hydra.sweep.subdir"),
+    (["-m", "seed=0,1", "hydra.sweep.subdir=${nope}_${hydra.job.num}"], "hydra.sweep.subdir"),
 ]
 
 
@@ -389,6 +397,7 @@ def test_an_output_folder_inside_a_file_is_refused(tmp_path):
     ({"params": [1, 2], "controller": "class"}, "params="),
     ({"nosuch_kw": 3}, "nosuch_kw="), ({"seed": 3}, "overrides={'seed'"),
     ({"output_dir": "/proc/impc_cannot"}, "output_dir="), ({"params": {1: 2}, "controller": "class"}, "params key 1"),
+    ({"horizon": 12}, "horizon=12"), ({"overrides": {"scenario.tighten": []}}, "scenario.tighten="),
 ])
 def test_the_api_refuses_malformed_arguments_in_one_line(kwargs, needle):
     from impc_bench import Controller, check_controller, simulate

@@ -352,3 +352,34 @@ def test_a_second_signal_and_a_burst_wait_for_the_record(tmp_path):
     summary = json.loads((folder / "summary.json").read_text())
     assert summary["completed"] is False and summary["rms_error_deg"] and summary["simulated_s"] > 0
     assert len(pd.read_csv(folder / "timeseries.csv")) == round(summary["simulated_s"] / 0.001)
+
+
+def test_a_signal_while_hydra_makes_a_jobs_folder_is_handed_to_the_job_not_raised_into_hydra():
+    """Between Hydra's making of a job's folder (.hydra/, the log) and the job's task, a signal is held and
+    handed to the job (which writes its record), never raised where it would leave .hydra/ without a
+    summary.json; an in-process sweep holds again between its jobs, and not once one has stopped."""
+    from impc_bench.util import interrupts
+
+    previous = interrupts.install()
+    try:
+        interrupts.hold_job_setup(sweep=True)
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(0.05)  # (the handler runs: noted, not raised)
+        assert interrupts.release_job_setup() == signal.SIGTERM
+        assert interrupts.release_job_setup() is None  # consumed
+        interrupts.hold_between_jobs()  # a signal arrived: the sweep stops, nothing is held again
+        interrupts.forget()  # (the job wrote its record; a later signal is raised, not held)
+        with pytest.raises(interrupts.Interrupted):
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)
+        interrupts.forget()
+        interrupts.hold_job_setup(sweep=True)
+        assert interrupts.release_job_setup() is None  # no signal: nothing handed on
+        interrupts.hold_between_jobs()
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)
+        interrupts.end_job_holds()  # after the last job: what received() reports, the CLI exits 130
+        assert interrupts.received() == signal.SIGINT
+    finally:
+        interrupts.forget()
+        interrupts.uninstall(previous)

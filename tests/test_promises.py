@@ -190,7 +190,7 @@ def test_bad_settings_are_one_line_exit_2(plugin_dir, args, needles):
 @pytest.mark.parametrize("args", [
     ["-m", "controller=tdc,tsmc", "tdc.kp=nan"],
     ["-m", "controller=tdc", "tdc.kp=1,nan"],
-    ["-m", "controller=tdc", "horizon=range(-1,1)"],
+    ["-m", "controller=impc", "horizon=range(-1,1)"],
     ["-m", "controller=tdc,nosuch"],
     ["-m", "robot=panda7,planar2", "controller=tdc", "tdc.gbar.5=3"],
     ["-m", "controller=tdc", "seed=range(0,3,0)"],

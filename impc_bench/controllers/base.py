@@ -37,6 +37,10 @@ class Controller(ABC):
     wants_robot: ClassVar[bool] = False
     #: how many reference samples beyond the current step the controller reads
     lookahead: int = 1
+    #: whether the prediction horizon N (``horizon``) changes what it does: False for the built-in TDC, TSMC and
+    #: CTC, whose ``horizon=`` and Scenario 6's N variants are then refused, not ignored; a plugin is assumed
+    #: to read it (its constructor is given it)
+    reads_horizon: ClassVar[bool] = True
 
     def __init__(self, params: Any, ts: float, horizon: int, limits: LimitsConfig, n_joints: int = 3) -> None:
         self.params = params
@@ -87,6 +91,8 @@ class TimeDelayBase(Controller):
     w_q = -gbar^-1 kP, w_qd = -gbar^-1 (kD + 1/ts), w_prev = gbar^-1 / ts. (Same law; elementwise, in this
     fixed order, so that the batch engine's step over B episodes gives each episode's numbers bit for bit.)
     """
+
+    reads_horizon = False  # (TDC, TSMC: a one-step law)
 
     def __init__(self, params: Any, ts: float, horizon: int, limits: LimitsConfig, n_joints: int = 3) -> None:
         super().__init__(params, ts, horizon, limits, n_joints)

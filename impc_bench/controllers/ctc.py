@@ -46,6 +46,7 @@ class CTC(Controller):
 
     name = "ctc"
     wants_robot = True
+    reads_horizon = False  # (a one-step law)
 
     def __init__(self, params: Any, ts: float, horizon: int, limits: LimitsConfig, n_joints: int = 3,
                  robot: Robot | None = None, plant_variations: PlantVariations | None = None) -> None:

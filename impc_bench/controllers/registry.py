@@ -33,6 +33,12 @@ _REGISTERED: dict[str, type[Controller]] = {}  # "module:qualname" -> class, for
 
 
 @lru_cache(maxsize=1)
+def reads_horizon(name: str) -> bool:
+    """Whether controller ``name`` reads the prediction horizon (``Controller.reads_horizon``; a plugin is
+    assumed to: its constructor is given it)."""
+    return CONTROLLERS[name].reads_horizon if name in CONTROLLERS else True
+
+
 def entry_points() -> dict[str, metadata.EntryPoint]:
     """Installed controller plugins by name (the ``impc_bench.controllers`` entry-point group)."""
     found = {ep.name: ep for ep in metadata.entry_points(group=ENTRY_POINT_GROUP)}

@@ -212,6 +212,14 @@ def resolve_runs(cfg: Any) -> list[RunSpec]:
                                   f"reference.seed={cfg.reference.seed}", until=until)
     require(bool(runs), "controllers", "at least one controller (controller=NAME, or the scenario's list)",
             list(cfg.controllers) if cfg.controllers is not None else None)
+    from impc_bench.controllers.registry import reads_horizon
+
+    horizons = sorted({r.horizon for r in runs})
+    if len(horizons) > 1 and not any(reads_horizon(r.controller) for r in runs):
+        names = sorted({r.controller for r in runs})
+        raise ConfigError(f"scenario={scenario.name} is not allowed with controller {', '.join(names)}: its variants "
+                          f"differ in the horizon N ({', '.join(map(str, horizons))}), which {', '.join(names)} does "
+                          "not read, so its runs would repeat each other (impc reads it; or run scenario=1 / 3)")
     _check_budget(cfg, runs)
     if any(r.controller == "impc" for r in runs):
         from impc_bench.qp import available_solvers
@@ -220,6 +228,44 @@ def resolve_runs(cfg: Any) -> list[RunSpec]:
         require(cfg.impc.solver in solvers, "impc.solver", f"one of the installed solvers {solvers}",
                  cfg.impc.solver)
     return runs
+
+
+def _check_sweep_subdir(argv: list[str], subdir: str) -> None:
+    """``hydra.sweep.subdir`` with an interpolation resolves for the sweep's first job (Hydra would otherwise
+    fail at its launch with a hundred-line traceback): what Hydra sets at launch, ``hydra.job.num`` and
+    ``hydra.job.id``, is set as for job 0."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.errors import HydraException
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    from impc_bench.util.paths import CONF_DIR
+
+    hydra_words = [w for w in compose.override_words(argv) if w.split("=", 1)[0].lstrip("+~").startswith("hydra")]
+    words = compose.sweep_representatives(argv)[0] + hydra_words  # (the representatives leave hydra.* out)
+    compose.register_configs()
+    if GlobalHydra.instance().is_initialized():
+        GlobalHydra.instance().clear()
+    expected = ("expected interpolations of the job's configuration that resolve, e.g. ${hydra.job.num} (the "
+                "default), ${hydra.job.override_dirname} or ${hydra.runtime.choices.controller}")
+    try:
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            cfg = hydra_compose("config", overrides=words, return_hydra_config=True)
+        OmegaConf.update(cfg, "hydra.job.num", 0, force_add=True)
+        OmegaConf.update(cfg, "hydra.job.id", "0", force_add=True)
+        value = OmegaConf.select(cfg, "hydra.sweep.subdir")
+    except (HydraException, OmegaConfBaseException) as exc:
+        reason = " ".join(str(exc).splitlines()[0].split())
+        raise ConfigError(f"hydra.sweep.subdir={subdir!r} is not allowed: {reason}; {expected}") from None
+    finally:
+        GlobalHydra.instance().clear()
+    from impc_bench.util.files import path_problem
+
+    problem = "it is empty for the first job" if not str(value or "").strip() else path_problem(str(value))
+    if problem:
+        raise ConfigError(f"hydra.sweep.subdir={subdir!r} is not allowed: {problem}; {expected}")
 
 
 def _check_output_dir(argv: list[str], multirun: bool) -> Path | None:
@@ -240,6 +286,8 @@ def _check_output_dir(argv: list[str], multirun: bool) -> Path | None:
         raise ConfigError(f"{key}={str(folder)[:60]}... is not allowed: {too_long}")
     subdir = [w.split("=", 1)[1] for w in compose.override_words(argv)
               if w.split("=", 1)[0].lstrip("+") == "hydra.sweep.subdir"]
+    if multirun and subdir and "${" in subdir[-1]:
+        _check_sweep_subdir(argv, subdir[-1])
     if multirun and subdir and "${" not in subdir[-1]:  # one folder for every job: each would refuse the next
         jobs = 1
         for word in compose.override_words(argv):
@@ -401,30 +449,45 @@ def preflight(argv: list[str], multirun: bool) -> Path | None:
         raise ConfigError(f"{sweeps[0]!r} is not allowed without -m: a sweep (a,b / range() / ...) runs as a "
                           "multirun: python -m impc_bench -m ...")
     used: set[str] = set()  # the controllers any job of the sweep runs
+    derives = False  # whether any job's robot has its own limits (and derives Scenarios 2-5 from them)
     for words in compose.sweep_representatives(argv):
         try:
             if sweeps:  # this job's list lengths (a robot sweep changes them)
                 compose.check_overrides(words)
             _check_preset_exists(words)
-            used |= {r.controller for r in resolve_runs(compose.compose_overrides(words))}
+            runs = resolve_runs(compose.compose_overrides(words))
+            used |= {r.controller for r in runs}
+            derives |= any(r.robot.own_limits is not None for r in runs)
         except ConfigError as exc:
             if sweeps:
                 raise ConfigError(f"{exc} (in the sweep, with {' '.join(words)})") from None
             raise
-    _check_unread_sections(argv, used)
+    check_unread(compose.override_words(argv), used, derives)
     return folder
 
 
-def _check_unread_sections(argv: list[str], used: set[str]) -> None:
-    """A controller's settings that no run of the command reads are refused, not ignored: ``tdc.kp=100`` beside
-    ``controller=impc``, ``plugin.*`` without ``controller=plugin``. Over the whole sweep: ``-m
-    controller=impc,tdc tdc.kp=100`` sets what its TDC jobs read."""
+def check_unread(words: list[str], used: set[str], derives: bool) -> None:
+    """Settings that no run of the command reads are refused, not ignored (the CLI over a whole sweep, and
+    ``simulate``): a controller's section beside other controllers (``tdc.kp=100`` with ``controller=impc``,
+    ``plugin.*`` without ``controller=plugin``; ``-m controller=impc,tdc tdc.kp=100`` sets what its TDC jobs
+    read); ``horizon`` when no controller has one (``used``: the controllers run); ``scenario.tighten`` and
+    ``scenario.derive.*`` when no robot has its own limits (``derives``: the paper's arm reads its limits from
+    the scenario file, scenario.limits)."""
     from impc_bench.config.checks import JOINT_LIST_KEYS
-    from impc_bench.controllers.registry import CONTROLLERS, PLUGIN, entry_points
+    from impc_bench.controllers.registry import CONTROLLERS, PLUGIN, entry_points, reads_horizon
 
     sections = {*CONTROLLERS, *entry_points(), PLUGIN}
-    for word in compose.override_words(argv):
+    for word in words:
         key = word.split("=", 1)[0].lstrip("+~")
+        derivation = key.split(".")[:2] in (["scenario", "tighten"], ["scenario", "derive"]) or (
+            key.startswith("scenario.variants") and key.endswith(".tighten"))
+        if derivation and not derives:
+            raise ConfigError(f"{key}= is not allowed here: only a robot with its own limits (robot.limits, e.g. "
+                              "robot=panda7) derives Scenarios 2-5 with scenario.tighten and scenario.derive; this "
+                              "one reads the scenario's limits (scenario.limits)")
+        if key == "horizon" and used and not any(reads_horizon(name) for name in used):
+            raise ConfigError(f"horizon= is not allowed here: only a controller with a prediction horizon reads it "
+                              f"(impc, or a plugin), and the runs are {', '.join(sorted(used))}")
         section = key.split(".")[0]
         sized = key in JOINT_LIST_KEYS or key.rsplit(".", 1)[0] in JOINT_LIST_KEYS  # every run sizes these
         if "." in key and section in sections and section not in used and not sized:

@@ -123,6 +123,41 @@ def started() -> None:
     _state.pop("starting_cleanup", None)
 
 
+def hold_job_setup(sweep: bool = False) -> None:
+    """Hydra is about to make a job's folder and write its .hydra/ and log, in this process (a run, or a
+    sweep's in-process launcher): a signal now is held (``release_job_setup`` hands it to the job, which
+    writes its record), so that no folder is left with .hydra/ and no summary.json. ``sweep``: held again
+    between the jobs (``hold_between_jobs``)."""
+    _state["holding"] = True
+    _state["setup_hold"] = True
+    _state["setup_hold_sweep"] = sweep
+
+
+def release_job_setup() -> int | None:
+    """The job's task begins: signals raise again; returns one that arrived during the setup (consumed)."""
+    if not _state.get("setup_hold"):
+        return None
+    _state["holding"] = False
+    _state["setup_hold"] = False
+    signum, _state["held"] = _state.get("held"), None
+    return signum  # type: ignore[no-any-return]
+
+
+def hold_between_jobs() -> None:
+    """A job of an in-process sweep ended with its record: hold signals again until the next job's task
+    begins (or the sweep ends, ``end_job_holds``)."""
+    if _state.get("setup_hold_sweep") and _state.get("signal") is None:
+        _state["holding"] = True
+        _state["setup_hold"] = True
+
+
+def end_job_holds() -> None:
+    """The run or sweep ended: a signal held since its last job stays what ``received()`` reports (the CLI
+    exits 130 / 143 after its report)."""
+    release_job_setup()
+    _state["setup_hold_sweep"] = False
+
+
 def is_starting() -> bool:
     return bool(_state.get("starting"))
 
