@@ -237,6 +237,7 @@ def _check_sweep_subdir(argv: list[str], subdir: str) -> None:
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.hydra_config import HydraConfig
     from hydra.errors import HydraException
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
@@ -255,7 +256,12 @@ def _check_sweep_subdir(argv: list[str], subdir: str) -> None:
             cfg = hydra_compose("config", overrides=words, return_hydra_config=True)
         OmegaConf.update(cfg, "hydra.job.num", 0, force_add=True)
         OmegaConf.update(cfg, "hydra.job.id", "0", force_add=True)
-        value = OmegaConf.select(cfg, "hydra.sweep.subdir")
+        previous = HydraConfig.instance().cfg
+        HydraConfig.instance().set_config(cfg)  # (the ${hydra:...} resolver reads it)
+        try:
+            value = OmegaConf.select(cfg, "hydra.sweep.subdir")
+        finally:
+            HydraConfig.instance().cfg = previous
     except (HydraException, OmegaConfBaseException) as exc:
         reason = " ".join(str(exc).splitlines()[0].split())
         raise ConfigError(f"hydra.sweep.subdir={subdir!r} is not allowed: {reason}; {expected}") from None
