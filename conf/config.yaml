@@ -6,6 +6,7 @@ defaults:
   - robot: default
   - reference: cosine     # trajectory family: cosine (the paper's), multisine, waypoints (reference.seed)
   - tuning: paper         # parameter preset of all controllers at once: paper (Section V-A) or tuned
+  - timing: ideal         # when a command acts: ideal (at once), measured (after its CPU time), fixed
   - _self_
   # tuning=tuned on robot=R: R's tuned parameters (conf/presets/tuned_R.yaml, impc-bench tune); none for paper
   - optional presets: ${tuning}_${robot}

@@ -35,6 +35,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "bench-latency": ("impc_bench.commands.bench_latency", "controller step times and throughput (docs/speed.md)"),
     "bench-engine": ("impc_bench.commands.bench_engine", "batch engine throughput against the physics-only rollout "
                      "(docs/speed.md)"),
+    "bench-timing": ("impc_bench.commands.bench_timing", "controller CPU time (timing=measured) with and without a "
+                     "concurrent load (docs/speed.md)"),
     "soak": ("impc_bench.commands.soak", "long episodes: memory and output size stay bounded"),
 }
 

@@ -217,6 +217,15 @@ def check_settings(cfg: Any, n: int) -> None:
     require(dist.start >= 0, "disturbance.start", "a time >= 0 (s)", dist.start)
     require(dist.duration > 0, "disturbance.duration", "a number > 0 (s)", dist.duration)
     _check_unread_disturbance(dist)
+    from impc_bench.config.schema import TIMING_MODES
+
+    timing = cfg.timing
+    require(timing.mode in TIMING_MODES, "timing.mode", f"one of {', '.join(TIMING_MODES)} (timing=NAME)",
+            timing.mode)
+    require(timing.mode != "fixed" or 0 <= timing.compute_delay <= 10.0, "timing.compute_delay",
+            "a compute time in [0, 10] seconds", timing.compute_delay)
+    require(timing.mode == "fixed" or timing.compute_delay == 0, "timing.compute_delay",
+            f"0 with timing={timing.mode} (only timing=fixed reads it)", timing.compute_delay)
     require(cfg.sensor.velocity_filter_hz >= 0, "sensor.velocity_filter_hz",
              "a number >= 0 (Hz; 0 = off, the plain backward difference)", cfg.sensor.velocity_filter_hz)
     for name in ("tdc", "tsmc", "impc"):

@@ -254,6 +254,21 @@ class PlantConfig:
     actuation_delay: int = 0
 
 
+TIMING_MODES = ("ideal", "measured", "fixed")
+
+
+@dataclass
+class TimingConfig:
+    """When a command reaches the actuator (the ``timing`` group, sim/timing.py): ``ideal`` at the control
+    instant whatever the step took (the paper's simulation practice, the default); ``measured`` after the
+    controller's step time (the CPU time of its thread, rounded up to physics steps; later than one period
+    is a deadline miss and the actuator holds the previous command); ``fixed`` after ``compute_delay``."""
+
+    mode: str = "ideal"
+    # s, the stated compute time of timing=fixed (read only there)
+    compute_delay: float = 0.0
+
+
 DISTURBANCE_KINDS = ("pulse", "step")
 
 
@@ -403,6 +418,7 @@ class Config:
     sensor: SensorConfig = field(default_factory=SensorConfig)
     plant: PlantConfig = field(default_factory=PlantConfig)
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    timing: TimingConfig = field(default_factory=TimingConfig)
     # which parameter preset the controllers' sections started from (set by conf/tuning/)
     preset: str = "paper"
     metric: MetricConfig = field(default_factory=MetricConfig)

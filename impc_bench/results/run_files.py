@@ -107,6 +107,9 @@ def config_hash(cfg: Any, label: str) -> str:
     data = OmegaConf.to_container(cfg, resolve=True)
     data.pop("output", None)
     data.pop("hydra", None)
+    if data.get("timing") == {"mode": "ideal", "compute_delay": 0.0}:
+        # (timing=ideal is the loop from before the timing group existed: its runs keep their hashes)
+        data.pop("timing")
     model = Path(model_file(str(cfg.robot.model_path)))
     data["robot"]["model_path"] = hashlib.sha256(model.read_bytes()).hexdigest() if model.is_file() else str(model)
     blob = json.dumps({"run": label, "config": data}, sort_keys=True, default=str)

@@ -90,6 +90,10 @@ def refusal(cfgs: Sequence[Any], specs: Sequence[RunSpec], plants: Sequence[ArmP
     for cfg, spec, plant in zip(cfgs, specs, plants):
         if plant.kalman is not None:
             return "sensor.estimator=kalman is stepped by the single-episode loop"
+        if str(cfg.timing.mode) != "ideal":
+            # each controller's own step time decides when its command acts: measured one episode at a time
+            # (a vectorised call's share of B episodes is not one controller's compute time)
+            return f"timing={cfg.timing.mode} is stepped by the single-episode loop"
         if spec.ts != specs[0].ts or round(cfg.duration / spec.ts) != round(cfgs[0].duration / specs[0].ts):
             return "the episodes differ in control period or length"
         if plant.substeps != first.substeps or plant.model.opt.timestep != first.model.opt.timestep:
@@ -370,6 +374,7 @@ def simulate_batch(cfgs: Sequence[Any], specs: Sequence[RunSpec], plants: Sequen
         if isinstance(solves, int) and isinstance(skipped, int) and solves + skipped:
             result.summary["qp_skipped_fraction"] = skipped / (solves + skipped)
         result.summary["seed"] = int(cfgs[b].seed)
+        result.summary["timing"] = "ideal"  # (refusal: the lockstep engine runs timing=ideal only)
         if plants[b].randomized is not None:
             result.summary["randomized"] = plants[b].randomized
         result.summary["engine"] = {"batch": b_count, "vectorised_controller": stepper is not None}

@@ -26,6 +26,7 @@ from impc_bench.sim.plant import ArmPlant
 from impc_bench.sim.reference import ReferenceTable, make_reference
 from impc_bench.sim.robot import robot_name
 from impc_bench.sim.status import STATUS_FALLBACK
+from impc_bench.sim.timing import CommandSchedule, lateness_steps
 from impc_bench.util import interrupts
 
 VECTOR_SIGNALS = ("q_ref", "qd_ref", "q_true", "qd_true", "q_meas", "qd_meas", "torque")
@@ -214,6 +215,16 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
     for view in (q_arg, qd_arg, u_arg):
         view.flags.writeable = False
     failed_at = None  # the step at which the run diverged
+    # timing=measured / fixed (sim/timing.py): the command acts after the step's compute time; None: ideal, the
+    # loop as it always was (the command acts at once, the step's wall time only recorded)
+    mode = str(cfg.timing.mode)
+    schedule = None if mode == "ideal" else CommandSchedule(plant.substeps, applied)
+    physics_dt = float(cfg.plant.physics_dt)
+    fixed_ns = int(round(float(cfg.timing.compute_delay) * 1e9)) if mode == "fixed" else 0
+    io_steps = plant.io_latency
+    if mode == "measured":  # the CPU time of this thread, not wall time: a descheduled process is not charged
+        clock = time.thread_time_ns
+    advance_sequence = plant.advance_sequence
     minimum, maximum, isfinite = np.minimum, np.maximum, math.isfinite
     ndarray, float64, shape = np.ndarray, np.float64, (n,)
     wall_start = time.perf_counter()
@@ -266,7 +277,15 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
                     plant.disturb(events[0][1])
                     events.pop(0)
                     next_event = events[0][0] if events else -1
-                if delay:
+                if schedule is not None:  # the command acts late: after the step's compute time (and I/O)
+                    issued = delayed[k % delay] if delay else applied
+                    late = lateness_steps(step_time[i] if fixed_ns == 0 else fixed_ns, physics_dt) + io_steps
+                    commands = schedule.period(k, issued, late)
+                    if delay:
+                        delayed[k % delay] = applied
+                    torque_rec[i] = commands[-1]  # what the actuator holds at the period's end
+                    advance_sequence(commands)
+                elif delay:
                     slot = delayed[k % delay]
                     torque_rec[i] = slot  # what the plant gets: the command of `delay` periods ago
                     advance(slot)
@@ -328,6 +347,12 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
         # IMPC: the share of its QPs whose unconstrained minimiser was the solution (impc.fast_path, split joints)
         result.summary["qp_skipped_fraction"] = skipped / (solves + skipped)
     result.summary["seed"] = int(cfg.seed)
+    result.summary["timing"] = mode
+    if schedule is not None:
+        # measured: step_time_us and deadline_misses are the controller thread's CPU time; fixed: wall time, and
+        # every command is as late as timing.compute_delay says
+        result.summary["step_time_clock"] = "thread_cpu" if mode == "measured" else "wall"
+        result.summary["late_commands"] = schedule.late  # commands that acted only after the next instant
     if plant.randomized is not None:
         result.summary["randomized"] = plant.randomized  # the plant this seed drew
     return result

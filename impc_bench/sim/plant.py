@@ -375,6 +375,23 @@ class ArmPlant:
             mujoco.mj_step(model, data)
         self._last_command[:] = torque
 
+    def advance_sequence(self, commands: np.ndarray) -> None:
+        """One control period with the actuator's command given per physics step, ``commands`` (substeps, n),
+        each within the hardware limit (timing=measured / fixed, sim/timing.py, which has already added
+        plant.io_latency_steps to each command's arrival), each through the current loop if there is one."""
+        if self.warmstart_period:
+            self._qacc_warmstart[:] = 0.0
+        model, data, motor = self.model, self.data, self.motor_torque
+        for command in commands:
+            if self.current_loop:
+                self._ctrl[:] = command + (motor - command) * self._loop_mean
+                motor[:] = command + (motor - command) * self._loop_pole
+            else:
+                self._ctrl[:] = command
+                motor[:] = command
+            mujoco.mj_step(model, data)
+        self._last_command[:] = commands[-1]
+
     def spring_torque(self) -> np.ndarray:
         """An elastic arm's gear torques on the links, k (q_rotor - q_link) + d (qd_rotor - qd_link), N m
         (zeros for a rigid arm)."""

@@ -142,10 +142,11 @@ RUN_FILES = ("summary.json", "timeseries.csv")
 INVALID_SUMMARY = "not a run summary"
 
 #: a run summary's typed fields (the record app.py and api.py write; docs/outputs.md)
-_SUMMARY_TEXT = ("controller", "scenario", "variant", "robot", "config_hash")
+_SUMMARY_TEXT = ("controller", "scenario", "variant", "robot", "config_hash", "timing")
 _SUMMARY_FLAGS = ("completed", "diverged")
 _SUMMARY_NUMBERS = ("cost_J", "simulated_s", "duration", "ts", "hardware_limit_fraction", "wall_time_s",
-                    "real_time_factor", "diverged_at_s", "qp_failures", "deadline_misses", "slack_steps")
+                    "real_time_factor", "diverged_at_s", "qp_failures", "deadline_misses", "slack_steps",
+                    "late_commands")
 _SUMMARY_LISTS = ("rms_error_deg", "rms_error_true_deg", "max_abs_error_deg", "max_abs_torque", "rms_delta_u",
                   "max_abs_position", "max_abs_velocity", "hardware_limit_fraction_per_joint")
 
