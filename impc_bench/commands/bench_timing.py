@@ -31,11 +31,14 @@ def _busy(stop: object) -> None:
 
 def step_times(controller: str, duration: float) -> dict[str, float]:
     """One episode per clock: p50 / p99 / max [us] and deadline misses by CPU time and by wall time."""
-    from impc_bench.api import simulate
+    from impc_bench.study.compose import make_cfg
+    from impc_bench.study.episode import run_or_stop
+    from impc_bench.study.plan import resolve_runs
 
     row: dict[str, float] = {}
     for clock, timing in (("cpu", "measured"), ("wall", "ideal")):
-        summary = simulate(controller, duration=duration, overrides={"timing": timing}).summary
+        cfg = make_cfg(f"controller={controller}", f"duration={duration}", f"timing={timing}")
+        summary = run_or_stop(cfg, resolve_runs(cfg)[0]).summary
         stats = summary["step_time_us"]
         row.update({f"{clock}_p50_us": stats["p50"], f"{clock}_p99_us": stats["p99"], f"{clock}_max_us": stats["max"],
                     f"{clock}_deadline_misses": summary["deadline_misses"]})
