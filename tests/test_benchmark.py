@@ -58,6 +58,26 @@ def test_protocol_checks_training_and_test_apart(tmp_path):
         proto.Protocol.load(_protocol(tmp_path, **{"robots: [default]": "robots: [nosuch]"}))
 
 
+def test_a_protocol_states_its_timing_and_every_episode_runs_with_it(tmp_path):
+    """timing: measured in a protocol reaches the trials' and the test episodes' configurations; a timing that
+    does not exist is refused in one line; without the key the studies are what they were (ideal, unrecorded)."""
+    assert proto.Protocol.load("default").settings().recorded().get("timing") is None  # (earlier studies continue)
+    path = _protocol(tmp_path)
+    path.write_text(path.read_text() + "\ntiming: measured\n")
+    protocol = proto.Protocol.load(path)
+    settings = protocol.settings()
+    assert settings.timing == "measured" and settings.recorded()["timing"] == "measured"
+    from impc_bench.study import tuning
+
+    problem = tuning.Problem.build(tuning.Target("default", "tdc"), settings.replace(duration=0.01))
+    assert all(cfg.timing.mode == "measured" for cfg in problem.configs)
+    test_cfg = proto.test_config(problem, protocol.test[0], protocol.test_sensing[0], 0.01)
+    assert test_cfg.timing.mode == "measured"
+    path.write_text(path.read_text().replace("timing: measured", "timing: late"))
+    with pytest.raises(ConfigError, match="timing='late' is not allowed"):
+        proto.Protocol.load(path)
+
+
 def test_leaderboard_intervals_and_ranks():
     tests = pd.DataFrame([{"robot": "r", "controller": c, "trial": 0, "reference": f"x:{i}", "sensing": "s",
                            "pick": True, "diverged": False, **{m: base + i for m in proto.TEST_METRICS}}

@@ -17,7 +17,8 @@ from impc_bench.study import protocol as proto  # noqa: E402
 
 COLORS = {"impc": "tab:blue", "tdc": "tab:red", "tsmc": "tab:green", "ctc": "tab:purple"}
 METRIC_LABELS = {"rms_error_mean_deg": "RMS error [deg]", "rms_delta_u_mean": "RMS du [N m]", "cost_J": "J (39)",
-                 "max_constraint_excess": "max constraint excess", "step_time_p50_us": "step p50 [us]"}
+                 "max_constraint_excess": "max constraint excess", "step_time_p50_us": "step p50 [us]",
+                 "step_time_p99_us": "step p99 [us]", "step_time_max_us": "step max [us]"}
 
 
 def shown(name: str) -> str:

@@ -28,7 +28,8 @@ from impc_bench.util.paths import CONF_DIR
 
 PROTOCOL_DIR = CONF_DIR / "protocol"
 #: what the test set measures per episode (lower is better for each)
-TEST_METRICS = ("rms_error_mean_deg", "rms_delta_u_mean", "cost_J", "max_constraint_excess", "step_time_p50_us")
+TEST_METRICS = ("rms_error_mean_deg", "rms_delta_u_mean", "cost_J", "max_constraint_excess", "step_time_p50_us",
+                "step_time_p99_us", "step_time_max_us")
 PICK_RULES = ("min_cost_J",)
 
 
@@ -70,6 +71,8 @@ class Protocol:
     pick: str = "min_cost_J"
     #: trials evaluated together, and test episodes run together, in the batch engine (tuning.Settings.batch)
     batch: int = 1
+    #: when the commands of every training and test episode act (the ``timing`` group, sim/timing.py)
+    timing: str = "ideal"
     path: Path = field(default=Path(), compare=False)
 
     @classmethod
@@ -134,7 +137,7 @@ class Protocol:
                 batch=int(data.get("budget", {}).get("batch", 1)),
                 objectives=tuple(data.get("objectives", tuning.OBJECTIVE_COLUMNS)),
                 max_saturated_fraction=float(data.get("max_saturated_fraction", 0.01)),
-                pick=str(data.get("pick", "min_cost_J")), path=path)
+                pick=str(data.get("pick", "min_cost_J")), timing=str(data.get("timing", "ideal")), path=path)
         except ConfigError:
             raise
         except (KeyError, TypeError, ValueError) as exc:
@@ -180,7 +183,7 @@ class Protocol:
         return tuning.Settings(trials=self.trials, duration=self.train_duration, seed=self.seed,
                                startup_trials=self.startup_trials, objectives=self.objectives,
                                max_saturated_fraction=self.max_saturated_fraction, episodes=episodes,
-                               batch=self.batch)
+                               batch=self.batch, timing=self.timing)
 
     def quick(self) -> Protocol:
         """The same protocol, small: for CI (--quick)."""
@@ -194,7 +197,7 @@ class Protocol:
 
 #: the keys a protocol file may hold (docs/benchmark.md); anything else is refused, not ignored
 PROTOCOL_KEYS = ("name", "description", "robots", "controllers", "budget", "train", "test", "objectives",
-                 "max_saturated_fraction", "pick")
+                 "max_saturated_fraction", "pick", "timing")
 BUDGET_KEYS = ("trials", "startup_trials", "seed", "batch")
 SET_KEYS = ("duration", "references", "sensing")
 
@@ -244,6 +247,10 @@ def test_metrics(summary: Mapping[str, Any]) -> dict[str, float]:
             "cost_J": float(summary["cost_J"]) if summary.get("cost_J") is not None else math.nan,
             "max_constraint_excess": float(max(excess)) if excess else math.nan,
             "step_time_p50_us": float((summary.get("step_time_us") or {}).get("p50", math.nan)),
+            "step_time_p99_us": float((summary.get("step_time_us") or {}).get("p99", math.nan)),
+            "step_time_max_us": float((summary.get("step_time_us") or {}).get("max", math.nan)),
+            # commands that acted only after the next control instant (timing=measured / fixed; 0 under ideal)
+            "deadline_misses": float(summary.get("late_commands") or 0),
             "diverged": bool(summary.get("diverged"))}
 
 
@@ -260,7 +267,7 @@ def test_config(problem: tuning.Problem, reference: ReferenceSpec, sensing: tupl
     target = problem.target
     base = (f"robot={target.robot}", "scenario=1", *target.overrides, f"duration={duration}",
             f"seed={problem.settings.seed}", "tuning=paper", "output.plots=false", "output.progress=false",
-            *reference.overrides, *sensing)
+            *problem.settings.timing_overrides(), *reference.overrides, *sensing)
     if base not in _COMPOSED:
         try:
             cfg = compose_config(list(base))
@@ -338,7 +345,10 @@ def leaderboard(evaluations: pd.DataFrame, trials: pd.DataFrame) -> pd.DataFrame
                                "test_references": int(group["reference"].nunique()),
                                "diverged_episodes": int(group["diverged"].sum()), "trials": len(search),
                                "feasible_trials": int(search["feasible"].sum()),
-                               "front_points": int(search["pareto"].sum())}
+                               "front_points": int(search["pareto"].sum()),
+                               # over the pick's test episodes: commands that acted after the next instant (timing)
+                               "deadline_misses": int(group["deadline_misses"].sum())
+                               if "deadline_misses" in group else 0}
         for metric in TEST_METRICS:
             mean, lo, hi = interval(group[metric].to_numpy())
             row.update({f"{metric}_mean": mean, f"{metric}_lo": lo, f"{metric}_hi": hi})

@@ -70,6 +70,13 @@ class Settings:
     #: from the fronts of the trials told before the batch (TPE does not see its batch-mates): part of the
     #: protocol, recorded with the study (user attr ``batch``). 1: a trial at a time, as before.
     batch: int = 1
+    #: when each trial's (and the protocol's test episodes') commands act: the ``timing`` group (sim/timing.py);
+    #: a protocol's ``timing`` key
+    timing: str = "ideal"
+
+    def timing_overrides(self) -> list[str]:
+        """The episodes' ``timing=`` override (none for ideal: the configuration, and its hash, as before)."""
+        return [] if self.timing == "ideal" else [f"timing={self.timing}"]
 
     @classmethod
     def from_file(cls, path: Path = SEARCH_DIR / "common.yaml", **changes: Any) -> Settings:
@@ -90,7 +97,9 @@ class Settings:
         """What every trial of a study is run with, recorded with the study (all but the budget, which may grow)."""
         from dataclasses import asdict
 
-        return {key: value for key, value in asdict(self).items() if key != "trials"}
+        # (timing=ideal is what every study before the timing group ran: not recorded, so that they continue)
+        return {key: value for key, value in asdict(self).items()
+                if key != "trials" and not (key == "timing" and value == "ideal")}
 
     def check(self) -> None:
         unknown = [o for o in self.objectives if o not in OBJECTIVES]
@@ -103,6 +112,10 @@ class Settings:
         if not isinstance(self.batch, int) or isinstance(self.batch, bool) or self.batch < 1:
             raise ConfigError(f"batch={self.batch!r} is not allowed: expected an integer >= 1 (trials evaluated "
                               "together)")
+        from impc_bench.config.schema import TIMING_MODES
+
+        if self.timing not in TIMING_MODES:
+            raise ConfigError(f"timing={self.timing!r} is not allowed: expected one of {', '.join(TIMING_MODES)}")
         if self.trials < 1 or self.duration <= 0 or self.startup_trials < 0:
             raise ConfigError("trials, duration, startup_trials are not allowed: expected trials >= 1, "
                               "duration > 0, startup_trials >= 0")
@@ -161,7 +174,7 @@ class Problem:
         settings.check()
         base = [f"robot={target.robot}", f"scenario={settings.scenario}", *target.overrides,
                 f"duration={settings.duration}", f"seed={settings.seed}", f"tuning={tuning}",
-                "output.plots=false", "output.progress=false"]
+                "output.plots=false", "output.progress=false", *settings.timing_overrides()]
         configs = [compose_config(base + list(extra)) for extra in settings.episodes]
         runs = [resolve_runs(cfg) for cfg in configs]
         if any(len(r) != 1 for r in runs):
