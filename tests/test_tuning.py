@@ -161,3 +161,44 @@ def test_a_study_whose_every_trial_fails_exits_1_with_the_commonest_reason(tmp_p
                           env={**os.environ, "PYTHONPATH": str(tmp_path)})
     assert proc.returncode == 1, proc.stdout + proc.stderr
     assert "every trial of default-Broken failed" in proc.stderr and "broken on purpose" in proc.stderr
+
+
+class OverInput:
+    """CTC (well inside every limit at the paper's parameters), with joint 1's torque set to 4.5 N m on every
+    20th step: 5 % of the steps beyond Scenario 1's 4 N m input limit, none at the 5 N m hardware limit."""
+
+    @staticmethod
+    def make():
+        from impc_bench.config.schema import CTCConfig
+        from impc_bench.controllers.ctc import CTC
+
+        class Spiky(CTC):
+            name = "spiky"
+            Params = CTCConfig
+            search_space = {"omega_n": "interval(9.0, 11.0)"}
+
+            def step(self, k, q, qd, u_prev):
+                torque = super().step(k, q, qd, u_prev)
+                if k % 20 == 0:
+                    torque[0] = 4.5
+                return torque
+
+        return Spiky
+
+
+Spiky = OverInput.make()
+
+
+def test_a_controller_beyond_the_scenarios_input_limit_on_5_percent_of_steps_is_infeasible_under_the_scenario_rule():
+    """limit_rule=scenario counts Table I's input limit (4 N m in Scenario 1), not only the hardware's 5 N m: the
+    same trial is feasible under the paper's rule (hardware) and infeasible, with its reason, under scenario."""
+    target = tuning.Target("default", f"plugin:{__name__}:Spiky")
+    settings = TINY.replace(duration=1.0)
+    paper = tuning.Problem.build(target, settings).evaluate({})
+    assert paper["hardware_limit_fraction"] == 0.0 and paper["input_excess_fraction"] == pytest.approx(0.05)
+    assert paper["constraint"] <= 0 and paper["rejected"] is None
+    strict = tuning.Problem.build(target, settings.replace(limit_rule="scenario")).evaluate({})
+    assert strict["constraint"] == pytest.approx(0.05 - settings.max_saturated_fraction)
+    assert "beyond the scenario's input limit on 5.0% of steps" in strict["rejected"]
+    with pytest.raises(ConfigError, match="limit_rule='clip' is not allowed"):
+        settings.replace(limit_rule="clip").check()

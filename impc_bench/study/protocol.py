@@ -73,6 +73,8 @@ class Protocol:
     batch: int = 1
     #: when the commands of every training and test episode act (the ``timing`` group, sim/timing.py)
     timing: str = "ideal"
+    #: what the failure rule counts (tuning.Settings.limit_rule): hardware (the paper's practice) or scenario
+    limit_rule: str = "hardware"
     path: Path = field(default=Path(), compare=False)
 
     @classmethod
@@ -137,7 +139,8 @@ class Protocol:
                 batch=int(data.get("budget", {}).get("batch", 1)),
                 objectives=tuple(data.get("objectives", tuning.OBJECTIVE_COLUMNS)),
                 max_saturated_fraction=float(data.get("max_saturated_fraction", 0.01)),
-                pick=str(data.get("pick", "min_cost_J")), timing=str(data.get("timing", "ideal")), path=path)
+                pick=str(data.get("pick", "min_cost_J")), timing=str(data.get("timing", "ideal")),
+                limit_rule=str(data.get("limit_rule", "hardware")), path=path)
         except ConfigError:
             raise
         except (KeyError, TypeError, ValueError) as exc:
@@ -183,7 +186,7 @@ class Protocol:
         return tuning.Settings(trials=self.trials, duration=self.train_duration, seed=self.seed,
                                startup_trials=self.startup_trials, objectives=self.objectives,
                                max_saturated_fraction=self.max_saturated_fraction, episodes=episodes,
-                               batch=self.batch, timing=self.timing)
+                               batch=self.batch, timing=self.timing, limit_rule=self.limit_rule)
 
     def quick(self) -> Protocol:
         """The same protocol, small: for CI (--quick)."""
@@ -197,7 +200,7 @@ class Protocol:
 
 #: the keys a protocol file may hold (docs/benchmark.md); anything else is refused, not ignored
 PROTOCOL_KEYS = ("name", "description", "robots", "controllers", "budget", "train", "test", "objectives",
-                 "max_saturated_fraction", "pick", "timing")
+                 "max_saturated_fraction", "pick", "timing", "limit_rule")
 BUDGET_KEYS = ("trials", "startup_trials", "seed", "batch")
 SET_KEYS = ("duration", "references", "sensing")
 
@@ -251,6 +254,8 @@ def test_metrics(summary: Mapping[str, Any]) -> dict[str, float]:
             "step_time_max_us": float((summary.get("step_time_us") or {}).get("max", math.nan)),
             # commands that acted only after the next control instant (timing=measured / fixed; 0 under ideal)
             "deadline_misses": float(summary.get("late_commands") or 0),
+            # the share of steps beyond the scenario's input limit (Table I), whatever the failure rule counted
+            "input_excess_fraction": float((summary.get("limit_excess_fraction") or {}).get("input") or 0.0),
             "diverged": bool(summary.get("diverged"))}
 
 
@@ -348,7 +353,11 @@ def leaderboard(evaluations: pd.DataFrame, trials: pd.DataFrame) -> pd.DataFrame
                                "front_points": int(search["pareto"].sum()),
                                # over the pick's test episodes: commands that acted after the next instant (timing)
                                "deadline_misses": int(group["deadline_misses"].sum())
-                               if "deadline_misses" in group else 0}
+                               if "deadline_misses" in group else 0,
+                               # the pick's largest share of test steps beyond the scenario's input limit, and
+                               # whether it breaks the protocol's failure rule on a test episode (flagged)
+                               "input_excess_fraction_max": float(group["input_excess_fraction"].max())
+                               if "input_excess_fraction" in group else math.nan}
         for metric in TEST_METRICS:
             mean, lo, hi = interval(group[metric].to_numpy())
             row.update({f"{metric}_mean": mean, f"{metric}_lo": lo, f"{metric}_hi": hi})

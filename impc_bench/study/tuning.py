@@ -73,6 +73,11 @@ class Settings:
     #: when each trial's (and the protocol's test episodes') commands act: the ``timing`` group (sim/timing.py);
     #: a protocol's ``timing`` key
     timing: str = "ideal"
+    #: what the failure rule counts against ``max_saturated_fraction``: ``hardware`` (steps at the actuators'
+    #: hardware limit, the paper's practice: the torque is clipped there, a scenario's input limit only reported)
+    #: or ``scenario`` (steps at the hardware limit or beyond the scenario's input limit, Table I: a controller
+    #: that ignores the 4 N m of Scenario 1 is infeasible); a protocol's ``limit_rule`` key
+    limit_rule: str = "hardware"
 
     def timing_overrides(self) -> list[str]:
         """The episodes' ``timing=`` override (none for ideal: the configuration, and its hash, as before)."""
@@ -99,7 +104,8 @@ class Settings:
 
         # (timing=ideal is what every study before the timing group ran: not recorded, so that they continue)
         return {key: value for key, value in asdict(self).items()
-                if key != "trials" and not (key == "timing" and value == "ideal")}
+                if key != "trials" and not (key == "timing" and value == "ideal")
+                and not (key == "limit_rule" and value == "hardware")}
 
     def check(self) -> None:
         unknown = [o for o in self.objectives if o not in OBJECTIVES]
@@ -114,6 +120,9 @@ class Settings:
                               "together)")
         from impc_bench.config.schema import TIMING_MODES
 
+        if self.limit_rule not in LIMIT_RULES:
+            raise ConfigError(f"limit_rule={self.limit_rule!r} is not allowed: expected one of "
+                              f"{', '.join(LIMIT_RULES)}")
         if self.timing not in TIMING_MODES:
             raise ConfigError(f"timing={self.timing!r} is not allowed: expected one of {', '.join(TIMING_MODES)}")
         if self.trials < 1 or self.duration <= 0 or self.startup_trials < 0:
@@ -265,18 +274,32 @@ class Problem:
                 v is not None and np.isfinite(v) for v in per_episode) else float("nan")
             values.append(value if np.isfinite(value) else PENALTY)
         saturated = max((s.get("hardware_limit_fraction") or 0.0 for s in summaries), default=1.0)
+        beyond_input = max((input_excess_fraction(s) for s in summaries), default=1.0)
+        counted = max(saturated, beyond_input) if self.settings.limit_rule == "scenario" else saturated
         # <= 0 feasible: a failure or divergence counts 1 + saturation; else the saturation beyond the allowed one
-        constraint = (1.0 + saturated) if (error or any(s.get("diverged") for s in summaries)) else (
-            saturated - self.settings.max_saturated_fraction)
+        constraint = (1.0 + counted) if (error or any(s.get("diverged") for s in summaries)) else (
+            counted - self.settings.max_saturated_fraction)
         if rejected is None and constraint > 0:
-            rejected = f"torque at the hardware limit on {saturated:.1%} of steps"
+            rejected = (f"torque at the hardware limit on {saturated:.1%} of steps" if counted == saturated else
+                        f"torque beyond the scenario's input limit on {beyond_input:.1%} of steps")
         first = summaries[0] if summaries else {}
         costs = [s.get("cost_J") for s in summaries]
         return {"values": values, "constraint": float(constraint), "rejected": rejected,
                 "cost_J": float(np.mean(costs)) if costs and all(c is not None for c in costs) else None,
                 "hardware_limit_fraction": saturated if summaries else None,
+                "input_excess_fraction": beyond_input if summaries else None,
                 "rms_error_deg": first.get("rms_error_deg"), "rms_delta_u": first.get("rms_delta_u"),
                 "episode_wall_s": wall, "episodes": len(summaries)}
+
+
+#: the failure rule's choices (Settings.limit_rule)
+LIMIT_RULES = ("hardware", "scenario")
+
+
+def input_excess_fraction(summary: dict[str, Any]) -> float:
+    """The share of an episode's steps whose torque lay beyond the scenario's input limit on some joint
+    (summary.json ``limit_excess_fraction.input``; 0 for a record from before it existed)."""
+    return float((summary.get("limit_excess_fraction") or {}).get("input") or 0.0)
 
 
 def sampler(settings: Settings, worker: int = 0) -> optuna.samplers.BaseSampler:
@@ -368,8 +391,7 @@ def run_worker(problem: Problem, study: optuna.Study, stale_after_s: float = sto
                 _suggest_all(trial, distributions)
                 result = problem.evaluate(trial.params)
                 with interrupts.deferred():
-                    for key in ("constraint", "rejected", "cost_J", "hardware_limit_fraction", "rms_error_deg",
-                                "rms_delta_u", "episode_wall_s", "episodes"):
+                    for key in RECORDED:
                         trial.set_user_attr(key, result[key])
                     trial.set_constraint("failure_rule", result["constraint"])  # <= 0 feasible; TPE uses it
                     study.tell(trial, result["values"])
@@ -385,8 +407,8 @@ def run_worker(problem: Problem, study: optuna.Study, stale_after_s: float = sto
             progress(done)
 
 
-RECORDED = ("constraint", "rejected", "cost_J", "hardware_limit_fraction", "rms_error_deg", "rms_delta_u",
-            "episode_wall_s", "episodes")
+RECORDED = ("constraint", "rejected", "cost_J", "hardware_limit_fraction", "input_excess_fraction",
+            "rms_error_deg", "rms_delta_u", "episode_wall_s", "episodes")
 
 
 def _run_worker_batched(problem: Problem, study: optuna.Study, stale_after_s: float, progress: Any,
@@ -461,6 +483,7 @@ def trials_table(study: optuna.Study, target: Target, settings: Settings) -> pd.
                                "trial": trial.number, "rejected": attrs.get("rejected"),
                                "feasible": attrs.get("constraint", 1.0) <= 0, "cost_J": attrs.get("cost_J"),
                                "hardware_limit_fraction": attrs.get("hardware_limit_fraction"),
+                               "input_excess_fraction": attrs.get("input_excess_fraction"),
                                "duration": settings.duration, "episode_wall_s": attrs.get("episode_wall_s")}
         row.update(dict(zip(settings.objectives, trial.values)))
         row.update({f"{PARAM_PREFIX}{target.section}.{k}": v for k, v in trial.params.items()})
