@@ -78,6 +78,32 @@ def test_a_protocol_states_its_timing_and_every_episode_runs_with_it(tmp_path):
         proto.Protocol.load(path)
 
 
+def test_a_protocol_with_constrained_scenarios_runs_every_reference_in_each(tmp_path):
+    """scenarios: ['1', '3'] tracks every training and test reference in Scenario 1 and in Scenario 3 (its
+    position limit, Table I); the labels keep them apart; the leaderboard gets the excess per limit; an
+    unknown scenario or a study scenario is refused in one line."""
+    path = _protocol(tmp_path)
+    path.write_text(path.read_text() + "\nscenarios: ['1', '3']\n")
+    protocol = proto.Protocol.load(path)
+    assert len(protocol.train) == 2 * 2 and len(protocol.test) == 2 * 6
+    assert {r.scenario for r in protocol.test} == {"1", "3"} and "s3/multisine:11" in {r.label for r in protocol.test}
+    from impc_bench.study import tuning
+
+    problem = tuning.Problem.build(tuning.Target("default", "tdc"), protocol.settings().replace(duration=0.01))
+    assert [str(c.scenario.name) for c in problem.configs] == ["1", "1", "3", "3"]
+    s3 = [r for r in protocol.test if r.scenario == "3"][0]
+    cfg = proto.test_config(problem, s3, protocol.test_sensing[0], 0.01)
+    assert str(cfg.scenario.name) == "3" and cfg.scenario.limits.position == 1.1  # Table I, Scenario 3
+    metrics = proto.test_metrics({"limit_excess_fraction": {"position": 0.25, "velocity": 0.0, "input": 0.1},
+                                  "cost_J": 1.0})
+    assert metrics["position_excess_fraction"] == 0.25 and metrics["input_excess_fraction"] == 0.1
+    for bad in ("['6']", "['1', '1']", "['9']", "[]"):
+        path.write_text(path.read_text().replace("scenarios: ['1', '3']", f"scenarios: {bad}"))
+        with pytest.raises(ConfigError, match="scenarios="):
+            proto.Protocol.load(path)
+        path.write_text(path.read_text().replace(f"scenarios: {bad}", "scenarios: ['1', '3']"))
+
+
 def test_leaderboard_intervals_and_ranks():
     tests = pd.DataFrame([{"robot": "r", "controller": c, "trial": 0, "reference": f"x:{i}", "sensing": "s",
                            "pick": True, "diverged": False, **{m: base + i for m in proto.TEST_METRICS}}

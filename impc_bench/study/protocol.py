@@ -31,6 +31,8 @@ PROTOCOL_DIR = CONF_DIR / "protocol"
 TEST_METRICS = ("rms_error_mean_deg", "rms_delta_u_mean", "cost_J", "max_constraint_excess", "step_time_p50_us",
                 "step_time_p99_us", "step_time_max_us")
 PICK_RULES = ("min_cost_J",)
+#: a scenario's limits, as summary.json's limit_excess_fraction names them
+LIMIT_KINDS = ("position", "velocity", "input")
 
 
 @dataclass(frozen=True)
@@ -39,15 +41,23 @@ class ReferenceSpec:
 
     family: str
     seed: int = 0
+    #: the scenario the reference is tracked in (a protocol's ``scenarios``: its limits, derived per robot)
+    scenario: str = "1"
 
     @property
     def overrides(self) -> list[str]:
-        words = [f"reference={self.family}"]
+        words = [f"reference={self.family}"] + ([f"scenario={self.scenario}"] if self.scenario != "1" else [])
         return words + ([f"reference.seed={self.seed}"] if self.family != "cosine" else [])
 
     @property
     def label(self) -> str:
-        return self.family if self.family == "cosine" else f"{self.family}:{self.seed}"
+        name = self.family if self.family == "cosine" else f"{self.family}:{self.seed}"
+        return name if self.scenario == "1" else f"s{self.scenario}/{name}"
+
+    def in_scenario(self, scenario: str) -> ReferenceSpec:
+        from dataclasses import replace
+
+        return replace(self, scenario=str(scenario))
 
 
 @dataclass(frozen=True)
@@ -75,6 +85,9 @@ class Protocol:
     timing: str = "ideal"
     #: what the failure rule counts (tuning.Settings.limit_rule): hardware (the paper's practice) or scenario
     limit_rule: str = "hardware"
+    #: the scenarios every training and test reference is tracked in (their limits: Table I on the paper's arm,
+    #: derived from the robot's own elsewhere); each reference runs once per scenario
+    scenarios: tuple[str, ...] = ("1",)
     path: Path = field(default=Path(), compare=False)
 
     @classmethod
@@ -123,13 +136,26 @@ class Protocol:
                                       or (key == "batch" and value < 1)):
                 raise ConfigError(f"{where} budget.{key}={value!r} is not allowed: expected an integer >= "
                                   f"{1 if key == 'batch' else 0}")
+        scenarios = data.get("scenarios", ["1"])
+        if not isinstance(scenarios, list) or not scenarios or not all(isinstance(x, (str, int)) and not
+                                                                        isinstance(x, bool) for x in scenarios):
+            raise ConfigError(f"{where} scenarios={scenarios!r} is not allowed: expected a list of scenario names, "
+                              f"e.g. ['1', '3', '4', '5'] (one of {', '.join(EPISODE_SCENARIOS)} each)")
+        scenarios = [str(x) for x in scenarios]
+        wrong = [x for x in scenarios if x not in EPISODE_SCENARIOS]
+        if wrong or len(set(scenarios)) != len(scenarios):
+            raise ConfigError(f"{where} scenarios={scenarios} is not allowed: expected each once, from "
+                              f"{', '.join(EPISODE_SCENARIOS)} (scenarios of one episode; 6 and ts_sweep are studies)")
         try:
             train, test = data["train"], data["test"]
             protocol = cls(
                 name=str(data.get("name", path.stem)), robots=tuple(data.get("robots", tuning.base_robots())),
                 controllers=tuple(data.get("controllers", tuning.BUILT_INS)),
-                train=tuple(_reference(r, f"{where} train") for r in train["references"]),
-                test=tuple(_reference(r, f"{where} test") for r in test["references"]),
+                train=tuple(_reference(r, f"{where} train").in_scenario(x) for x in scenarios
+                            for r in train["references"]),
+                test=tuple(_reference(r, f"{where} test").in_scenario(x) for x in scenarios
+                           for r in test["references"]),
+                scenarios=tuple(scenarios),
                 train_duration=float(train["duration"]), test_duration=float(test["duration"]),
                 train_sensing=_sensing(train.get("sensing", {})),
                 test_sensing=tuple(_sensing(s) for s in test.get("sensing", [{}])),
@@ -200,7 +226,9 @@ class Protocol:
 
 #: the keys a protocol file may hold (docs/benchmark.md); anything else is refused, not ignored
 PROTOCOL_KEYS = ("name", "description", "robots", "controllers", "budget", "train", "test", "objectives",
-                 "max_saturated_fraction", "pick", "timing", "limit_rule")
+                 "max_saturated_fraction", "pick", "timing", "limit_rule", "scenarios")
+#: the scenarios a protocol may name: each one episode per reference (Scenario 6 and the Ts sweep are studies)
+EPISODE_SCENARIOS = ("1", "2", "3", "4", "5")
 BUDGET_KEYS = ("trials", "startup_trials", "seed", "batch")
 SET_KEYS = ("duration", "references", "sensing")
 
@@ -254,8 +282,9 @@ def test_metrics(summary: Mapping[str, Any]) -> dict[str, float]:
             "step_time_max_us": float((summary.get("step_time_us") or {}).get("max", math.nan)),
             # commands that acted only after the next control instant (timing=measured / fixed; 0 under ideal)
             "deadline_misses": float(summary.get("late_commands") or 0),
-            # the share of steps beyond the scenario's input limit (Table I), whatever the failure rule counted
-            "input_excess_fraction": float((summary.get("limit_excess_fraction") or {}).get("input") or 0.0),
+            # the share of steps beyond each of the scenario's limits (Table I), whatever the failure rule counted
+            **{f"{limit}_excess_fraction": float((summary.get("limit_excess_fraction") or {}).get(limit) or 0.0)
+               for limit in LIMIT_KINDS},
             "diverged": bool(summary.get("diverged"))}
 
 
@@ -270,9 +299,10 @@ def test_config(problem: tuning.Problem, reference: ReferenceSpec, sensing: tupl
     from impc_bench.study.plan import resolve_runs
 
     target = problem.target
-    base = (f"robot={target.robot}", "scenario=1", *target.overrides, f"duration={duration}",
-            f"seed={problem.settings.seed}", "tuning=paper", "output.plots=false", "output.progress=false",
-            *problem.settings.timing_overrides(), *reference.overrides, *sensing)
+    base = tuple(tuning.with_scenario([f"robot={target.robot}", *target.overrides, f"duration={duration}",
+                                f"seed={problem.settings.seed}", "tuning=paper", "output.plots=false",
+                                "output.progress=false", *problem.settings.timing_overrides(),
+                                *reference.overrides, *sensing]))
     if base not in _COMPOSED:
         try:
             cfg = compose_config(list(base))
@@ -354,10 +384,9 @@ def leaderboard(evaluations: pd.DataFrame, trials: pd.DataFrame) -> pd.DataFrame
                                # over the pick's test episodes: commands that acted after the next instant (timing)
                                "deadline_misses": int(group["deadline_misses"].sum())
                                if "deadline_misses" in group else 0,
-                               # the pick's largest share of test steps beyond the scenario's input limit, and
-                               # whether it breaks the protocol's failure rule on a test episode (flagged)
-                               "input_excess_fraction_max": float(group["input_excess_fraction"].max())
-                               if "input_excess_fraction" in group else math.nan}
+                               # per limit, the pick's largest share of a test episode's steps beyond it
+                               **{f"{limit}_excess_fraction_max": float(group[f"{limit}_excess_fraction"].max())
+                                  if f"{limit}_excess_fraction" in group else math.nan for limit in LIMIT_KINDS}}
         for metric in TEST_METRICS:
             mean, lo, hi = interval(group[metric].to_numpy())
             row.update({f"{metric}_mean": mean, f"{metric}_lo": lo, f"{metric}_hi": hi})

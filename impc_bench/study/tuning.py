@@ -181,10 +181,11 @@ class Problem:
     @classmethod
     def build(cls, target: Target, settings: Settings, tuning: str = "paper") -> Problem:
         settings.check()
-        base = [f"robot={target.robot}", f"scenario={settings.scenario}", *target.overrides,
+        base = [f"robot={target.robot}", *target.overrides,
                 f"duration={settings.duration}", f"seed={settings.seed}", f"tuning={tuning}",
                 "output.plots=false", "output.progress=false", *settings.timing_overrides()]
-        configs = [compose_config(base + list(extra)) for extra in settings.episodes]
+        # an episode may choose its own scenario (a protocol's constrained scenarios); else the settings' one
+        configs = [compose_config(with_scenario(base + list(extra), settings.scenario)) for extra in settings.episodes]
         runs = [resolve_runs(cfg) for cfg in configs]
         if any(len(r) != 1 for r in runs):
             raise ConfigError(f"scenario={settings.scenario!r} is not allowed for tuning: expected a scenario of "
@@ -290,6 +291,13 @@ class Problem:
                 "input_excess_fraction": beyond_input if summaries else None,
                 "rms_error_deg": first.get("rms_error_deg"), "rms_delta_u": first.get("rms_delta_u"),
                 "episode_wall_s": wall, "episodes": len(summaries)}
+
+
+def with_scenario(overrides: list[str] | tuple[str, ...], default: str = "1") -> list[str]:
+    """``scenario=<default>`` first unless ``overrides`` choose a scenario themselves (a reference of a
+    protocol's constrained scenarios)."""
+    own = any(str(w).split("=", 1)[0].lstrip("+~") == "scenario" for w in overrides)
+    return ([] if own else [f"scenario={default}"]) + list(overrides)
 
 
 #: the failure rule's choices (Settings.limit_rule)
