@@ -113,8 +113,13 @@ def test_leaderboard_intervals_and_ranks():
                            for c in ("impc", "tdc")])
     board = proto.leaderboard(tests, trials).set_index("controller")
     assert board.loc["impc", "cost_J_mean"] == pytest.approx(2.5)
-    half = 3.182446 * np.std([1, 2, 3, 4], ddof=1) / 2  # t(0.975, 3)
-    assert board.loc["impc", "cost_J_hi"] - 2.5 == pytest.approx(half, rel=1e-5)
+    # a positive quantity: the bootstrap interval of the mean, inside the values' range (never below zero)
+    assert 1.0 <= board.loc["impc", "cost_J_lo"] < 2.5 < board.loc["impc", "cost_J_hi"] <= 4.0
+    skewed = proto.interval(np.array([0.001, 0.002, 0.001, 0.003, 0.002, 0.5]))  # CTC's J of the issue, in kind
+    assert skewed[1] > 0 and skewed[1] < skewed[0] < skewed[2]
+    mean, lo, hi = proto.interval(np.array([-1.0, 2.0, 3.0, 4.0]))  # a signed quantity: the t-interval
+    half = 3.182446 * np.std([-1, 2, 3, 4], ddof=1) / 2  # t(0.975, 3)
+    assert hi - mean == pytest.approx(half, rel=1e-5) and mean - lo == pytest.approx(half, rel=1e-5)
     assert board.loc["impc", "cost_J_rank"] == 1 and board.loc["tdc", "cost_J_rank"] == 2
     assert board.loc["tdc", "cost_J_ratio"] == pytest.approx(11.5)
     assert proto.dominated_share(np.array([[1.0, 1.0]]), np.array([[2.0, 2.0], [0.5, 3.0]])) == (1, 2)

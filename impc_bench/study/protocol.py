@@ -353,7 +353,10 @@ def evaluate_points(problem: tuning.Problem, points: list[dict[str, Any]], refer
 
 
 def interval(values: np.ndarray) -> tuple[float, float, float]:
-    """Mean and 95 % t-interval of ``values`` (NaN-free), (nan, nan, nan) when empty."""
+    """Mean and 95 % interval of ``values`` (NaN-free), (nan, nan, nan) when empty. A positive quantity (every
+    value > 0: an error, J, a step time) gets the percentile bootstrap interval of its mean (seeded, 9999
+    resamples), which stays inside the values' range and so positive (a t-interval of six skewed values went
+    below zero: CTC's J [-0.0346, 0.596]); anything else the t-interval."""
     from scipy import stats
 
     values = np.asarray(values, float)
@@ -363,6 +366,12 @@ def interval(values: np.ndarray) -> tuple[float, float, float]:
     mean = float(values.mean())
     if len(values) < 2:
         return mean, math.nan, math.nan
+    if (values > 0).all():
+        if np.ptp(values) == 0.0:
+            return mean, mean, mean
+        result = stats.bootstrap((values,), np.mean, n_resamples=9999, method="percentile",
+                                 rng=np.random.default_rng(0))
+        return mean, float(result.confidence_interval.low), float(result.confidence_interval.high)
     half = float(stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / math.sqrt(len(values)))
     return mean, mean - half, mean + half
 
