@@ -218,10 +218,15 @@ class Protocol:
         """The same protocol, small: for CI (--quick)."""
         from dataclasses import replace
 
+        def small(test: tuple[ReferenceSpec, ...]) -> tuple[ReferenceSpec, ...]:
+            return test[:2] + tuple(r for r in test[2:] if r.family not in {t.family for t in test[:2]})[:1]
+
+        # (each scenario keeps its own few test references)
+        test = tuple(r for scenario in self.scenarios for r in small(tuple(t for t in self.test
+                                                                           if t.scenario == scenario)))
         return replace(self, trials=min(self.trials, 8), startup_trials=min(self.startup_trials, 4),
                        train_duration=min(self.train_duration, 1.0), test_duration=min(self.test_duration, 1.0),
-                       test=self.test[:2] + tuple(r for r in self.test[2:] if r.family not in
-                                                  {t.family for t in self.test[:2]})[:1])
+                       test=test)
 
 
 #: the keys a protocol file may hold (docs/benchmark.md); anything else is refused, not ignored
