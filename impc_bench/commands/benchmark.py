@@ -241,7 +241,8 @@ def main(argv: list[str] | None = None) -> int:
         "train": [r.label for r in protocol.train], "test": [r.label for r in protocol.test],
         "train_duration": protocol.train_duration, "test_duration": protocol.test_duration,
         "test_sensing": [proto.sensing_label(x) for x in protocol.test_sensing], "timing": protocol.timing,
-        "scenarios": list(protocol.scenarios), "limit_rule": protocol.limit_rule, "plant": plant_record()}, sort_keys=False))
+        "scenarios": list(protocol.scenarios), "limit_rule": protocol.limit_rule,
+        "plant": plant_record()}, sort_keys=False))
     from impc_bench.results.benchmark_figures import benchmark_figure, summary_text
 
     for robot in robots:
