@@ -151,7 +151,8 @@ def test_a_controller_without_a_space_is_refused_in_one_line(tmp_path):
 def test_a_study_whose_every_trial_fails_exits_1_with_the_commonest_reason(tmp_path):
     """Issue 28: a broken plugin (its step raises) is no tuning with a warning: exit 1, the reason named."""
     (tmp_path / "broken_ctl.py").write_text(
-        "import numpy as np\nfrom impc_bench import Controller\n\nclass Broken(Controller):\n"
+        "import dataclasses\nimport numpy as np\nfrom impc_bench import Controller\n\n"
+        "@dataclasses.dataclass\nclass P:\n    kp: float = 1.0\n\nclass Broken(Controller):\n    Params = P\n"
         "    search_space = {'kp': 'interval(1, 20)'}\n\n    def reset(self, reference, q0):\n        pass\n\n"
         "    def step(self, k, q, qd, u_prev):\n        raise RuntimeError('broken on purpose')\n")
     proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "tune.py"), "--robots", "default", "--controllers",
@@ -202,3 +203,27 @@ def test_a_controller_beyond_the_scenarios_input_limit_on_5_percent_of_steps_is_
     assert "beyond the scenario's input limit on 5.0% of steps" in strict["rejected"]
     with pytest.raises(ConfigError, match="limit_rule='clip' is not allowed"):
         settings.replace(limit_rule="clip").check()
+
+
+def test_a_search_space_key_that_is_no_parameter_is_refused_naming_it():
+    """A misspelt key of a plugin's search_space (kpp for kp) would be sampled, written to the preset and never
+    read: refused in one line naming it and the parameters; a plugin that declares its parameters nowhere (no
+    Params, no plugin.params) cannot have its space checked and is refused too."""
+    sys.path.insert(0, str(ROOT))
+    import examples.pid_gravity.pid_gravity as example
+
+    class Misspelt(example.PIDGravity):
+        search_space = {"kpp.*": "interval(1.0, 10.0)", "kd.*": "interval(0.1, 1.0)"}
+
+    class Undeclared(Misspelt):
+        Params = None
+        search_space = {"kp.*": "interval(1.0, 10.0)"}
+
+    for cls, needle in ((Misspelt, "key 'kpp' is not allowed: expected one of its parameters (gravity, kd, ki, kp"),
+                        (Undeclared, "without its parameters: expected a Params dataclass")):
+        example.__dict__[cls.__name__] = cls  # (importable by its path, as plugin:module:Class)
+        with pytest.raises(ConfigError) as caught:
+            tuning.Problem.build(tuning.Target("default", f"plugin:examples.pid_gravity.pid_gravity:{cls.__name__}"),
+                                 TINY)
+        assert needle in str(caught.value) and "\n" not in str(caught.value)
+    assert len(tuning.Problem.build(tuning.Target("default", PLUGIN), TINY).space) == 9  # the example's own: kp, kd, ki

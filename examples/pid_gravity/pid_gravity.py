@@ -12,23 +12,36 @@ it sees only the measured q, qdot and the reference, like every controller.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from impc_bench import Controller, ReferenceTable
 
-DEFAULTS = {
-    "kp": [60.0, 40.0, 15.0],  # N m / rad
-    "kd": [2.0, 1.0, 0.4],  # N m s / rad
-    "ki": [200.0, 150.0, 50.0],  # N m / (rad s)
-    "gravity": 9.81,  # m/s^2
-    "link2_mass": 0.5, "link2_com": 0.10, "link2_length": 0.20,  # kg, m
-    "link3_mass": 0.3, "link3_com": 0.075,
-}
+
+@dataclass
+class PIDGravityParams:
+    """Its parameters and their defaults: applied wherever it runs (docs/plugins.md), and the names its
+    ``search_space`` is checked against (a misspelt key there is refused, not tuned). OmegaConf types the
+    fields: a mistyped value is refused too."""
+
+    kp: list[float] = field(default_factory=lambda: [60.0, 40.0, 15.0])  # N m / rad
+    kd: list[float] = field(default_factory=lambda: [2.0, 1.0, 0.4])  # N m s / rad
+    ki: list[float] = field(default_factory=lambda: [200.0, 150.0, 50.0])  # N m / (rad s)
+    gravity: float = 9.81  # m/s^2
+    link2_mass: float = 0.5  # kg
+    link2_com: float = 0.10  # m
+    link2_length: float = 0.20  # m
+    link3_mass: float = 0.3  # kg
+    link3_com: float = 0.075  # m
+
+
+DEFAULTS = {key: value for key, value in vars(PIDGravityParams()).items()}
 
 
 class PIDGravity(Controller):
     name = "pid_gravity"
+    Params = PIDGravityParams
     #: what equal-budget tuning searches, per-joint gains in the syntax of conf/search/*.yaml
     #: (impc_bench/study/search_space.py); impc-bench tune --controllers
     #: plugin:examples.pid_gravity.pid_gravity:PIDGravity

@@ -191,7 +191,10 @@ class Problem:
             raise ConfigError(f"scenario={settings.scenario!r} is not allowed for tuning: expected a scenario of "
                               "one run (a trial episode)")
         n = runs[0][0].robot.n_joints
-        return cls(target, settings, configs, search_space(target.label, n, controller_class(target)))
+        controller = controller_class(target)
+        space = search_space(target.label, n, controller)
+        _check_space_keys(target, controller, configs[0], space)
+        return cls(target, settings, configs, space)
 
     @property
     def distributions(self) -> dict[str, optuna.distributions.BaseDistribution]:
@@ -298,6 +301,27 @@ def with_scenario(overrides: list[str] | tuple[str, ...], default: str = "1") ->
     protocol's constrained scenarios)."""
     own = any(str(w).split("=", 1)[0].lstrip("+~") == "scenario" for w in overrides)
     return ([] if own else [f"scenario={default}"]) + list(overrides)
+
+
+def _check_space_keys(target: Target, controller: type, cfg: DictConfig, space: list[Parameter]) -> None:
+    """Every key of a search space names one of the controller's parameters (its section's keys, its ``Params``
+    fields, or the ``plugin.params`` it is given): a misspelt key would be sampled, written to the preset and
+    never read. ConfigError (one line) otherwise, or when a plugin declares its parameters nowhere."""
+    from impc_bench.controllers.registry import default_params
+
+    section = OmegaConf.select(cfg, target.section)
+    known = {str(k) for k in section} if OmegaConf.is_dict(section) else set()
+    defaults = default_params(controller, cfg)
+    known |= {str(k) for k in defaults} if defaults is not None else set()
+    bases = sorted({p.key.rsplit(".", 1)[0] if p.key.rsplit(".", 1)[-1].isdigit() else p.key for p in space})
+    where = f"controller {target.label}'s search space"
+    if not known:
+        raise ConfigError(f"{where} is not allowed without its parameters: expected a Params dataclass on "
+                          f"{controller.__name__} (docs/plugins.md) or plugin.params naming {', '.join(bases)}")
+    unknown = [b for b in bases if b not in known]
+    if unknown:
+        raise ConfigError(f"{where} key {unknown[0]!r} is not allowed: expected one of its parameters "
+                          f"({', '.join(sorted(known))})")
 
 
 #: the failure rule's choices (Settings.limit_rule)
