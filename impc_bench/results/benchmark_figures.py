@@ -69,14 +69,17 @@ def benchmark_figure(tests: pd.DataFrame, trials: pd.DataFrame, robot: str, path
 
 def leaderboard_lines(board: pd.DataFrame) -> list[str]:
     """The leaderboard as a Markdown table: per robot and sensing level, each controller's pick."""
-    lines = ["| robot | sensing | controller | RMS error [deg] | RMS du [N m] | J | max excess | train->test J | "
-             "feasible trials |", "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| robot | sensing | controller | RMS error [deg] | RMS du [N m] | J | max excess | steps beyond "
+             "limits (pos / vel / input, max) | step p99 [us] | deadline misses | train->test J | feasible trials |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for _, row in board.iterrows():
+        beyond = " / ".join(f"{row.get(f'{kind}_excess_fraction_max', np.nan):.1%}" for kind in proto.LIMIT_KINDS)
         lines.append(f"| {row['robot']} | {row['sensing']} | {shown(row['controller'])} | "
                      f"{_cell(row, 'rms_error_mean_deg')} | {_cell(row, 'rms_delta_u_mean')} | "
                      f"{_cell(row, 'cost_J')} | "
-                     f"{row['max_constraint_excess_mean']:.3g} | {row['cost_J_ratio']:.3g} | "
-                     f"{int(row['feasible_trials'])}/{int(row['trials'])} |")
+                     f"{row['max_constraint_excess_mean']:.3g} | {beyond} | "
+                     f"{row.get('step_time_p99_us_mean', np.nan):.3g} | {int(row.get('deadline_misses', 0) or 0)} | "
+                     f"{row['cost_J_ratio']:.3g} | {int(row['feasible_trials'])}/{int(row['trials'])} |")
     return lines
 
 
@@ -126,9 +129,11 @@ def summary_text(protocol: Any, board: pd.DataFrame, tests: pd.DataFrame, wall_s
              f"Tuned on {train} ({protocol.train_duration:g} s each, {proto.sensing_label(protocol.train_sensing)}; "
              f"{protocol.trials} trials per robot and controller, objectives the mean over the training references); "
              f"ranked on {test} ({protocol.test_duration:g} s each) under "
-             f"{', '.join(proto.sensing_label(s) for s in protocol.test_sensing)}. Means with 95 % t-intervals over "
-             f"the {len(protocol.test)} test references; (#k) the rank; train->test J the pick's test J over its "
-             f"training J. Wall time {wall_s:.0f} s.", "", *leaderboard_lines(board), "",
+             f"{', '.join(proto.sensing_label(s) for s in protocol.test_sensing)}; timing={protocol.timing}, failure "
+             f"rule limit_rule={protocol.limit_rule}. Means with 95 % intervals over the {len(protocol.test)} test "
+             "references (positive quantities: the bootstrap interval of the mean; the others: t); (#k) the rank; "
+             f"train->test J the pick's test J over its training J. Wall time {wall_s:.0f} s.", "",
+             *leaderboard_lines(board), "",
              "Do the paper's claims survive on held-out trajectories and under noise?", "", *claims(board), "",
              *[f"- {line}" for line in proto.verdicts(board, fronts)], ""]
     return "\n".join(lines)
