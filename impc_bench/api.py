@@ -217,6 +217,10 @@ def simulate(controller: str | type, scenario: str | int | None = None, horizon:
         given.update({"plugin.cls": controller, "plugin.params": params})
     for word in extra:
         key = word.split("=", 1)[0].lstrip("+~")
+        if key in ("controllers", "scenario.controllers") or (key.startswith("scenario.variants")
+                                                              and key.endswith(".controllers")):
+            raise ConfigError(f"overrides[{key!r}] is not allowed: the keyword argument controller= chooses the "
+                              "run's controller (simulate runs one episode of one controller)")
         # the same key twice; plugin.params.x beside params= too (scenario.limits.torque beside scenario= is a
         # change of the chosen scenario, as on the CLI)
         root = ".".join(key.split(".")[:2]) if key.startswith("plugin.") else key
@@ -247,10 +251,13 @@ def simulate(controller: str | type, scenario: str | int | None = None, horizon:
         OmegaConf.update(cfg, "plugin.params", literal, merge=True, force_add=True)
     runs = resolve_runs(cfg)
     from impc_bench.controllers.registry import reads_horizon
-    from impc_bench.study.plan import check_unread
+    from impc_bench.study.plan import Reads, check_unread, check_unread_gains
 
-    check_unread(extra, {r.controller for r in runs}, any(r.robot.own_limits is not None for r in runs))
-    if horizon is not None and not any(reads_horizon(r.controller) for r in runs):
+    reads = Reads()
+    reads.add(cfg, runs)
+    check_unread(extra, reads)
+    check_unread_gains(extra, cfg)
+    if horizon is not None and not any(reads_horizon(r.controller, cfg) for r in runs):
         raise ConfigError(f"horizon={horizon!r} is not allowed with controller={runs[0].controller!r}: only a "
                           "controller with a prediction horizon reads it (impc, or a controller class)")
     if len(runs) != 1:

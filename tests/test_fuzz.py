@@ -53,7 +53,7 @@ HYDRA_CASES = [
     (["hydra.job.name=" + "a" * 300], "hydra.job.name"),
     (["--experimental-rerun", "/nonexistent/config.pickle"], "--experimental-rerun"),
     (["hydra.nosuch=1"], "hydra.nosuch"),
-    (["hydra/launcher=nosuch"], "hydra/launcher=nosuch"),
+    (["-m", "seed=0,1", "hydra/launcher=nosuch"], "hydra/launcher=nosuch"),
     (["--config-name", "nosuch"], "--config-name nosuch"),
     (["tdc.gbar.0=abc"], "tdc.gbar.0"),
     (["controller=tdç"], "controller=tdç"),
@@ -143,6 +143,29 @@ HYDRA_CASES = [
     (["scenario.derive.torque_fraction=0.5"], "scenario.derive.torque_fraction="),
     (["-m", "seed=0,1", "hydra.sweep.subdir=${controller}"], "hydra.sweep.subdir"),
     (["-m", "seed=0,1", "hydra.sweep.subdir=${nope}_${hydra.job.num}"], "hydra.sweep.subdir"),
+    # the eleventh pass: derived gains beside direct ones, the other mode's Hydra settings, joblib's values, a
+    # search path or record folder that does not exist or is shared, Scenario 6's horizon, a plugin that reads no
+    # horizon, controller lists that overlap, limits and fractions no run reads, a tolerance no solver gets, an
+    # encoder side on a rigid arm, a label, sweep folders that collide or leave the sweep
+    (["controller=tdc", "tdc.kp=100", "tdc.kd=20", "tdc.omega_n=5"], "tdc.omega_n="),
+    (["controller=ctc", "ctc.kd=20", "ctc.zeta=3"], "ctc.zeta="),
+    (["controller=tdc", "hydra.sweep.dir=/tmp/x"], "hydra.sweep.dir="),
+    (["-m", "seed=0,1", "hydra.run.dir=/tmp/x"], "hydra.run.dir="),
+    (["controller=tdc", "hydra/launcher=joblib"], "hydra/launcher="),
+    (["-m", "seed=0,1", "hydra/launcher=joblib", "hydra.launcher.pre_dispatch=abc"], "hydra.launcher.pre_dispatch"),
+    (["-m", "seed=0,1", "hydra/launcher=joblib", "hydra.launcher.batch_size=0"], "hydra.launcher.batch_size"),
+    (["-m", "seed=0,1", "hydra/launcher=joblib", "hydra.launcher.max_nbytes=abc"], "hydra.launcher.max_nbytes"),
+    (["hydra.searchpath=[nosuch]"], "hydra.searchpath"), (["hydra.output_subdir=/tmp/shared"], "hydra.output_subdir"),
+    (["controller=impc", "scenario=6", "horizon=12"], "horizon=12"),
+    (["controller=plugin", "plugin.cls=impc_bench.controllers.tdc:TDC", "horizon=5"], "horizon="),
+    (["controllers=[tdc,tsmc]", "controller=impc"], "controllers="),
+    (["controller=tdc", "scenario.controllers=[tsmc]"], "scenario.controllers="),
+    (["robot=planar2", "scenario=3", "scenario.derive.torque_fraction=0.5"], "scenario.derive.torque_fraction="),
+    (["robot=planar2", "scenario=2", "scenario.limits.torque=1"], "scenario.limits.torque="),
+    (["controller=impc", "impc.solver=quadprog", "impc.tolerance=1e-3"], "impc.tolerance"),
+    (["sensor.encoder_side=link"], "sensor.encoder_side"), (["scenario.description=foo"], "scenario.description="),
+    (["-m", "controller=tdc,tsmc", "hydra.sweep.subdir=${seed}"], "would share the folder"),
+    (["-m", "seed=0,1", "hydra.sweep.subdir=${hydra.job.num}/../.."], "outside the sweep"),
 ]
 
 
@@ -398,6 +421,9 @@ def test_an_output_folder_inside_a_file_is_refused(tmp_path):
     ({"nosuch_kw": 3}, "nosuch_kw="), ({"seed": 3}, "overrides={'seed'"),
     ({"output_dir": "/proc/impc_cannot"}, "output_dir="), ({"params": {1: 2}, "controller": "class"}, "params key 1"),
     ({"horizon": 12}, "horizon=12"), ({"overrides": {"scenario.tighten": []}}, "scenario.tighten="),
+    ({"overrides": {"controllers": ["tsmc"]}}, "overrides['controllers']"),
+    ({"overrides": {"scenario.controllers": ["tsmc"]}}, "overrides['scenario.controllers']"),
+    ({"overrides": {"tdc.kp": 50, "tdc.kd": 5, "tdc.omega_n": 3}}, "tdc.omega_n="),
 ])
 def test_the_api_refuses_malformed_arguments_in_one_line(kwargs, needle):
     from impc_bench import Controller, check_controller, simulate
@@ -759,3 +785,24 @@ def test_robustness_runs_the_off_level_of_a_factor_without_its_fixed_keys():
     (off, one), (on, _) = disturbance.parts()
     assert off == ["disturbance.magnitude=0.0"] and one == 1
     assert on[0] == "disturbance.magnitude=2.0" and "disturbance.start=5.0" in on
+
+
+def test_a_thresholds_entry_without_a_bound_is_refused(tmp_path):
+    """An entry with only where it applies would "hold" on any run: counted as a bound while checking none."""
+    from impc_bench.study.regress import ThresholdsError, read_thresholds
+
+    path = tmp_path / "t.yaml"
+    path.write_text(yaml.safe_dump({"runs": [{"scenario": "1", "controller": "tdc", "duration": 0.1, "ts": 0.001}]}))
+    with pytest.raises(ThresholdsError, match=r"runs\[0\] has no bound"):
+        read_thresholds(path)
+
+
+@pytest.mark.parametrize(("change", "needle"), [
+    ({"max_abs_torque": [float("nan")] * 3}, "max_abs_torque"), ({"cost_J": float("inf")}, "cost_J"),
+    ({"config": {**GOOD_SUMMARY["config"], "duration": "0.1"}}, "config.duration"),
+])
+def test_a_summary_with_nan_tokens_or_a_config_number_as_text_is_refused(change, needle):
+    """summary.json writes a non-finite number as null: a NaN or Infinity token, or a configuration number stored as
+    text, is a hand-edited record, never read as a run's."""
+    problem = summary_problem({**GOOD_SUMMARY, **change})
+    assert problem is not None and needle in problem

@@ -141,6 +141,11 @@ def main(argv: list[str] | None = None) -> int:
             failed += rc != 0
         keys = list(factor.sweeps)
         runs = collect(runs_dir / factor.name, config_keys=keys)
+        if runs.empty or "controller" not in runs or runs["controller"].isna().all():
+            # (every job failed before its run: a launcher that could not start them, say)
+            print(f"impc-bench robustness: error: the {factor.name} factor's sweep recorded no run; see "
+                  f"{runs_dir / (factor.name + '*.log')}", file=sys.stderr)
+            return 1
         stats = group_stats(runs, ["controller", *keys])
         stats.insert(0, "factor", factor.name)
         stats.insert(1, "level", stats.apply(lambda row, keys=keys: level_label(row, keys), axis=1))

@@ -33,10 +33,15 @@ _REGISTERED: dict[str, type[Controller]] = {}  # "module:qualname" -> class, for
 
 
 @lru_cache(maxsize=1)
-def reads_horizon(name: str) -> bool:
-    """Whether controller ``name`` reads the prediction horizon (``Controller.reads_horizon``; a plugin is
-    assumed to: its constructor is given it)."""
-    return CONTROLLERS[name].reads_horizon if name in CONTROLLERS else True
+def reads_horizon(name: str, cfg: Any = None) -> bool:
+    """Whether controller ``name`` reads the prediction horizon (``Controller.reads_horizon``). A plugin's class
+    says so itself (with ``cfg``, to find it; a class without the attribute is assumed to: its constructor is
+    given the horizon); without ``cfg`` a plugin is assumed to."""
+    if name in CONTROLLERS:
+        return CONTROLLERS[name].reads_horizon
+    if cfg is None:
+        return True
+    return bool(getattr(controller_class(name, cfg), "reads_horizon", True))
 
 
 def entry_points() -> dict[str, metadata.EntryPoint]:

@@ -11,6 +11,8 @@ from impc_bench.qp.base import QPBackend
 NATIVE = {"daqp": ("daqp", "impc_bench.qp.daqp_backend", "DAQPBackend"),
           "proxsuite": ("proxsuite", "impc_bench.qp.proxsuite_backend", "ProxSuiteBackend")}
 QPSOLVERS_PREFIX = "qpsolvers_"
+#: the qpsolvers solvers qpsolvers_backend.py passes a tolerance and an iteration limit (their own names for them)
+SETTINGS_SOLVERS = ("daqp", "osqp", "proxqp", "scs", "clarabel")
 
 
 def _import_whole(name: str):
@@ -27,6 +29,13 @@ def _qpsolvers_names() -> list[str]:
     if importlib.util.find_spec("qpsolvers") is None:
         return []
     return sorted(_import_whole("qpsolvers").available_solvers)
+
+
+def reads_settings(name: str) -> bool:
+    """Whether ``impc.solver=name`` is given ``impc.tolerance`` and ``impc.max_iterations``: the native backends
+    and the qpsolvers solvers whose settings qpsolvers_backend.py names (quadprog, say, takes none)."""
+    solver = name[len(QPSOLVERS_PREFIX):] if name.startswith(QPSOLVERS_PREFIX) else name
+    return (name in NATIVE) or solver in SETTINGS_SOLVERS
 
 
 def available_solvers() -> list[str]:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 import qpsolvers
 
+from impc_bench.qp import SETTINGS_SOLVERS
 from impc_bench.qp.base import QPBackend
 
 
@@ -29,6 +30,7 @@ class QPSolversBackend(QPBackend):
             "scs": {"eps_abs": tolerance, "eps_rel": 0.0, "max_iters": max_iterations},
             "clarabel": {"tol_feas": tolerance, "tol_gap_abs": tolerance, "max_iter": max_iterations},
         }
+        assert set(settings) == set(SETTINGS_SOLVERS)  # (what the configuration check says reads them)
         self._kwargs = settings.get(solver, {})
 
     def _solve(self):

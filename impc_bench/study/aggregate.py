@@ -8,6 +8,7 @@ statistics per group: mean, standard deviation and a 95 % t-interval of the mean
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -152,7 +153,13 @@ _SUMMARY_LISTS = ("rms_error_deg", "rms_error_true_deg", "max_abs_error_deg", "m
 
 
 def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
+    """A finite number: summary.json writes a non-finite value as null (and names it under ``non_finite``), so a
+    NaN or Infinity token is a hand-edited record, never a run's number."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+#: the configuration's numbers a summary is checked against (a number stored as a string there is refused too)
+_CONFIG_NUMBERS = ("duration", "ts", "seed", "horizon")
 
 
 def _inconsistency(summary: dict) -> str | None:
@@ -223,6 +230,10 @@ def summary_problem(summary: Any) -> str | None:
         value = summary.get(key)
         if isinstance(value, list) and any(_is_number(v) and v < 0 for v in value):
             return f"{key}={value!r} has a negative value"
+    for key in _CONFIG_NUMBERS:
+        value = summary["config"].get(key)
+        if value is not None and not _is_number(value):
+            return f"config.{key}={value!r} is not a number"
     problem = _inconsistency(summary)
     if problem:
         return problem

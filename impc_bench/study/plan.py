@@ -8,6 +8,7 @@ controller registry: controller names are checked against what is installed.
 from __future__ import annotations
 
 import shutil
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -126,6 +127,12 @@ def resolve_runs(cfg: Any) -> list[RunSpec]:
     robot = Robot.load(str(cfg.robot.model_path), cfg.robot.limits if own_limits_set(cfg.robot.limits) else None,
                        cfg.robot.transmission, cfg.robot.name)
     own = robot.own_limits
+    from impc_bench.config.schema import SensorConfig
+
+    side = SensorConfig().encoder_side  # on a rigid arm the motor and the link turn as one: nothing to choose
+    require(robot.elastic or cfg.sensor.encoder_side == side, "sensor.encoder_side",
+            f"its default {side!r} on a rigid arm (robot.transmission.kind=rigid: the encoder reads the same angle "
+            "on either side; an elastic arm, e.g. robot=arm3dof_elastic, reads it)", cfg.sensor.encoder_side)
     for variant in variants:
         prefix = "scenario" if variant.name == "main" else f"scenario.variants[{variant.name}]"
         if own is None:  # the scenario file's limits (Table I for the paper's arm)
@@ -139,6 +146,13 @@ def resolve_runs(cfg: Any) -> list[RunSpec]:
         key = f"{prefix}.limits.torque" if own is None else "robot.limits.torque"
         require(all(t <= h + 1e-12 for t, h in zip(limits.torque, hardware)), key,
                 f"at most the actuators' hardware limit {_short(hardware)} N m per joint", list(limits.torque))
+        from impc_bench.config.schema import Config
+
+        # a variant's own horizon wins (Scenario 6): a horizon given beside it would be ignored, so it is refused
+        require(variant.horizon is None or cfg.horizon == Config.horizon, "horizon",
+                f"its default {Config.horizon} with scenario={scenario.name} (its variants set the horizon themselves: "
+                f"{prefix}.horizon={variant.horizon}; for one horizon run scenario=1 or 3 horizon=...)"
+                if variant.horizon is not None else "", cfg.horizon)
         horizon = variant.horizon if variant.horizon is not None else cfg.horizon
         require(1 <= horizon <= MAX_HORIZON, "horizon", f"an integer in [1, {MAX_HORIZON}]", horizon)
         from impc_bench.config.schema import Config
@@ -215,7 +229,7 @@ def resolve_runs(cfg: Any) -> list[RunSpec]:
     from impc_bench.controllers.registry import reads_horizon
 
     horizons = sorted({r.horizon for r in runs})
-    if len(horizons) > 1 and not any(reads_horizon(r.controller) for r in runs):
+    if len(horizons) > 1 and not any(reads_horizon(r.controller, cfg) for r in runs):
         names = sorted({r.controller for r in runs})
         raise ConfigError(f"scenario={scenario.name} is not allowed with controller {', '.join(names)}: its variants "
                           f"differ in the horizon N ({', '.join(map(str, horizons))}), which {', '.join(names)} does "
@@ -227,13 +241,22 @@ def resolve_runs(cfg: Any) -> list[RunSpec]:
         solvers = available_solvers()
         require(cfg.impc.solver in solvers, "impc.solver", f"one of the installed solvers {solvers}",
                  cfg.impc.solver)
+        from impc_bench.config.schema import IMPCConfig
+        from impc_bench.qp import reads_settings
+
+        for key in ("tolerance", "max_iterations"):  # (a solver qpsolvers calls without settings ignores them)
+            require(reads_settings(cfg.impc.solver) or getattr(cfg.impc, key) == getattr(IMPCConfig, key),
+                    f"impc.{key}", f"its default {getattr(IMPCConfig, key)!r} with impc.solver={cfg.impc.solver} "
+                    "(it is called without a tolerance or iteration limit)", getattr(cfg.impc, key))
     return runs
 
 
 def _check_sweep_subdir(argv: list[str], subdir: str) -> None:
-    """``hydra.sweep.subdir`` with an interpolation resolves for the sweep's first job (Hydra would otherwise
-    fail at its launch with a hundred-line traceback): what Hydra sets at launch, ``hydra.job.num`` and
-    ``hydra.job.id``, is set as for job 0."""
+    """``hydra.sweep.subdir`` with an interpolation, resolved before Hydra starts (Hydra would fail at its launch
+    with a hundred-line traceback, or a later job would find an earlier one's record): it resolves for the
+    sweep's jobs, each to its own folder inside the sweep's. What Hydra sets at launch, ``hydra.job.num`` and
+    ``hydra.job.id``, is set as for each job. Every job of a small sweep is resolved (compose.MAX_CHECKED_VALUES;
+    a subdir with ${hydra.job.num} or ${hydra.job.id} is unique by construction: only the first)."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
@@ -242,36 +265,52 @@ def _check_sweep_subdir(argv: list[str], subdir: str) -> None:
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
+    from impc_bench.util.files import path_problem
     from impc_bench.util.paths import CONF_DIR
 
     hydra_words = [w for w in compose.override_words(argv) if w.split("=", 1)[0].lstrip("+~").startswith("hydra")]
-    words = compose.sweep_representatives(argv)[0] + hydra_words  # (the representatives leave hydra.* out)
+    jobs = compose.sweep_representatives(argv)  # (the representatives leave hydra.* out)
+    jobs_count = 1
+    for word in compose.override_words(argv):
+        if not word.split("=", 1)[0].lstrip("+~").startswith("hydra"):
+            jobs_count *= len(compose._values(compose.parse_override(word)) or [None])
+    unique_by_number = "hydra.job.num" in subdir or "hydra.job.id" in subdir
+    if unique_by_number or len(jobs) != jobs_count:  # (a large sweep: its representatives are not its jobs)
+        jobs = jobs[:1]
+    expected = ("expected interpolations of the job's configuration that resolve to a folder per job inside the "
+                "sweep's, e.g. ${hydra.job.num} (the default), ${hydra.job.override_dirname} or "
+                "${hydra.runtime.choices.controller}_${hydra.job.num}")
+    seen: dict[str, int] = {}
     compose.register_configs()
-    if GlobalHydra.instance().is_initialized():
-        GlobalHydra.instance().clear()
-    expected = ("expected interpolations of the job's configuration that resolve, e.g. ${hydra.job.num} (the "
-                "default), ${hydra.job.override_dirname} or ${hydra.runtime.choices.controller}")
-    try:
-        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-            cfg = hydra_compose("config", overrides=words, return_hydra_config=True)
-        OmegaConf.update(cfg, "hydra.job.num", 0, force_add=True)
-        OmegaConf.update(cfg, "hydra.job.id", "0", force_add=True)
-        previous = HydraConfig.instance().cfg
-        HydraConfig.instance().set_config(cfg)  # (the ${hydra:...} resolver reads it)
+    for number, words in enumerate(jobs):
+        if GlobalHydra.instance().is_initialized():
+            GlobalHydra.instance().clear()
         try:
-            value = OmegaConf.select(cfg, "hydra.sweep.subdir")
+            with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+                cfg = hydra_compose("config", overrides=words + hydra_words, return_hydra_config=True)
+            OmegaConf.update(cfg, "hydra.job.num", number, force_add=True)
+            OmegaConf.update(cfg, "hydra.job.id", str(number), force_add=True)
+            previous = HydraConfig.instance().cfg
+            HydraConfig.instance().set_config(cfg)  # (the ${hydra:...} resolver reads it)
+            try:
+                value = OmegaConf.select(cfg, "hydra.sweep.subdir")
+            finally:
+                HydraConfig.instance().cfg = previous
+        except (HydraException, OmegaConfBaseException) as exc:
+            reason = " ".join(str(exc).splitlines()[0].split())
+            raise ConfigError(f"hydra.sweep.subdir={subdir!r} is not allowed: {reason}; {expected}") from None
         finally:
-            HydraConfig.instance().cfg = previous
-    except (HydraException, OmegaConfBaseException) as exc:
-        reason = " ".join(str(exc).splitlines()[0].split())
-        raise ConfigError(f"hydra.sweep.subdir={subdir!r} is not allowed: {reason}; {expected}") from None
-    finally:
-        GlobalHydra.instance().clear()
-    from impc_bench.util.files import path_problem
-
-    problem = "it is empty for the first job" if not str(value or "").strip() else path_problem(str(value))
-    if problem:
-        raise ConfigError(f"hydra.sweep.subdir={subdir!r} is not allowed: {problem}; {expected}")
+            GlobalHydra.instance().clear()
+        text = str(value or "").strip()
+        parts = Path(text).parts
+        problem = ("it is empty for job 0" if not text else
+                   f"job {number}'s folder {text!r} lies outside the sweep's" if Path(text).is_absolute()
+                   or ".." in parts else path_problem(text))
+        if not problem and text in seen:
+            problem = f"jobs {seen[text]} and {number} would share the folder {text!r}"
+        if problem:
+            raise ConfigError(f"hydra.sweep.subdir={subdir!r} is not allowed: {problem}; {expected}")
+        seen[text] = number
 
 
 def _check_output_dir(argv: list[str], multirun: bool) -> Path | None:
@@ -364,6 +403,16 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
     words = [w for w in compose.override_words(argv) if w.split("=", 1)[0].lstrip("+~").startswith("hydra")]
     if not words:
         return
+    # a setting of the other mode is never read: a run has no sweep (folder, launcher, sweeper), a sweep no run
+    # folder. Refused, not ignored.
+    mode_only = (("hydra.sweep", "hydra/launcher", "hydra.launcher", "hydra/sweeper", "hydra.sweeper") if not multirun
+                 else ("hydra.run",))
+    for word in words:
+        key = word.split("=", 1)[0].lstrip("+~")
+        if any(key == prefix or key.startswith(prefix + ".") for prefix in mode_only):
+            raise ConfigError(f"{key}= is not allowed {'without -m' if not multirun else 'with -m'}: only "
+                              f"{'a sweep (-m)' if not multirun else 'a single run'} reads it"
+                              + (" (a sweep's folder is hydra.sweep.dir)" if multirun else ""))
     for word in words:
         key, _, value = word.lstrip("+~").partition("=")
         if key == "hydra.launcher.n_jobs" and not re.fullmatch(r"-?\d+", value.strip()):
@@ -390,6 +439,23 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
         except OmegaConfBaseException as exc:
             reason = " ".join(str(exc).split("\n")[0].split())
             raise ConfigError(f"{key} is not allowed as given: {reason}") from None
+    subdir = cfg.hydra.output_subdir  # .hydra/: the run's own record of its configuration, inside its folder
+    if subdir is not None and (Path(str(subdir)).is_absolute() or ".." in Path(str(subdir)).parts
+                               or not str(subdir).strip()):
+        raise ConfigError(f"hydra.output_subdir={subdir} is not allowed: expected a name inside the run's folder "
+                          "(the default .hydra) or null (no record of the configuration), never a shared folder")
+    for entry in cfg.hydra.searchpath or []:  # Hydra only warns about a path it cannot find
+        text = str(entry)
+        if text.startswith("pkg://"):
+            import importlib.util
+
+            package = text[len("pkg://"):].split("/", 1)[0]
+            found = bool(package) and importlib.util.find_spec(package) is not None
+        else:
+            found = Path(text[len("file://"):] if text.startswith("file://") else text).is_dir()
+        if not found:
+            raise ConfigError(f"hydra.searchpath entry {text!r} is not allowed: expected an existing folder of "
+                              "config files (file://path or a path) or pkg://package")
     name = str(cfg.hydra.job.name)
     if "/" in name or name in ("", ".", ".."):  # it names the job's log file, inside the run folder
         raise ConfigError(f"hydra.job.name={name!r} is not allowed: expected a file name (no '/')")
@@ -425,6 +491,22 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
         verbose = launcher.get("verbose")
         if isinstance(verbose, bool) or not isinstance(verbose, int) or verbose < 0:
             raise ConfigError(f"hydra.launcher.verbose={verbose} is not allowed: expected an integer >= 0")
+        batch_size = launcher.get("batch_size")
+        if batch_size not in (None, "auto") and (isinstance(batch_size, bool) or not isinstance(batch_size, int)
+                                                  or batch_size < 1):
+            raise ConfigError(f"hydra.launcher.batch_size={batch_size} is not allowed: expected auto or an "
+                              "integer >= 1")
+        dispatch = launcher.get("pre_dispatch")  # joblib evaluates it: an integer, or an expression in n_jobs
+        if dispatch is not None and not (isinstance(dispatch, int) and not isinstance(dispatch, bool)
+                                         and dispatch >= 1) and not re.fullmatch(
+                r"\s*(\d+\s*\*\s*)?n_jobs(\s*\*\s*\d+)?\s*|all", str(dispatch)):
+            raise ConfigError(f"hydra.launcher.pre_dispatch={dispatch} is not allowed: expected an integer >= 1, "
+                              "'2*n_jobs' (joblib's default), 'n_jobs' or 'all'")
+        nbytes = launcher.get("max_nbytes")
+        if nbytes is not None and not (isinstance(nbytes, int) and not isinstance(nbytes, bool) and nbytes >= 0) \
+                and not re.fullmatch(r"\d+[KMG]", str(nbytes)):
+            raise ConfigError(f"hydra.launcher.max_nbytes={nbytes} is not allowed: expected null, bytes >= 0 or a "
+                              "size like 1M (K, M, G)")
 
 
 def _check_preset_exists(words: list[str]) -> None:
@@ -454,44 +536,110 @@ def preflight(argv: list[str], multirun: bool) -> Path | None:
     if sweeps and not multirun:
         raise ConfigError(f"{sweeps[0]!r} is not allowed without -m: a sweep (a,b / range() / ...) runs as a "
                           "multirun: python -m impc_bench -m ...")
-    used: set[str] = set()  # the controllers any job of the sweep runs
-    derives = False  # whether any job's robot has its own limits (and derives Scenarios 2-5 from them)
+    reads = Reads()  # what the jobs of the sweep read, over all of them
     for words in compose.sweep_representatives(argv):
         try:
             if sweeps:  # this job's list lengths (a robot sweep changes them)
                 compose.check_overrides(words)
             _check_preset_exists(words)
-            runs = resolve_runs(compose.compose_overrides(words))
-            used |= {r.controller for r in runs}
-            derives |= any(r.robot.own_limits is not None for r in runs)
+            cfg = compose.compose_overrides(words)
+            runs = resolve_runs(cfg)
+            check_unread_gains(words, cfg)
+            reads.add(cfg, runs)
         except ConfigError as exc:
             if sweeps:
                 raise ConfigError(f"{exc} (in the sweep, with {' '.join(words)})") from None
             raise
-    check_unread(compose.override_words(argv), used, derives)
+    check_unread(compose.override_words(argv), reads)
     return folder
 
 
-def check_unread(words: list[str], used: set[str], derives: bool) -> None:
+@dataclass
+class Reads:
+    """What the runs of a command read, over every job of a sweep (``check_unread``)."""
+
+    controllers: set[str] = field(default_factory=set)
+    horizon: bool = False  # some run's controller reads the prediction horizon
+    derives: bool = False  # some run's robot has its own limits and derives Scenarios 2-5 from them
+    scenario_limits: bool = False  # some run reads the scenario file's limits (a robot without its own)
+    tightened: set[str] = field(default_factory=set)  # the limits some deriving run tightens
+
+    def add(self, cfg: Any, runs: list[RunSpec]) -> None:
+        from impc_bench.controllers.registry import reads_horizon
+
+        self.controllers |= {r.controller for r in runs}
+        self.horizon |= any(reads_horizon(r.controller, cfg) for r in runs)
+        own = [r for r in runs if r.robot.own_limits is not None]
+        self.derives |= bool(own)
+        self.scenario_limits |= len(own) < len(runs)
+        if own:
+            scenario = cfg.scenario
+            kinds = [scenario.tighten or []] + [v.tighten for v in scenario.variants if v.tighten is not None]
+            self.tightened |= {str(k) for group in kinds for k in group}
+
+
+def check_unread_gains(words: list[str], cfg: Any) -> None:
+    """A time-delay or computed-torque controller's ``omega_n`` and ``zeta`` derive kP = omega_n^2 and
+    kD = 2 zeta omega_n only where ``kp`` / ``kd`` are not set: given beside both (omega_n) or beside kd (zeta)
+    they would be ignored, so they are refused."""
+    for word in words:
+        key = word.split("=", 1)[0].lstrip("+~")
+        section, _, name = key.partition(".")
+        if section not in ("tdc", "tsmc", "ctc") or name not in ("omega_n", "zeta"):
+            continue
+        params = cfg[section]
+        unread = params.kd is not None and (name == "zeta" or params.kp is not None)
+        if unread:
+            given = f"{section}.kp={params.kp} and {section}.kd={params.kd}" if name == "omega_n" else \
+                f"{section}.kd={params.kd}"
+            raise ConfigError(f"{key}= is not allowed beside {given}: the gains are set directly, so {name} "
+                              f"would be ignored (kP = omega_n^2 and kD = 2 zeta omega_n only where kp / kd are null)")
+
+
+def check_unread(words: list[str], reads: Reads) -> None:
     """Settings that no run of the command reads are refused, not ignored (the CLI over a whole sweep, and
     ``simulate``): a controller's section beside other controllers (``tdc.kp=100`` with ``controller=impc``,
     ``plugin.*`` without ``controller=plugin``; ``-m controller=impc,tdc tdc.kp=100`` sets what its TDC jobs
-    read); ``horizon`` when no controller has one (``used``: the controllers run); ``scenario.tighten`` and
-    ``scenario.derive.*`` when no robot has its own limits (``derives``: the paper's arm reads its limits from
-    the scenario file, scenario.limits)."""
+    read); ``horizon`` when no controller has one; ``scenario.tighten`` and ``scenario.derive.*`` when no robot
+    has its own limits (the paper's arm reads its limits from the scenario file), a ``derive`` fraction of a
+    limit no run tightens, ``scenario.limits`` when every robot derives its own; ``scenario.controllers`` beside
+    ``controller=`` / ``controllers=``, and those two together."""
     from impc_bench.config.checks import JOINT_LIST_KEYS
-    from impc_bench.controllers.registry import CONTROLLERS, PLUGIN, entry_points, reads_horizon
+    from impc_bench.controllers.registry import CONTROLLERS, PLUGIN, entry_points
 
+    used = reads.controllers
+    keys = [word.split("=", 1)[0].lstrip("+~") for word in words]
+    if "controller" in keys and "controllers" in keys:
+        raise ConfigError("controllers= is not allowed beside controller=: give one (controller=NAME runs NAME "
+                          "alone, controllers=[a,b] several)")
+    for key in keys:
+        variant_key = key.startswith("scenario.variants")
+        if (key == "scenario.controllers" or (variant_key and key.endswith(".controllers"))) and (
+                "controller" in keys or "controllers" in keys):
+            raise ConfigError(f"{key}= is not allowed beside controller= / controllers=: those choose the runs' "
+                              "controllers, the scenario's list is then not read")
+        if key.split(".")[:2] == ["scenario", "description"]:
+            raise ConfigError("scenario.description= is not allowed: it is the label the scenario file writes "
+                              "(choose a scenario with scenario=NAME)")
+        if (key.startswith("scenario.limits") or (variant_key and ".limits" in key)) and reads.derives \
+                and not reads.scenario_limits:
+            raise ConfigError(f"{key}= is not allowed here: this robot has its own limits (robot.limits) and derives "
+                              "the scenario's from them (scenario.tighten, scenario.derive; set robot.limits.*)")
     sections = {*CONTROLLERS, *entry_points(), PLUGIN}
-    for word in words:
-        key = word.split("=", 1)[0].lstrip("+~")
+    for key in keys:
         derivation = key.split(".")[:2] in (["scenario", "tighten"], ["scenario", "derive"]) or (
             key.startswith("scenario.variants") and key.endswith(".tighten"))
-        if derivation and not derives:
+        if derivation and not reads.derives:
             raise ConfigError(f"{key}= is not allowed here: only a robot with its own limits (robot.limits, e.g. "
                               "robot=panda7) derives Scenarios 2-5 with scenario.tighten and scenario.derive; this "
                               "one reads the scenario's limits (scenario.limits)")
-        if key == "horizon" and used and not any(reads_horizon(name) for name in used):
+        fraction = key.rsplit(".", 1)[-1]
+        if key.startswith("scenario.derive.") and fraction.endswith("_fraction") and reads.derives \
+                and fraction.removesuffix("_fraction") not in reads.tightened:
+            kind = fraction.removesuffix("_fraction")
+            raise ConfigError(f"{key}= is not allowed here: no run tightens its {kind} limit (scenario.tighten is "
+                              f"{sorted(reads.tightened) or '[]'}), so the fraction would not be read")
+        if key == "horizon" and used and not reads.horizon:
             raise ConfigError(f"horizon= is not allowed here: only a controller with a prediction horizon reads it "
                               f"(impc, or a plugin), and the runs are {', '.join(sorted(used))}")
         section = key.split(".")[0]

@@ -116,6 +116,9 @@ def read_thresholds(path: Path) -> dict[str, Any]:
         raise ThresholdsError(f"--thresholds {path}: unknown key(s) {unknown}, expected margin, runs, relations")
     for i, entry in enumerate(data.get("runs") or []):
         _check_entry(path, f"runs[{i}]", entry, ENTRY_KEYS, ("scenario", "controller"))
+        if not any(key in entry for key in BOUND_KEYS):  # it would "hold" on any run: counted as a bound, checking none
+            raise ThresholdsError(f"--thresholds {path}: runs[{i}] has no bound: expected at least one of "
+                                  f"{', '.join(BOUND_KEYS)}")
     for i, relation in enumerate(data.get("relations") or []):
         kind = relation.get("type") if isinstance(relation, dict) else None
         if kind not in RELATION_KEYS:
@@ -127,6 +130,8 @@ def read_thresholds(path: Path) -> dict[str, Any]:
 
 #: what a thresholds entry may hold: where it applies, its pinned settings, its bounds
 ENTRY_KEYS = ("scenario", "variant", "controller", "robot", "duration", "ts", "horizon", "cost_J", "rms_error_deg")
+#: the bounds an entry holds (at least one)
+BOUND_KEYS = ("cost_J", "rms_error_deg")
 RELATION_KEYS = {"cost_ratio": ("type", "scenario", "better", "worse", "factor"),
                  "max_torque": ("type", "scenarios", "controller", "limit"),
                  "increasing": ("type", "scenario", "controller", "metric", "order")}
