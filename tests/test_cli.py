@@ -19,8 +19,10 @@ SUMMARY_KEYS = {"controller", "scenario", "horizon", "ts", "duration", "rms_erro
 def run_cli(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
     flags = [a for a in args if a.startswith("-")]  # Hydra's flags go before the overrides
     overrides = [a for a in args if not a.startswith("-")]
-    return subprocess.run([sys.executable, "-m", "impc_bench", *flags, f"hydra.run.dir={tmp_path / 'run'}",
-                           f"hydra.sweep.dir={tmp_path / 'sweep'}", *overrides],
+    # the folder of the mode (the other mode's Hydra settings are refused: nothing would read them)
+    folder = (f"hydra.sweep.dir={tmp_path / 'sweep'}" if {"-m", "--multirun"} & set(flags)
+              else f"hydra.run.dir={tmp_path / 'run'}")
+    return subprocess.run([sys.executable, "-m", "impc_bench", *flags, folder, *overrides],
                           cwd=tmp_path, capture_output=True, text=True, timeout=300)
 
 

@@ -331,8 +331,8 @@ def test_the_protocols_test_episodes_batched_score_what_they_score_alone():
     together = proto.evaluate_points(problem, points, reference, ("sensor.noise_counts=1",), 0.5)
     alone = [proto.evaluate_point(problem, p, reference, ("sensor.noise_counts=1",), 0.5) for p in points]
     for a, b in zip(alone, together):
-        assert {k: v for k, v in a.items() if k != "step_time_p50_us"} == {
-            k: v for k, v in b.items() if k != "step_time_p50_us"}
+        assert {k: v for k, v in a.items() if not k.startswith("step_time_")} == {
+            k: v for k, v in b.items() if not k.startswith("step_time_")}  # (the clock's numbers differ)
     assert len({t["cost_J"] for t in together}) == 3
 
 

@@ -182,13 +182,21 @@ def test_every_subcommand_answers_help(name, capsys):
 
 
 PLUGIN = '''
+import dataclasses
+
 import numpy as np
 
 from impc_bench import Controller, ReferenceTable
 
 
+@dataclasses.dataclass
+class MineParams:
+    kp: float = 20.0
+
+
 class Mine(Controller):
     name = "mine"
+    Params = MineParams
     search_space = {"kp": "interval(5.0, 50.0)"}
 
     def __init__(self, params, ts, horizon, limits, n_joints=3):

@@ -66,8 +66,9 @@ def cli(cwd: Path, *args: str, pythonpath: Path | None = None) -> subprocess.Com
         env["PYTHONPATH"] = f"{pythonpath}{os.pathsep}{env.get('PYTHONPATH', '')}"
     flags = [a for a in args if a.startswith("-")]
     overrides = [a for a in args if not a.startswith("-")]
-    return subprocess.run([sys.executable, "-m", "impc_bench", *flags, f"hydra.run.dir={cwd / 'run'}",
-                           f"hydra.sweep.dir={cwd / 'sweep'}", *overrides], cwd=cwd, env=env,
+    folder = (f"hydra.sweep.dir={cwd / 'sweep'}" if {"-m", "--multirun"} & set(flags)
+              else f"hydra.run.dir={cwd / 'run'}")
+    return subprocess.run([sys.executable, "-m", "impc_bench", *flags, folder, *overrides], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=300)
 
 

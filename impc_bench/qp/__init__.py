@@ -6,13 +6,11 @@ import importlib.util
 from collections.abc import Callable
 from functools import partial
 
-from impc_bench.qp.base import QPBackend
+from impc_bench.qp.base import SETTINGS_SOLVERS, QPBackend
 
 NATIVE = {"daqp": ("daqp", "impc_bench.qp.daqp_backend", "DAQPBackend"),
           "proxsuite": ("proxsuite", "impc_bench.qp.proxsuite_backend", "ProxSuiteBackend")}
 QPSOLVERS_PREFIX = "qpsolvers_"
-#: the qpsolvers solvers qpsolvers_backend.py passes a tolerance and an iteration limit (their own names for them)
-SETTINGS_SOLVERS = ("daqp", "osqp", "proxqp", "scs", "clarabel")
 
 
 def _import_whole(name: str):

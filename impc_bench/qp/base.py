@@ -15,6 +15,9 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+#: the qpsolvers solvers qpsolvers_backend.py passes a tolerance and an iteration limit (their own names for them)
+SETTINGS_SOLVERS = ("daqp", "osqp", "proxqp", "scs", "clarabel")
+
 
 class QPBackend(ABC):
     name: str = ""

@@ -9,8 +9,7 @@ from __future__ import annotations
 import numpy as np
 import qpsolvers
 
-from impc_bench.qp import SETTINGS_SOLVERS
-from impc_bench.qp.base import QPBackend
+from impc_bench.qp.base import SETTINGS_SOLVERS, QPBackend
 
 
 class QPSolversBackend(QPBackend):
