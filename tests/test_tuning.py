@@ -120,12 +120,13 @@ def test_the_example_plugin_is_tuned_and_its_preset_loads(tmp_path):
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     preset = tmp_path / "tuned_default.yaml"
-    params = tuning.load_preset(preset, "plugin.params")
+    path = "examples.pid_gravity.pid_gravity:PIDGravity"
+    params = tuning.load_preset(preset, "plugin.presets")[path]
     assert set(params) == {"kp", "kd", "ki"} and all(len(v) == 3 for v in params.values())
-    assert tuning.load_preset(preset, "plugin")["cls"] == "examples.pid_gravity.pid_gravity:PIDGravity"
+    assert tuning.load_preset(preset, "plugin")["cls"] == path
     text = preset.read_text()
     assert "# [tdc] tdc: found on 2026-01-01 at commit abc; 250 trials" in text  # the built-in's line, untouched
-    assert "# [plugin.params] " in text and tuning.load_preset(preset, "tdc") == {"omega_n": 9.5}
+    assert f"# [plugin.presets.{path}] " in text and tuning.load_preset(preset, "tdc") == {"omega_n": 9.5}
     pareto = pd.read_csv(tmp_path / "pareto.csv")
     kept = pareto[pareto["controller"].isin(["tdc", "impc"])]
     assert sorted(zip(kept["robot"], kept["trial"])) == [("default", 7), ("planar2", 3)]
@@ -227,3 +228,34 @@ def test_a_search_space_key_that_is_no_parameter_is_refused_naming_it():
                                  TINY)
         assert needle in str(caught.value) and "\n" not in str(caught.value)
     assert len(tuning.Problem.build(tuning.Target("default", PLUGIN), TINY).space) == 9  # the example's own: kp, kd, ki
+
+
+def test_several_ad_hoc_plugins_keep_their_presets_on_one_robot(tmp_path):
+    """Two ad hoc classes tuned one after the other on one robot: the second run keeps the first's parameters and
+    provenance line (plugin.presets, by module:Class); tuning=tuned with plugin.cls=<either> runs that class at its
+    own tuned parameters, and what the user gives still wins."""
+    (tmp_path / "two_pids.py").write_text("from examples.pid_gravity.pid_gravity import PIDGravity\n\n\n"
+                                          "class First(PIDGravity):\n    name = 'first'\n\n\n"
+                                          "class Second(PIDGravity):\n    name = 'second'\n")
+    env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{ROOT}"}
+    for name in ("plugin:two_pids:First", "plugin:two_pids:Second"):
+        proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "tune.py"), "--robots", "default",
+                               "--controllers", name, "--trials", "3", "--duration", "0.2", "--workers", "1",
+                               "--runs-dir", str(tmp_path / "r"), "--results", str(tmp_path), "--preset-dir",
+                               str(tmp_path)], cwd=tmp_path, capture_output=True, text=True, timeout=600, env=env)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+    preset = tmp_path / "tuned_default.yaml"
+    presets = tuning.load_preset(preset, "plugin.presets")
+    assert sorted(presets) == ["two_pids:First", "two_pids:Second"]
+    assert all(set(v) == {"kp", "kd", "ki"} for v in presets.values())  # (the same seeded search: the same values)
+    text = preset.read_text()
+    assert "# [plugin.presets.two_pids:First] First: " in text and "# [plugin.presets.two_pids:Second] Second: " in text
+    from omegaconf import OmegaConf
+
+    from impc_bench.controllers.registry import controller_params
+
+    cfg = make_cfg("controller=plugin", "plugin.cls=two_pids:First")
+    OmegaConf.update(cfg, "plugin.presets", presets, force_add=True, merge=False)  # (what tuning=tuned merges in)
+    assert controller_params(cfg, "plugin")["kp"] == presets["two_pids:First"]["kp"]
+    OmegaConf.update(cfg, "plugin.params", {"kp": [9.0, 9.0, 9.0]}, merge=False)
+    assert controller_params(cfg, "plugin")["kp"] == [9.0, 9.0, 9.0]  # what the user gives wins

@@ -264,18 +264,31 @@ def write_presets(args: argparse.Namespace, settings: tuning.Settings, picks: di
                  f"feasible: no divergence or run error, torque at the hardware limit on at most "
                  f"{settings.max_saturated_fraction:.0%} of steps; pick: the feasible front's lowest J (eq. 39)")
         # one provenance line per section: a later run for other controllers keeps these lines as they are
-        own = {t.section: f"[{t.section}] {t.label}: {found}; {int(counts.get(t.label, 0))} trials, "
-                          f"{int(feasible.get(t.label, 0))} feasible; trial {int(r['trial'])}, RMS error "
-                          f"{r['rms_error_mean_deg']:.4g} deg, RMS du {r['rms_delta_u_mean']:.4g} N m, J "
-                          f"{r['cost_J']:.4g}" for t, (_, r) in chosen.items()}
+        path = tuning.preset_path(robot, args.preset_dir)
+
+        def label(t: tuning.Target) -> str:  # an ad hoc class's section: plugin.presets.<module:Class>
+            return f"plugin.presets.{t.name.split(':', 1)[1]}" if t.name.startswith("plugin:") else t.section
+
+        own = {label(t): f"[{label(t)}] {t.label}: {found}; {int(counts.get(t.label, 0))} trials, "
+                         f"{int(feasible.get(t.label, 0))} feasible; trial {int(r['trial'])}, RMS error "
+                         f"{r['rms_error_mean_deg']:.4g} deg, RMS du {r['rms_delta_u_mean']:.4g} N m, J "
+                         f"{r['cost_J']:.4g}" for t, (_, r) in chosen.items()}
         header = [f"Tuned presets of robot={robot}: found by impc-bench tune (docs/tuning.md); selected by "
                   "tuning=tuned. Each section's provenance is its own line [section]."]
-        sections = {t.section: tuning.preset_section(p, r) for t, (p, r) in chosen.items()}
-        for t in chosen:  # an ad hoc plugin: its class with its parameters (one per robot's preset)
-            if t.name.startswith("plugin:"):
-                sections["plugin.cls"] = t.name.split(":", 1)[1]
+        sections = {t.section: tuning.preset_section(p, r) for t, (p, r) in chosen.items()
+                    if not t.name.startswith("plugin:")}
+        # ad hoc plugins: every class tuned on this robot keeps its parameters, by its module:Class path
+        # (plugin.presets; controller=plugin plugin.cls=<path> tuning=tuned reads its entry); plugin.cls names
+        # the last one tuned, what controller=plugin tuning=tuned runs without a plugin.cls
+        plugins = {t: v for t, v in chosen.items() if t.name.startswith("plugin:")}
+        if plugins:
+            presets = tuning.load_preset(path, "plugin.presets") if path.is_file() else {}
+            for t, (p, r) in plugins.items():
+                presets[t.name.split(":", 1)[1]] = tuning.preset_section(p, r)
+            sections["plugin.presets"] = presets
+            sections["plugin.cls"] = list(plugins)[-1].name.split(":", 1)[1]
         sections["preset"] = "tuned"
-        tuning.write_preset(tuning.preset_path(robot, args.preset_dir), sections, header, own)
+        tuning.write_preset(path, sections, header, own)
 
 
 def merged_trials(path: Path, new: pd.DataFrame) -> pd.DataFrame:

@@ -386,6 +386,9 @@ class PluginConfig:
 
     cls: str = ""  # "module:ClassName"
     params: dict[str, Any] = field(default_factory=dict)
+    # tuned parameters of ad hoc classes by their "module:ClassName" (a tuned preset file writes them, several per
+    # robot; the entry of ``cls`` is applied under ``params``); empty without tuning=tuned
+    presets: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass

@@ -150,6 +150,10 @@ def controller_params(cfg: Any, name: str, cls: type | None = None) -> Any:
 
         params = cfg.plugin.params
         given = OmegaConf.to_container(params, resolve=True) if OmegaConf.is_config(params) else dict(params or {})
+        presets = OmegaConf.select(cfg, "plugin.presets", default=None)
+        tuned = presets.get(str(cfg.plugin.cls)) if presets else None  # tuning=tuned: this class's entry
+        if tuned:
+            given = {**OmegaConf.to_container(tuned, resolve=True), **given}  # (what the user gives wins)
         return with_defaults(cls, given, cfg) if cls is not None else given
     return getattr(cfg, name)
 

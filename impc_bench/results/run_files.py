@@ -107,6 +107,8 @@ def config_hash(cfg: Any, label: str) -> str:
     data = OmegaConf.to_container(cfg, resolve=True)
     data.pop("output", None)
     data.pop("hydra", None)
+    if isinstance(data.get("plugin"), dict) and not data["plugin"].get("presets"):
+        data["plugin"].pop("presets", None)  # (no tuned ad hoc classes: the hash as before the key existed)
     if data.get("timing") == {"mode": "ideal", "compute_delay": 0.0}:
         # (timing=ideal is the loop from before the timing group existed: its runs keep their hashes)
         data.pop("timing")

@@ -567,9 +567,8 @@ def write_preset(path: Path, sections: dict[str, dict[str, Any]], header: list[s
         text = Path(path).read_text()
         old = yaml.safe_load(text) or {}
         body.update({k: v for k, v in old.items() if k not in sections})
-        mine = {s.split(".")[0] for s in sections}
         for line in text.splitlines():  # the other sections' own provenance lines, as they were
-            if line.startswith("# [") and "]" in line and line[3:line.index("]")].split(".")[0] not in mine:
+            if line.startswith("# [") and "]" in line and line[3:line.index("]")] not in (provenance or {}):
                 kept.append(line[2:])
     provenance = provenance or {}
     header = [*header, *sorted(kept + list(provenance.values()))]
