@@ -74,6 +74,20 @@ def write_claims(results: Path, focus: str | None) -> int:
                "docs/benchmark.md).", ""]
     for table in tables:
         section += [*claims.claims_markdown(table), ""]
+    # how the interval narrows with the number of test references: subsets of the references there are (the
+    # first focus controller's J against the second controller's; 12 or 24 need a protocol testing on more)
+    references = int(tests["reference"].nunique())
+    if len(names) and len(dict.fromkeys(tests["controller"])) > 1 and references >= 3:
+        other = next(c for c in dict.fromkeys(tests["controller"]) if c != names[0])
+        counts = sorted({c for c in (3, 6, 12, 24, references) if c <= references})
+        widths = claims.interval_width_by_count(tests, names[0], other, counts=counts)
+        write_csv(results / "claims_width.csv", widths)
+        if not widths.empty:
+            mean = widths.groupby("references")["log_width"].mean()
+            section += [f"Interval width against the number of test references ({names[0]} / {other}, J, the mean "
+                        "width of the log-ratio interval over random subsets; claims_width.csv): "
+                        + ", ".join(f"{int(k)}: {v:.3g}" for k, v in mean.items())
+                        + f" (the protocol tests on {references} references).", ""]
     write_text(summary, kept + "\n".join(section))
     print(f"claims of {', '.join(names)}: {results / 'claims.csv'}, {summary}")
     return 0
