@@ -231,6 +231,9 @@ def simulate(controller: str | type, scenario: str | int | None = None, horizon:
     # scenario= in overrides stands for the keyword (the default "1" only when neither gives one)
     in_overrides = any(w.split("=", 1)[0].lstrip("+~") == "scenario" for w in extra)
     args = [] if scenario is None and in_overrides else [f"scenario={'1' if scenario is None else scenario}"]
+    if isinstance(controller, str) and controller != controller.strip():
+        raise ConfigError(f"controller={controller!r} is not allowed: expected a name without surrounding spaces, "
+                          f"e.g. {controller.strip()!r}")
     if isinstance(controller, type):
         if not issubclass(controller, Controller):
             raise ConfigError(f"controller={controller!r} is not allowed: expected a subclass of "

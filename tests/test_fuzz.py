@@ -166,6 +166,9 @@ HYDRA_CASES = [
     (["sensor.encoder_side=link"], "sensor.encoder_side"), (["scenario.description=foo"], "scenario.description="),
     (["-m", "controller=tdc,tsmc", "hydra.sweep.subdir=${seed}"], "would share the folder"),
     (["-m", "seed=0,1", "hydra.sweep.subdir=${hydra.job.num}/../.."], "outside the sweep"),
+    # the twelfth pass
+    (["controller=tdc", "hydra.job.num=3"], "hydra.job.num="),
+    (["timing=fixed", "timing.compute_delay=0.00001"], "timing.compute_delay"),
 ]
 
 
@@ -806,3 +809,51 @@ def test_a_summary_with_nan_tokens_or_a_config_number_as_text_is_refused(change,
     text, is a hand-edited record, never read as a run's."""
     problem = summary_problem({**GOOD_SUMMARY, **change})
     assert problem is not None and needle in problem
+
+
+def test_regress_checks_a_rerun_with_other_numbers_beside_its_old_copy():
+    """Two runs with one configuration hash and seed are one run only if their numbers agree too (a copied folder):
+    a rerun after a code change shares both with the old run, and the regressed one must not hide behind it."""
+    import pandas as pd
+
+    from impc_bench.study.regress import _select
+
+    row = {"scenario": "1", "variant": "main", "controller": "tdc", "robot": "arm3dof", "preset": "paper",
+           "config_hash": "abc", "seed": 0, "cost_J": 1.0, "rms_error_deg": "[0.1, 0.1, 0.1]", "run_dir": "a"}
+    copies = pd.DataFrame([row, {**row, "run_dir": "b"}])
+    assert len(_select(copies, "1", "main", "tdc", "arm3dof")) == 1  # a copy: one piece of evidence
+    rerun = pd.DataFrame([row, {**row, "run_dir": "z", "cost_J": 50.0, "rms_error_deg": "[5.0, 5.0, 5.0]"}])
+    assert sorted(_select(rerun, "1", "main", "tdc", "arm3dof")["run_dir"]) == ["a", "z"]  # both checked
+
+
+@pytest.mark.parametrize("overrides", [{"hydra.mode": "MULTIRUN"}, {"hydra.runtime.cwd": "/"}])
+def test_hydra_settings_hydra_writes_itself_are_refused(overrides):
+    word = "{}={}".format(*next(iter(overrides.items())))
+    assert next(iter(overrides)) in _refused(["controller=tdc", word])
+
+
+def test_a_fixed_compute_delay_off_the_physics_grid_is_refused_and_zero_is_ideal():
+    from impc_bench import simulate
+
+    assert "timing.compute_delay" in _refused(["timing=fixed", "timing.compute_delay=0.0002"])
+    ideal = simulate("tdc", duration=0.05).summary["rms_error_deg"]
+    zero = simulate("tdc", duration=0.05, overrides={"timing": "fixed", "timing.compute_delay": 0.0})
+    assert zero.summary["rms_error_deg"] == ideal  # a stated compute time of 0: the command at once, bit for bit
+
+
+def test_a_plugin_that_reads_the_horizon_has_it_in_its_summary():
+    from impc_bench import Controller, simulate
+
+    class WithHorizon(Controller):
+        name = "with_horizon"
+
+        def reset(self, reference, q0):
+            pass
+
+        def step(self, k, q, qd, u_prev):
+            self.torque[:] = 0.01 * self.horizon
+            return self.torque
+
+    run = simulate(WithHorizon, horizon=5, duration=0.02)
+    assert run.summary["horizon"] == 5
+    assert simulate("tdc", duration=0.02).summary["horizon"] is None  # TDC reads none

@@ -224,6 +224,9 @@ def check_settings(cfg: Any, n: int) -> None:
             timing.mode)
     require(timing.mode != "fixed" or 0 <= timing.compute_delay <= 10.0, "timing.compute_delay",
             "a compute time in [0, 10] seconds", timing.compute_delay)
+    require(timing.mode != "fixed" or is_multiple(timing.compute_delay, cfg.plant.physics_dt, allow_zero=True),
+            "timing.compute_delay", f"a whole multiple of plant.physics_dt={cfg.plant.physics_dt:g} s (a command acts "
+            "from a physics step on; e.g. 0, 0.000125, 0.0005)", timing.compute_delay)
     require(timing.mode == "fixed" or timing.compute_delay == 0, "timing.compute_delay",
             f"0 with timing={timing.mode} (only timing=fixed reads it)", timing.compute_delay)
     require(cfg.sensor.velocity_filter_hz >= 0, "sensor.velocity_filter_hz",

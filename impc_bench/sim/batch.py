@@ -374,6 +374,7 @@ def simulate_batch(cfgs: Sequence[Any], specs: Sequence[RunSpec], plants: Sequen
         if isinstance(solves, int) and isinstance(skipped, int) and solves + skipped:
             result.summary["qp_skipped_fraction"] = skipped / (solves + skipped)
         result.summary["seed"] = int(cfgs[b].seed)
+        result.summary["horizon"] = specs[b].horizon if getattr(type(controller), "reads_horizon", True) else None
         result.summary["timing"] = "ideal"  # (refusal: the lockstep engine runs timing=ideal only)
         if plants[b].randomized is not None:
             result.summary["randomized"] = plants[b].randomized

@@ -221,6 +221,7 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
     schedule = None if mode == "ideal" else CommandSchedule(plant.substeps, applied)
     physics_dt = float(cfg.plant.physics_dt)
     fixed_ns = int(round(float(cfg.timing.compute_delay) * 1e9)) if mode == "fixed" else 0
+    measured = mode == "measured"
     io_steps = plant.io_latency
     if mode == "measured":  # the CPU time of this thread, not wall time: a descheduled process is not charged
         clock = time.thread_time_ns
@@ -279,7 +280,7 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
                     next_event = events[0][0] if events else -1
                 if schedule is not None:  # the command acts late: after the step's compute time (and I/O)
                     issued = delayed[k % delay] if delay else applied
-                    late = lateness_steps(step_time[i] if fixed_ns == 0 else fixed_ns, physics_dt) + io_steps
+                    late = lateness_steps(step_time[i] if measured else fixed_ns, physics_dt) + io_steps
                     commands = schedule.period(k, issued, late)
                     if delay:
                         delayed[k % delay] = applied
@@ -347,6 +348,8 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
         # IMPC: the share of its QPs whose unconstrained minimiser was the solution (impc.fast_path, split joints)
         result.summary["qp_skipped_fraction"] = skipped / (solves + skipped)
     result.summary["seed"] = int(cfg.seed)
+    # the horizon the controller was given, where it reads one (IMPC, a plugin class that says so or does not say)
+    result.summary["horizon"] = spec.horizon if getattr(type(controller), "reads_horizon", True) else None
     result.summary["timing"] = mode
     if schedule is not None:
         # measured: step_time_us and deadline_misses are the controller thread's CPU time; fixed: wall time, and

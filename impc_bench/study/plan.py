@@ -407,8 +407,13 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
     # folder. Refused, not ignored.
     mode_only = (("hydra.sweep", "hydra/launcher", "hydra.launcher", "hydra/sweeper", "hydra.sweeper") if not multirun
                  else ("hydra.run",))
+    hydra_sets = ("hydra.mode", "hydra.runtime", "hydra.overrides", "hydra.job.num", "hydra.job.id",
+                  "hydra.job.override_dirname")  # Hydra writes these itself at launch: a given value is replaced
     for word in words:
         key = word.split("=", 1)[0].lstrip("+~")
+        if any(key == prefix or key.startswith(prefix + ".") for prefix in hydra_sets):
+            raise ConfigError(f"{key}= is not allowed: Hydra sets it itself for each run (-m chooses a sweep; "
+                              "hydra.job.config.override_dirname.* shapes the folder names)")
         if any(key == prefix or key.startswith(prefix + ".") for prefix in mode_only):
             raise ConfigError(f"{key}= is not allowed {'without -m' if not multirun else 'with -m'}: only "
                               f"{'a sweep (-m)' if not multirun else 'a single run'} reads it"

@@ -82,12 +82,16 @@ def _select(runs: pd.DataFrame, scenario: str, variant: str, controller: str,
     robots = plain.get("robot", pd.Series(PAPER_ROBOT, index=plain.index)).fillna(PAPER_ROBOT)
     chosen = plain[(plain["scenario"] == str(scenario)) & (plain["variant"] == variant)
                    & (plain["controller"] == controller) & (robots == robot)]
-    # one run is one piece of evidence: a copy of its folder (or its row twice) has its configuration hash and
-    # seed, and the simulation is deterministic, so it is the same run
+    # one run is one piece of evidence: a copy of its folder (or its row twice) has its configuration hash, seed
+    # and numbers. The hash does not cover the code, so a rerun after a code change shares hash and seed with the
+    # old run: with other numbers it is another run, and both are checked (never the first one found only)
     if not {"config_hash", "seed"} <= set(chosen):
         return chosen
+    numbers = [c for c in ("cost_J", "rms_error_deg") if c in chosen]
+    key = chosen[numbers].astype(str) if numbers else pd.DataFrame(index=chosen.index)
+    frame = pd.concat([chosen[["config_hash", "seed"]].astype(str), key], axis=1)
     known = chosen["config_hash"].notna() & chosen["seed"].notna()  # (a run without them is its own)
-    copies = known & chosen.duplicated(subset=["config_hash", "seed"])
+    copies = known & frame.duplicated()
     return chosen[~copies]
 
 
