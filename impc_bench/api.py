@@ -215,8 +215,11 @@ def simulate(controller: str | type, scenario: str | int | None = None, horizon:
              "tuning": tuning}
     if isinstance(controller, type):
         given.update({"plugin.cls": controller, "plugin.params": params})
+    from impc_bench.study.compose import refuse_null_group
+
     for word in extra:
         key = word.split("=", 1)[0].lstrip("+~")
+        refuse_null_group(word)
         if key in ("controllers", "scenario.controllers") or (key.startswith("scenario.variants")
                                                               and key.endswith(".controllers")):
             raise ConfigError(f"overrides[{key!r}] is not allowed: the keyword argument controller= chooses the "

@@ -440,9 +440,11 @@ def override_words_of(argv: list[str]) -> list[str]:
 def check_info_overrides(argv: list[str]) -> None:
     """With a flag that only prints (--cfg job, --info, --help), the overrides still get their one-line check:
     Hydra would otherwise compose them and fail in many lines."""
-    from impc_bench.study.compose import check_override_values
+    from impc_bench.study.compose import check_override_values, refuse_null_group
 
     words = override_words_of(argv)
+    for word in words:
+        refuse_null_group(word)
     problem = check_override_values(words) if words else None
     if problem:
         raise ConfigError(problem)

@@ -169,6 +169,17 @@ HYDRA_CASES = [
     # the twelfth pass
     (["controller=tdc", "hydra.job.num=3"], "hydra.job.num="),
     (["timing=fixed", "timing.compute_delay=0.00001"], "timing.compute_delay"),
+    # the thirteenth pass: a config group set to null, Hydra's logging values, its own job keys, a Hydra key twice,
+    # our callback, a new key of a Hydra mapping without '+'
+    (["controller=tdc", "timing=null"], "timing=null"), (["controller=null"], "controller=null"),
+    (["-m", "controller=tdc,null"], "controller=null"), (["-m", "seed=0,1", "hydra/launcher=null"], "hydra/launcher"),
+    (["hydra.job_logging.root.level=NOSUCH"], "hydra.job_logging.root.level"),
+    (["hydra.job_logging.handlers.file.filename=/proc/x.log"], "hydra.job_logging.handlers.file.filename"),
+    (["hydra.job.config_name=other"], "hydra.job.config_name="),
+    (["hydra.run.dir=/tmp/a", "hydra.run.dir=/tmp/b"], "given twice"),
+    (["hydra.callbacks.sweep_report=null"], "hydra.callbacks.sweep_report"),
+    (["hydra.job.env_set.OMP_NUM_THREADS=1"], "without '+'"),
+    (["timing=measured", "timing.compute_delay=0.001"], "timing.compute_delay="),
 ]
 
 
@@ -427,6 +438,7 @@ def test_an_output_folder_inside_a_file_is_refused(tmp_path):
     ({"overrides": {"controllers": ["tsmc"]}}, "overrides['controllers']"),
     ({"overrides": {"scenario.controllers": ["tsmc"]}}, "overrides['scenario.controllers']"),
     ({"overrides": {"tdc.kp": 50, "tdc.kd": 5, "tdc.omega_n": 3}}, "tdc.omega_n="),
+    ({"overrides": {"timing": None}}, "timing=null"),
 ])
 def test_the_api_refuses_malformed_arguments_in_one_line(kwargs, needle):
     from impc_bench import Controller, check_controller, simulate
@@ -857,3 +869,23 @@ def test_a_plugin_that_reads_the_horizon_has_it_in_its_summary():
     run = simulate(WithHorizon, horizon=5, duration=0.02)
     assert run.summary["horizon"] == 5
     assert simulate("tdc", duration=0.02).summary["horizon"] is None  # TDC reads none
+
+
+def test_aggregate_refuses_one_file_for_the_runs_and_the_stats(tmp_path, own_signal_handlers):
+    """-o and --stats naming one file: the stats table would replace the runs table (a record lost)."""
+    from impc_bench.study import aggregate
+
+    assert aggregate.main([str(tmp_path), "-o", str(tmp_path / "t.csv"), "--by", "controller", "--stats",
+                           str(tmp_path / "t.csv")]) == 2
+
+
+def test_a_protocol_sensing_level_holds_sensor_keys_only(tmp_path):
+    """A sensing level with timing (or any non-sensor key) would contradict the protocol's own keys: refused."""
+    from impc_bench.study import protocol as proto
+
+    text = (Path(__file__).resolve().parents[1] / "conf" / "protocol" / "paper_arm.yaml").read_text()
+    path = tmp_path / "p.yaml"
+    path.write_text(text.replace("sensing: [{sensor.noise_counts: 0}, {sensor.noise_counts: 1}]",
+                                 "sensing: [{sensor.noise_counts: 0}, {timing: measured}]"))
+    with pytest.raises(ConfigError, match="sensing key 'timing' is not allowed"):
+        proto.Protocol.load(path)

@@ -226,9 +226,9 @@ def check_settings(cfg: Any, n: int) -> None:
             "a compute time in [0, 10] seconds", timing.compute_delay)
     require(timing.mode != "fixed" or is_multiple(timing.compute_delay, cfg.plant.physics_dt, allow_zero=True),
             "timing.compute_delay", f"a whole multiple of plant.physics_dt={cfg.plant.physics_dt:g} s (a command acts "
-            "from a physics step on; e.g. 0, 0.000125, 0.0005)", timing.compute_delay)
-    require(timing.mode == "fixed" or timing.compute_delay == 0, "timing.compute_delay",
-            f"0 with timing={timing.mode} (only timing=fixed reads it)", timing.compute_delay)
+            f"from a physics step on; e.g. 0, {cfg.plant.physics_dt:g}, {4 * cfg.plant.physics_dt:g})",
+            timing.compute_delay)
+    # (timing.compute_delay given where no run is timing=fixed: study.plan.check_unread, over a whole sweep)
     require(cfg.sensor.velocity_filter_hz >= 0, "sensor.velocity_filter_hz",
              "a number >= 0 (Hz; 0 = off, the plain backward difference)", cfg.sensor.velocity_filter_hz)
     for name in ("tdc", "tsmc", "impc"):

@@ -285,6 +285,12 @@ def main(argv: list[str] | None = None) -> int:
             print(f"impc_bench.aggregate: error: {flag} {path} is not allowed: expected a .csv file path (not a "
                   f"folder, not a run's {' or '.join(RUN_FILES)})", file=sys.stderr)
             return 2
+    output = args.output if args.output is not None else args.root / "runs.csv"
+    stats = args.stats if args.stats is not None else args.root / "stats.csv"
+    if args.by and output.resolve() == stats.resolve():  # the stats table would replace the runs table
+        print(f"impc_bench.aggregate: error: --stats {stats} is not allowed: it is the runs table's file too "
+              "(--output); expected two files", file=sys.stderr)
+        return 2
     by = [key.strip() for key in args.by.split(",")] if args.by is not None else []
     if args.by is not None and (not by or not all(by)):
         print(f"impc_bench.aggregate: error: --by {args.by!r} is not allowed: expected comma-separated keys (e.g. "

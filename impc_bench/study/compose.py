@@ -554,6 +554,27 @@ def hydra_error_line(exc: BaseException) -> str:
     return text.split(" Config search path")[0]
 
 
+def refuse_null_group(word: str) -> None:
+    """A config group set to null (``timing=null``, ``controller=tdc,null``, ``hydra/launcher=null``): Hydra fails
+    with a raw ValueError traceback; a ConfigError naming the group's options instead."""
+    key = word.split("=", 1)[0].lstrip("+~").strip()
+    groups = {path.name for path in CONF_DIR.iterdir() if path.is_dir()}
+    if "=" not in word or not (key in groups or key.startswith("hydra/")):
+        return
+    value = word.split("=", 1)[1].strip()
+    if "," in value:  # a sweep of choices: each one
+        try:
+            values = _values(parse_override(word)) or []
+        except ConfigError:
+            values = []
+        if any(v is None for v in values):
+            value = "null"
+    if value.lower() in ("null", "none", "~", ""):
+        choices = ", ".join(group_choices(key)) if key in groups else "a name of Hydra's group"
+        hint = " (leave controller= out to run the scenario's list)" if key == "controller" else ""
+        raise ConfigError(f"{key}={value} is not allowed: a config group takes one of its options: {choices}{hint}")
+
+
 def check_overrides(argv: list[str]) -> None:
     """``ConfigError`` (one line) for any override of ``argv`` that is malformed, names no key or group
     option, has a wrong type or a non-finite value, or indexes past a list of the chosen robot, and a key given
@@ -561,11 +582,14 @@ def check_overrides(argv: list[str]) -> None:
     seen: dict[str, str] = {}
     for word in override_words(argv):
         key = word.split("=", 1)[0].lstrip("+~").strip()
-        if key.startswith("hydra") or "=" not in word:
+        if "=" not in word:
             continue
-        if key in seen:
+        if key in seen:  # (a hydra.* key too: Hydra keeps the last value without a word)
             raise ConfigError(f"{key}= is given twice ({seen[key]!r} and {word!r}): expected each key once")
         seen[key] = word
+        refuse_null_group(word)
+        if key.startswith("hydra"):
+            continue
     group_words = [w for w in override_words(argv) if _is_group(w.split("=")[0].lstrip("+~"))]
     problem = check_override_values(group_words)
     if problem is None:  # list lengths (per-joint lists) from the chosen groups: robot=panda7 has 7

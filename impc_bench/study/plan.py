@@ -408,12 +408,17 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
     mode_only = (("hydra.sweep", "hydra/launcher", "hydra.launcher", "hydra/sweeper", "hydra.sweeper") if not multirun
                  else ("hydra.run",))
     hydra_sets = ("hydra.mode", "hydra.runtime", "hydra.overrides", "hydra.job.num", "hydra.job.id",
-                  "hydra.job.override_dirname")  # Hydra writes these itself at launch: a given value is replaced
+                  "hydra.job.override_dirname", "hydra.job.config_name")  # Hydra writes these itself at launch
     for word in words:
         key = word.split("=", 1)[0].lstrip("+~")
         if any(key == prefix or key.startswith(prefix + ".") for prefix in hydra_sets):
             raise ConfigError(f"{key}= is not allowed: Hydra sets it itself for each run (-m chooses a sweep; "
                               "hydra.job.config.override_dirname.* shapes the folder names)")
+        if key == "hydra.callbacks" or key.startswith("hydra.callbacks.sweep_report"):
+            raise ConfigError(f"{key}= is not allowed: the sweep_report callback is impc-bench's own (a signal's "
+                              "record, the sweep's report); add another as +hydra.callbacks.NAME._target_=...")
+        if key.startswith(("hydra.job_logging.", "hydra.hydra_logging.")):
+            _check_logging_value(key, word.split("=", 1)[1].strip())
         if any(key == prefix or key.startswith(prefix + ".") for prefix in mode_only):
             raise ConfigError(f"{key}= is not allowed {'without -m' if not multirun else 'with -m'}: only "
                               f"{'a sweep (-m)' if not multirun else 'a single run'} reads it"
@@ -434,6 +439,9 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
         if "is not allowed: expected one of" in text:
             raise ConfigError(text) from None
         key = re.search(r"override '([^']+)'", text)
+        if key and key.group(1).startswith(FREE_HYDRA_MAPPINGS):  # a new key of a mapping Hydra has
+            raise ConfigError(f"{key.group(1)} is not allowed without '+': it adds a key to the mapping "
+                              f"{key.group(1).rsplit('.', 1)[0]} (+{key.group(1)}=VALUE)") from None
         if key:
             raise ConfigError(f"{key.group(1)} is not allowed: Hydra has no such setting (docs/cli.md lists the "
                               "hydra.* settings this tool uses)") from None
@@ -514,6 +522,29 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
                               "size like 1M (K, M, G)")
 
 
+#: Hydra's mappings that take keys of the user's (with '+')
+FREE_HYDRA_MAPPINGS = ("hydra.job.env_set.",)
+
+
+def _check_logging_value(key: str, value: str) -> None:
+    """A logging level or a log file Hydra's logging configuration would fail on (a traceback, a folder left with
+    only its log): refused here."""
+    import logging
+    import tempfile
+
+    text = value.strip("'\"")
+    if key.endswith(".level") and text.upper() not in logging.getLevelNamesMapping():
+        names = ", ".join(n for n in logging.getLevelNamesMapping() if n not in ("WARN", "FATAL"))
+        raise ConfigError(f"{key}={value} is not allowed: expected a logging level, one of {names}")
+    if key.endswith(".filename") and "${" not in text:
+        folder = Path(text).parent if Path(text).parent != Path("") else Path(".")
+        try:
+            tempfile.TemporaryFile(dir=folder).close()
+        except OSError as exc:
+            raise ConfigError(f"{key}={value} is not allowed: {folder} cannot be written "
+                              f"({exc.strerror or exc})") from None
+
+
 def _check_preset_exists(words: list[str]) -> None:
     """tuning=tuned on a robot without tuned presets would run its configured parameters labelled "tuned":
     refused, naming the file ``impc-bench tune`` writes."""
@@ -568,12 +599,14 @@ class Reads:
     derives: bool = False  # some run's robot has its own limits and derives Scenarios 2-5 from them
     scenario_limits: bool = False  # some run reads the scenario file's limits (a robot without its own)
     tightened: set[str] = field(default_factory=set)  # the limits some deriving run tightens
+    fixed_timing: bool = False  # some run is timing=fixed (reads timing.compute_delay)
 
     def add(self, cfg: Any, runs: list[RunSpec]) -> None:
         from impc_bench.controllers.registry import reads_horizon
 
         self.controllers |= {r.controller for r in runs}
         self.horizon |= any(reads_horizon(r.controller, cfg) for r in runs)
+        self.fixed_timing |= str(cfg.timing.mode) == "fixed"
         own = [r for r in runs if r.robot.own_limits is not None]
         self.derives |= bool(own)
         self.scenario_limits |= len(own) < len(runs)
@@ -644,6 +677,9 @@ def check_unread(words: list[str], reads: Reads) -> None:
             kind = fraction.removesuffix("_fraction")
             raise ConfigError(f"{key}= is not allowed here: no run tightens its {kind} limit (scenario.tighten is "
                               f"{sorted(reads.tightened) or '[]'}), so the fraction would not be read")
+        if key == "timing.compute_delay" and not reads.fixed_timing:
+            raise ConfigError("timing.compute_delay= is not allowed here: only timing=fixed reads it, and no run of "
+                              "this command is timing=fixed")
         if key == "horizon" and used and not reads.horizon:
             raise ConfigError(f"horizon= is not allowed here: only a controller with a prediction horizon reads it "
                               f"(impc, or a plugin), and the runs are {', '.join(sorted(used))}")

@@ -262,6 +262,10 @@ def _reference(item: Any, where: str) -> ReferenceSpec:
 def _sensing(item: Any) -> tuple[str, ...]:
     if not isinstance(item, Mapping):
         raise ValueError(f"sensing {item!r} is not a mapping of keys to values")
+    other = [str(k) for k in item if not str(k).startswith("sensor.")]
+    if other:  # (timing, the plant, a controller: the protocol's own keys say those, for every episode alike)
+        raise ConfigError(f"sensing key {other[0]!r} is not allowed: expected sensor.* settings (e.g. "
+                          "sensor.noise_counts); the protocol's timing, limit_rule and scenarios keys set the rest")
     return tuple(f"{k}={v}" for k, v in item.items())
 
 
