@@ -180,6 +180,13 @@ HYDRA_CASES = [
     (["hydra.callbacks.sweep_report=null"], "hydra.callbacks.sweep_report"),
     (["hydra.job.env_set.OMP_NUM_THREADS=1"], "without '+'"),
     (["timing=measured", "timing.compute_delay=0.001"], "timing.compute_delay="),
+    # the fourteenth pass: logging settings besides a level and the log file, callbacks, a level's case, the seed's
+    # upper bound
+    (["hydra.job_logging.root.level=debug"], "hydra.job_logging.root.level"),
+    (["hydra.job_logging.version=2"], "hydra.job_logging.version="), (["hydra.job_logging=null"], "hydra.job_logging="),
+    (["+hydra.callbacks.mine._target_=os.getcwd"], "hydra.callbacks.mine._target_="),
+    (["seed=99999999999999999999"], "2**63"),
+    (["-m", "scenario=1,ts_sweep", "ts=0.002"], "ts=0.002"),
 ]
 
 
@@ -250,6 +257,8 @@ SUBCOMMAND_CASES = [
     ["robustness", "--quick", "--", "seed=5"],
     ["reproduce", "--duration", "0"],
     ["benchmark", "--protocol", "/nonexistent/protocol.yaml"],
+    ["convergence", "--physics-dts", "0.000125,0.000125"], ["bench-engine", "--batches", "1,1"],
+    ["bench-latency", "--robots", "default,default"],
     ["nosuchcommand"],
     # the second adversarial pass: argparse's own errors, output folders, robots, --jobs named
     ["tune", "--frob"], ["tune", "--trials", "abc"], ["regress"], ["aggregate"], ["check-integrator", "--frob"],

@@ -175,7 +175,7 @@ def test_documented_keys_work(tmp_path, args, check):
     (["duration=${nope}"], ["duration", "nope"]),
     (["tdc.kp=${oc.env:NOPE_IMPC_BENCH}"], ["tdc.kp", "NOPE_IMPC_BENCH"]),
     (["controller=plugin", "plugin.cls=advplug:Good", "plugin.params.x=${nonexistent.key}"], ["plugin.params.x"]),
-    (["seed=-1"], ["seed", ">= 0"]),
+    (["seed=-1"], ["seed", "[0, 2**63)"]),
     (["ts=0.001,0.002"], ["-m"]),
     (["controller=tdc", "controllers=[]"], ["controllers"]),
     (["preset=nosuch"], ["preset", "tuned"]),

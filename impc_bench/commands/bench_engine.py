@@ -144,6 +144,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--threads", type=positive_int, default=threads_default(),
                         help="rollout threads (default: the cores this process may use)")
     args = parser.parse_args(argv)
+    for flag in ("controllers", "robots", "batches", "physics_dts"):
+        parser.distinct(f"--{flag.replace('_', '-')}", getattr(args, flag))
     import pandas as pd
 
     from impc_bench.study.compose import compose_config

@@ -264,6 +264,7 @@ def main(argv: list[str] | None = None) -> int:
     from impc_bench.util.files import write_csv, write_json
 
     robots = [r.strip() for r in args.robots.split(",") if r.strip()]
+    parser.distinct("--robots", robots)
     from impc_bench.util.paths import CONF_DIR
 
     known = sorted(p.stem for p in (CONF_DIR / "robot").glob("*.yaml"))

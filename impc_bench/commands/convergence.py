@@ -36,6 +36,8 @@ def main(argv: list[str] | None = None) -> int:
                         default=list(convergence.REGULARIZATIONS), help="comma-separated friction factors")
     parser.add_argument("--workers", type=positive_int, default=2, help="episodes run at once (processes)")
     args = parser.parse_args(argv)
+    for flag in ("controllers", "physics_dts", "regularizations"):
+        parser.distinct(f"--{flag.replace('_', '-')}", getattr(args, flag))
     from impc_bench.config import PlantConfig
 
     default_dt, default_factor = PlantConfig.physics_dt, PlantConfig.friction_regularization

@@ -153,7 +153,8 @@ def check_basics(cfg: Any) -> None:
             "a factor in [0.25, 1000] (1 = a friction time constant of four physics steps; 0.5, the default, two; "
             "0.25 = one step, the smallest for which the regularised Coulomb law holds)",
             cfg.plant.friction_regularization)
-    require(0 <= cfg.seed < 2**63, "seed", "an integer >= 0 (the seed of the episode's random generator)", cfg.seed)
+    require(0 <= cfg.seed < 2**63, "seed", "an integer in [0, 2**63) (the seed of the episode's random generator)",
+            cfg.seed)
 
 
 def check_settings(cfg: Any, n: int) -> None:

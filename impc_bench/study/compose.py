@@ -70,7 +70,7 @@ def register_configs() -> None:
         store.store(group="controller", name=name, node={"controllers": [name]}, package="_global_")
 
 
-_NUMERIC_GROUP = re.compile(r"^(scenario)=(\d+(?:,\d+)*)$")
+_NUMERIC_GROUP = re.compile(r"^(scenario)=([\w.-]+(?:,[\w.-]+)*)$")
 
 
 def quote_numeric_groups(argv: list[str]) -> list[str]:
@@ -79,7 +79,7 @@ def quote_numeric_groups(argv: list[str]) -> list[str]:
     fixed = []
     for arg in argv:
         match = _NUMERIC_GROUP.match(arg)
-        if match:
+        if match and any(v.isdigit() for v in match.group(2).split(",")):  # (scenario=1,ts_sweep too)
             arg = f"{match.group(1)}=" + ",".join(f"'{v}'" for v in match.group(2).split(","))
         fixed.append(arg)
     return fixed

@@ -414,9 +414,15 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
         if any(key == prefix or key.startswith(prefix + ".") for prefix in hydra_sets):
             raise ConfigError(f"{key}= is not allowed: Hydra sets it itself for each run (-m chooses a sweep; "
                               "hydra.job.config.override_dirname.* shapes the folder names)")
-        if key == "hydra.callbacks" or key.startswith("hydra.callbacks.sweep_report"):
-            raise ConfigError(f"{key}= is not allowed: the sweep_report callback is impc-bench's own (a signal's "
-                              "record, the sweep's report); add another as +hydra.callbacks.NAME._target_=...")
+        if key == "hydra.callbacks" or key.startswith("hydra.callbacks."):
+            raise ConfigError(f"{key}= is not allowed: impc-bench's callbacks are its own (sweep_report: a signal's "
+                              "record, the sweep's report); a callback of yours: a Hydra app of your own")
+        if key in ("hydra.job_logging", "hydra.hydra_logging") or (
+                key.startswith(("hydra.job_logging.", "hydra.hydra_logging."))
+                and not key.endswith((".level", ".filename"))):
+            raise ConfigError(f"{key}= is not allowed: of Hydra's logging configuration only a level (...root.level="
+                              "INFO) and the log file (hydra.job_logging.handlers.file.filename) are set here; "
+                              "choose another with hydra/job_logging=<name> (default, disabled, none, stdout)")
         if key.startswith(("hydra.job_logging.", "hydra.hydra_logging.")):
             _check_logging_value(key, word.split("=", 1)[1].strip())
         if any(key == prefix or key.startswith(prefix + ".") for prefix in mode_only):
@@ -533,7 +539,7 @@ def _check_logging_value(key: str, value: str) -> None:
     import tempfile
 
     text = value.strip("'\"")
-    if key.endswith(".level") and text.upper() not in logging.getLevelNamesMapping():
+    if key.endswith(".level") and text not in logging.getLevelNamesMapping():  # (exactly: logging takes no 'debug')
         names = ", ".join(n for n in logging.getLevelNamesMapping() if n not in ("WARN", "FATAL"))
         raise ConfigError(f"{key}={value} is not allowed: expected a logging level, one of {names}")
     if key.endswith(".filename") and "${" not in text:

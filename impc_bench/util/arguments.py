@@ -15,6 +15,13 @@ class ArgumentParser(argparse.ArgumentParser):
         print(f"{self.prog}: error: {message} (see {self.prog} --help)", file=sys.stderr)
         raise SystemExit(2)
 
+    def distinct(self, flag: str, values: Any) -> None:
+        """A comma-separated list flag whose values repeat: the same work twice, every row twice; refused."""
+        values = list(values or [])
+        twice = sorted({str(v) for v in values if values.count(v) > 1})
+        if twice:
+            self.error(f"{flag} is not allowed with {', '.join(twice)} given twice: expected each value once")
+
     def writable(self, flag: str, path: Any, folder: bool = False) -> None:
         """Refuse, before any work, an output ``path`` (a file, or with ``folder`` a folder) that cannot be
         written: its folder is made and a file is created and removed there."""
