@@ -89,7 +89,9 @@ while time.time() < deadline:
         mine = [t for t in study.get_trials(states=(optuna.trial.TrialState.RUNNING,))
                 if (t.system_attrs.get(WORKER_ATTR) or {}).get("slurm_task") == "1"]
         done = len(study.get_trials(states=(optuna.trial.TrialState.COMPLETE,)))
-        if mine and done >= 2 and time.time() - mine[0].datetime_start.timestamp() > 0.1:
+        # early in its trial (about 2.5 s long): scancel's SIGTERM lands before that trial ends (a trial found late
+        # in its run finished before the signal once, and the worker stopped between trials, failing none)
+        if mine and done >= 2 and 0.1 < time.time() - mine[0].datetime_start.timestamp() < 0.8:
             break
     except KeyError:
         pass
