@@ -158,10 +158,6 @@ def end_job_holds() -> None:
     _state["setup_hold_sweep"] = False
 
 
-def is_starting() -> bool:
-    return bool(_state.get("starting"))
-
-
 def raise_on_sigterm() -> None:
     """SIGTERM raises ``Interrupted`` in this process (a forked worker, whatever its parent installed)."""
     signal.signal(signal.SIGTERM, _handler)
