@@ -32,6 +32,7 @@ def format_table(summaries: list[dict[str, Any]]) -> str:
               f"{'p99 [us]':>8} {'status':<10}")
     lines = [header, "-" * len(header)]
     for s in summaries:
+        s = {**s, "label": shown_label(s)}
         if "error" in s:
             lines.append(f"{s['label']:<18} FAILED: {s['error']}")
             continue
@@ -49,6 +50,15 @@ def format_table(summaries: list[dict[str, Any]]) -> str:
         lines.append(f"{s['label']:<18} {rms:<29} {cost:>9} {tau:<19} {s['step_time_us']['p99']:>8.1f} "
                      f"{state:<10}")
     return "\n".join(lines)
+
+
+def shown_label(summary: dict[str, Any]) -> str:
+    """A run's label as tables print it: an ad hoc plugin by its own name (summary ``name``), not "plugin"."""
+    label = str(summary.get("label", summary.get("controller", "?")))
+    name = summary.get("name")
+    if name and label.rsplit("/", 1)[-1] == "plugin":
+        return f"{label.rsplit('/', 1)[0]}/{name}" if "/" in label else str(name)
+    return label
 
 
 def log_to_file(message: str) -> None:

@@ -249,7 +249,8 @@ def test_several_ad_hoc_plugins_keep_their_presets_on_one_robot(tmp_path):
     assert sorted(presets) == ["two_pids:First", "two_pids:Second"]
     assert all(set(v) == {"kp", "kd", "ki"} for v in presets.values())  # (the same seeded search: the same values)
     text = preset.read_text()
-    assert "# [plugin.presets.two_pids:First] First: " in text and "# [plugin.presets.two_pids:Second] Second: " in text
+    # (each section's line names the class by its own ``name``, as every table does)
+    assert "# [plugin.presets.two_pids:First] first: " in text and "# [plugin.presets.two_pids:Second] second: " in text
     from omegaconf import OmegaConf
 
     from impc_bench.controllers.registry import controller_params

@@ -138,10 +138,6 @@ def main(argv: list[str] | None = None) -> int:
             protocol = replace(protocol, batch=args.batch)
         robots = args.robots.split(",") if args.robots else list(protocol.robots)
         controllers = args.controllers.split(",") if args.controllers else list(protocol.controllers)
-        unknown = [f for f in (args.focus.split(",") if args.focus else []) if f not in controllers]
-        if unknown:  # before the protocol runs, not after it
-            raise ConfigError(f"--focus {unknown[0]} is not allowed: expected one of {', '.join(controllers)} (the "
-                              "controllers this benchmark runs)")
         outside = [r for r in robots if r not in protocol.robots]
         if outside:  # --robots picks among the protocol's robots (its help); another arm is another protocol
             raise ConfigError(f"--robots {','.join(robots)} is not allowed: expected names from the protocol's "
@@ -150,7 +146,12 @@ def main(argv: list[str] | None = None) -> int:
             if len(set(names)) < len(names):
                 raise ConfigError(f"{flag} {','.join(names)} is not allowed: a name is given twice (each once)")
         prefix = f"{protocol.name}{'-quick' if args.quick else ''}-"
-        targets = [tuning.Target(r, c, prefix) for r in robots for c in controllers]
+        targets = tuning.parse_targets(robots, controllers, prefix)
+        names = list(dict.fromkeys(t.label for t in targets))  # what the tables call them (a plugin's own name)
+        unknown = [f for f in (args.focus.split(",") if args.focus else []) if f not in names]
+        if unknown:  # before the protocol runs, not after it
+            raise ConfigError(f"--focus {unknown[0]} is not allowed: expected one of {', '.join(names)} (the "
+                              "controllers this benchmark runs, as its tables name them)")
         settings = protocol.settings()
         problems = {t: tuning.Problem.build(t, settings) for t in targets}  # every target refused up front
         for problem in {t.robot: p for t, p in problems.items()}.values():  # every test episode kind, per robot

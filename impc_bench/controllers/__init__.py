@@ -21,5 +21,6 @@ from impc_bench.controllers.tdc import TDC
 from impc_bench.controllers.tsmc import TSMC
 
 __all__ = ["CONTROLLERS", "Controller", "IMPC", "STATUS_FALLBACK", "STATUS_OK", "TDC", "TSMC", "available",
-           "build_controller", "class_path", "controller_class", "controller_params", "entry_points", "load_class",
+           "build_controller", "class_path", "controller_class", "controller_params", "display_name", "entry_points",
+           "load_class",
            "register_class"]

@@ -103,6 +103,20 @@ def controller_class(name: str, cfg: Any) -> type[Controller]:
     raise ConfigError(f"controller={name!r} is not allowed: expected one of {available()}")
 
 
+def display_name(cls: type, key: str) -> str:
+    """What tables, plots and CSVs call a controller: the built-in's or entry point's name, and for an ad hoc
+    plugin (``key`` "plugin") the ``name`` its class, or a class of the user's it extends, sets; else the class
+    name (a subclass of a built-in that sets none is not that built-in)."""
+    if key != PLUGIN:
+        return key
+    for base in cls.__mro__:
+        if base in CONTROLLERS.values() or base is Controller:
+            break
+        if isinstance(base.__dict__.get("name"), str) and base.__dict__["name"]:
+            return base.__dict__["name"]
+    return cls.__name__
+
+
 def default_params(cls: type, cfg: Any) -> Any | None:
     """The parameters a class starts from wherever it runs (entry point, ad hoc, a class object, simulate,
     check_controller): its ``Params`` dataclass (typed: an unknown or mistyped key is an error), or, for a

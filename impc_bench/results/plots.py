@@ -62,7 +62,7 @@ def run_figure(frame: pd.DataFrame, summary: Mapping[str, Any]) -> plt.Figure:
         draw_limit(axes[j - 1, 1], joint_value(summary["limits"]["torque"], j))
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
-    title = f"scenario {summary['scenario']} {summary['variant']} — {summary['controller']}"
+    title = f"scenario {summary['scenario']} {summary['variant']} — {summary.get('name', summary['controller'])}"
     if summary.get("diverged"):
         title += f" (diverged at {summary['diverged_at_s']:.3f} s)"
     fig.suptitle(title)

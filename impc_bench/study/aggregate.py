@@ -32,6 +32,8 @@ def flatten(summary: dict) -> dict:
                                        "cost_J", "diverged", "diverged_at_s", "completed", "qp_failures", "slack_steps",
                                        "deadline_misses", "wall_time_s", "real_time_factor", "config_hash",
                                        "error", "divergence_reason")}
+    if summary.get("name"):  # an ad hoc plugin's own name (its controller is "plugin", its config section)
+        row["name"] = summary["name"]
     for key in JOINT_KEYS:
         for j, value in enumerate(summary.get(key) or [], start=1):
             row[f"{key}_{j}"] = value

@@ -10,7 +10,7 @@ import numpy as np
 
 from impc_bench.config import RunSpec
 from impc_bench.controllers.base import Controller
-from impc_bench.controllers.registry import build_controller
+from impc_bench.controllers.registry import PLUGIN, build_controller, display_name
 from impc_bench.sim.episode import Chunk, EpisodeResult, guarded, simulate_episode
 from impc_bench.sim.plant import ArmPlant
 from impc_bench.sim.robot import Robot
@@ -26,7 +26,15 @@ def run_episode(cfg: Any, spec: RunSpec, progress: Callable[[int], None] | None 
     plant = ArmPlant(robot, cfg.robot, cfg.sensor, cfg.plant, spec.ts, rng)
     if controller is None:
         controller = guarded(lambda: build_controller(cfg, spec, plant.n_joints, plant.randomized), "its construction")
-    return simulate_episode(cfg, spec, plant, controller, progress=progress, sink=sink)
+    return named(simulate_episode(cfg, spec, plant, controller, progress=progress, sink=sink), spec, controller)
+
+
+def named(result: EpisodeResult, spec: RunSpec, controller: Controller) -> EpisodeResult:
+    """An ad hoc plugin's summary gets ``name``: what tables, plots and CSVs call it (its class's ``name``, or
+    the class name; ``registry.display_name``), beside ``controller`` ("plugin", its configuration section)."""
+    if spec.controller == PLUGIN and result.summary:
+        result.summary["name"] = display_name(type(controller), spec.controller)
+    return result
 
 
 def run_or_stop(cfg: Any, spec: RunSpec) -> EpisodeResult:
@@ -71,9 +79,9 @@ def run_batch(items: Sequence[tuple[Any, RunSpec]], threads: int | None = None, 
             if len(chunk) >= lockstep_from and engine.refusal(cfgs, specs, plants) is None:
                 for i, result in zip(chunk, engine.simulate_batch(cfgs, specs, plants, controllers, threads,
                                                                   progress=progress)):
-                    results[i] = result
+                    results[i] = named(result, specs[chunk.index(i)], controllers[chunk.index(i)])
                 continue
             for i in chunk:
                 cfg, spec, plant, controller = built[i]
-                results[i] = simulate_episode(cfg, spec, plant, controller, progress=progress)
+                results[i] = named(simulate_episode(cfg, spec, plant, controller, progress=progress), spec, controller)
     return [r for r in results if r is not None]

@@ -150,8 +150,16 @@ class Target:
 
     @property
     def label(self) -> str:
-        """Its name in tables and presets: the built-in's or entry point's name, the class name of an ad hoc plugin."""
-        return self.name.rsplit(":", 1)[-1] if self.name.startswith("plugin:") else self.name
+        """Its name in tables and presets: the built-in's or entry point's name; an ad hoc plugin's own ``name``
+        (or its class name: ``registry.display_name``)."""
+        if not self.name.startswith("plugin:"):
+            return self.name
+        from impc_bench.controllers.registry import display_name
+
+        try:
+            return display_name(controller_class(self), "plugin")
+        except ConfigError:  # (a class that does not load: refused where it is built, named by its path here)
+            return self.name.rsplit(":", 1)[-1]
 
     #: a prefix that keeps one protocol's studies apart from another's (and from plain tuning)
     prefix: str = ""
@@ -617,8 +625,16 @@ def base_robots() -> list[str]:
     return [r for r in robots() if r not in PLANT_VARIANTS]
 
 
-def parse_targets(robot_names: Sequence[str], controllers: Sequence[str]) -> list[Target]:
-    return [Target(r, c) for r in robot_names for c in controllers]
+def parse_targets(robot_names: Sequence[str], controllers: Sequence[str], prefix: str = "") -> list[Target]:
+    """One target per robot and controller; two controllers that tables would call by one name (an ad hoc
+    class whose ``name`` is a built-in's or another's) are refused: their studies and rows would merge."""
+    targets = [Target(r, c, prefix) for r in robot_names for c in controllers]
+    seen: dict[str, str] = {}
+    for target in targets[:len(controllers)]:
+        if seen.setdefault(target.label, target.name) != target.name:
+            raise ConfigError(f"--controllers {target.name} is not allowed: its tables' name {target.label!r} is "
+                              f"{seen[target.label]}'s too (give the class another name)")
+    return targets
 
 
 WORKER_STOP_S = 60.0  # how long an interrupted run waits for its workers to fail their trials before killing them
