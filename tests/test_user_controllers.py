@@ -74,9 +74,9 @@ def test_both_are_tuned_and_benchmarked_from_their_folder_under_their_names(tmp_
         "[{family: multisine, seed: 11}, {family: waypoints, seed: 21}]}\n")
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     command = str(Path(sys.executable).parent / "impc-bench")
-    tune = subprocess.run([command, "tune", "--robots", "planar2", "--controllers", "tde_linear_mpc,plugin:tde_lqr:TDELQR",
-                           "--trials", "6", "--duration", "0.1", "--workers", "1"], cwd=work, env=env,
-                          capture_output=True, text=True, timeout=600)
+    tune = subprocess.run([command, "tune", "--robots", "planar2", "--controllers",
+                           "tde_linear_mpc,plugin:tde_lqr:TDELQR", "--trials", "6", "--duration", "0.1", "--workers",
+                           "1"], cwd=work, env=env, capture_output=True, text=True, timeout=600)
     assert tune.returncode == 0, tune.stdout[-2000:] + tune.stderr[-2000:]
     pareto = pd.read_csv(work / "results" / "pareto.csv")
     assert set(pareto["controller"]) == {"tde_linear_mpc", "tde_lqr"}

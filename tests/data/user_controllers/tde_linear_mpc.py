@@ -16,7 +16,6 @@ built once); it applies w(0) (receding horizon). Not IMPC: no increments, no sta
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 import qpsolvers
@@ -26,7 +25,7 @@ from impc_bench import Controller, ReferenceTable
 
 @dataclass
 class TDEMPCParams:
-    mbar: Optional[list[float]] = None  # kg m^2 per joint; null: mbar_default on every joint
+    mbar: list[float] | None = None  # kg m^2 per joint; null: mbar_default on every joint
     mbar_default: float = 0.01  # kg m^2 (as tde_lqr)
     q_position: float = 1.0e4  # 1/rad^2
     q_velocity: float = 10.0  # s^2/rad^2

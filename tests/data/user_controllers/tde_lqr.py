@@ -15,7 +15,6 @@ one number per joint (``mbar``; null: ``mbar_default`` on every joint, so that i
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 from scipy.linalg import solve_discrete_are
@@ -25,7 +24,7 @@ from impc_bench import Controller, ReferenceTable
 
 @dataclass
 class TDELQRParams:
-    mbar: Optional[list[float]] = None  # kg m^2 per joint; null: mbar_default on every joint
+    mbar: list[float] | None = None  # kg m^2 per joint; null: mbar_default on every joint
     mbar_default: float = 0.01  # kg m^2: below 2 M_ii on the three shipped arms (TDE stability, Remark 1)
     q_position: float = 1.0e4  # 1/rad^2
     q_velocity: float = 10.0  # s^2/rad^2
