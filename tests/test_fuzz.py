@@ -187,6 +187,15 @@ HYDRA_CASES = [
     (["+hydra.callbacks.mine._target_=os.getcwd"], "hydra.callbacks.mine._target_="),
     (["seed=99999999999999999999"], "2**63"),
     (["-m", "scenario=1,ts_sweep", "ts=0.002"], "ts=0.002"),
+    # the table-driven audit of Hydra's job, sweeper and launcher settings (session 8): a wrong-typed value named
+    # with the type it takes, an unset variable to copy, a plugin by class path, submitit's counts, an absent Slurm
+    (["hydra.job.chdir=maybe"], "expected true or false"), (["hydra.job.env_copy=3"], "expected a list"),
+    (["-m", "seed=0,1", "hydra.sweeper.max_batch_size=abc"], "expected an integer"),
+    (["hydra.job.env_copy=[IMPC_SURELY_UNSET_VARIABLE]"], "IMPC_SURELY_UNSET_VARIABLE"),
+    (["-m", "seed=0,1", "hydra.launcher._target_=nope.Nope"], "hydra/launcher=basic|joblib"),
+    (["-m", "seed=0,1", "hydra.sweeper._target_=nope.Nope"], "hydra/sweeper=basic"),
+    (["-m", "seed=0,1", "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=-1"], "timeout_min=-1"),
+    (["-m", "seed=0,1", "hydra/launcher=submitit_local", "hydra.launcher.cpus_per_task=0"], "cpus_per_task=0"),
 ]
 
 
@@ -205,6 +214,29 @@ def test_a_flag_that_only_prints_still_checks_its_overrides_in_one_line(argv):
 @pytest.mark.parametrize(("argv", "key"), HYDRA_CASES, ids=[c[1] for c in HYDRA_CASES])
 def test_each_known_bad_input_is_one_line_naming_its_key(argv, key):
     assert key in _refused(argv)
+
+
+def test_hydra_s_own_none_option_of_its_logging_groups_is_no_null():
+    """hydra/job_logging=none and hydra/hydra_logging=none are options of Hydra's (no logging), not a null."""
+    from impc_bench.study.compose import refuse_null_group
+
+    refuse_null_group("hydra/job_logging=none")
+    refuse_null_group("hydra/hydra_logging=none")
+    assert "disabled" in _refused(["hydra/hydra_logging=null"])
+
+
+def test_a_slurm_sweep_without_an_answering_controller_is_one_line(monkeypatch, tmp_path):
+    """sinfo failing (no controller) or a partition Slurm does not have: refused before any job is submitted, in
+    one line (submitit: a traceback from sbatch). A fake sinfo on the PATH stands in for the cluster's answer."""
+    for name, script in (("sinfo", "#!/bin/sh\necho 'slurm_load_partitions: Unable to contact slurm controller' >&2\n"
+                                   "exit 1\n"), ("sbatch", "#!/bin/sh\nexit 1\n")):
+        (tmp_path / name).write_text(script)
+        (tmp_path / name).chmod(0o755)
+    monkeypatch.setenv("PATH", f"{tmp_path}:{os.environ['PATH']}")
+    assert "Slurm does not answer" in _refused(["-m", "seed=0,1", "hydra/launcher=submitit_slurm"])
+    (tmp_path / "sinfo").write_text("#!/bin/sh\necho 'debug*'\necho gpu\n")
+    assert "expected one of this cluster's partitions debug, gpu" in _refused(
+        ["-m", "seed=0,1", "hydra/launcher=submitit_slurm", "hydra.launcher.partition=nope"])
 
 
 def test_a_bad_value_at_the_end_of_a_long_sweep_is_refused_before_the_first_job():

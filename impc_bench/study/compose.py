@@ -158,6 +158,15 @@ def group_choices(group: str) -> list[str]:
     return sorted(set(names) | set(entry_points())) if group == "controller" else names
 
 
+def hydra_group_options(group: str) -> list[str]:
+    """The options of one of Hydra's own groups (``hydra/launcher``: basic, joblib, submitit_local, ...)."""
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+    from hydra._internal.utils import create_config_search_path
+
+    loader = ConfigLoaderImpl(config_search_path=create_config_search_path(str(CONF_DIR)))
+    return list(loader.get_group_options(group))
+
+
 def parse_override(word: str) -> Any:
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import HydraException
@@ -569,8 +578,9 @@ def refuse_null_group(word: str) -> None:
             values = []
         if any(v is None for v in values):
             value = "null"
-    if value.lower() in ("null", "none", "~", ""):
-        choices = ", ".join(group_choices(key)) if key in groups else "a name of Hydra's group"
+    hydra_options = hydra_group_options(key) if key.startswith("hydra/") else []
+    if value.lower() in ("null", "none", "~", "") and value not in hydra_options:  # (Hydra's logging has "none")
+        choices = ", ".join(group_choices(key) if key in groups else hydra_options) or "a name of Hydra's group"
         hint = " (leave controller= out to run the scenario's list)" if key == "controller" else ""
         raise ConfigError(f"{key}={value} is not allowed: a config group takes one of its options: {choices}{hint}")
 

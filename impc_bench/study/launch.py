@@ -31,6 +31,24 @@ LAUNCHERS = ("local", "slurm")
 SINGLE_THREADED_SETUP = ["export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 MPLBACKEND=Agg"]
 
 
+def check_slurm(partition: str | None, partition_key: str, launcher_key: str) -> None:
+    """Slurm answers (``sinfo``) and has ``partition`` (None: its default): a ConfigError in one line where
+    submitit's submission would fail in a traceback (sbatch: "Unable to contact slurm controller")."""
+    import subprocess
+
+    try:
+        proc = subprocess.run(["sinfo", "--noheader", "--format=%P"], capture_output=True, text=True, timeout=20)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise ConfigError(f"{launcher_key} is not allowed here: Slurm does not answer (sinfo: {exc})") from None
+    if proc.returncode != 0:
+        reason = (proc.stderr.strip().splitlines() or ["no output"])[-1]
+        raise ConfigError(f"{launcher_key} is not allowed here: Slurm does not answer (sinfo: {reason})")
+    partitions = [p.strip().rstrip("*") for p in proc.stdout.split() if p.strip()]
+    if partition is not None and str(partition) not in partitions:
+        raise ConfigError(f"{partition_key}={partition} is not allowed: expected one of this cluster's partitions "
+                          f"{', '.join(partitions) or '(none)'}")
+
+
 @dataclass(frozen=True)
 class Launcher:
     kind: str = "local"
@@ -67,6 +85,7 @@ class Launcher:
             if shutil.which("sbatch") is None:
                 raise ConfigError("--launcher slurm needs Slurm's sbatch on the PATH (none found): run on a "
                                   "cluster's login node, or use --launcher local")
+            check_slurm(self.partition, "--slurm-partition", "--launcher slurm")
         return self
 
     def map(self, fn: Callable[[Any], Any], tasks: Sequence[Any], progress: Callable[[int, int], None] | None = None,

@@ -425,6 +425,10 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
                               "choose another with hydra/job_logging=<name> (default, disabled, none, stdout)")
         if key.startswith(("hydra.job_logging.", "hydra.hydra_logging.")):
             _check_logging_value(key, word.split("=", 1)[1].strip())
+        if key in ("hydra.launcher._target_", "hydra.sweeper._target_"):  # Hydra: a traceback naming its plugins
+            group = key.split(".")[1]
+            raise ConfigError(f"{key}= is not allowed: choose the {group} by name, hydra/{group}="
+                              f"{'|'.join(compose.hydra_group_options('hydra/' + group))}")
         if any(key == prefix or key.startswith(prefix + ".") for prefix in mode_only):
             raise ConfigError(f"{key}= is not allowed {'without -m' if not multirun else 'with -m'}: only "
                               f"{'a sweep (-m)' if not multirun else 'a single run'} reads it"
@@ -434,6 +438,18 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
         if key == "hydra.launcher.n_jobs" and not re.fullmatch(r"-?\d+", value.strip()):
             raise ConfigError(f"hydra.launcher.n_jobs={value} is not allowed: expected an integer >= 1, or -1 "
                               "(every core)")
+        if key == "hydra.job.env_copy":  # Hydra copies them as it composes: a KeyError traceback for an unset one
+            import os
+
+            try:
+                names = compose._values(compose.parse_override(word.lstrip("+~")))
+            except ConfigError:
+                names = None
+            entries = names[0] if names and isinstance(names[0], list) else []
+            unset = [str(v) for v in entries if str(v) not in os.environ]
+            if unset:
+                raise ConfigError(f"hydra.job.env_copy entry {unset[0]!r} is not allowed: it is not set in this "
+                                  "environment (expected names of set environment variables)")
     compose.register_configs()
     if GlobalHydra.instance().is_initialized():
         GlobalHydra.instance().clear()
@@ -451,6 +467,11 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
         if key:
             raise ConfigError(f"{key.group(1)} is not allowed: Hydra has no such setting (docs/cli.md lists the "
                               "hydra.* settings this tool uses)") from None
+        merging = re.search(r"Error merging override (hydra[^=\s]*)=(\S*)", text)
+        if merging:  # a value of the wrong type: named with the type the setting takes
+            others = [w for w in words if not w.lstrip("+~").startswith(merging.group(1) + "=")]
+            raise ConfigError(f"{merging.group(1)}={merging.group(2)} is not allowed: expected "
+                              f"{_hydra_value_kind(merging.group(1), others)}") from None
         raise ConfigError(f"{' '.join(words)} is not allowed: {text[:200]}") from None
     for key in ("hydra.sweep.dir", "hydra.run.dir"):  # both (a sweep's subdir needs its job, not checked)
         try:
@@ -475,6 +496,8 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
         if not found:
             raise ConfigError(f"hydra.searchpath entry {text!r} is not allowed: expected an existing folder of "
                               "config files (file://path or a path) or pkg://package")
+    import os
+
     name = str(cfg.hydra.job.name)
     if "/" in name or name in ("", ".", ".."):  # it names the job's log file, inside the run folder
         raise ConfigError(f"hydra.job.name={name!r} is not allowed: expected a file name (no '/')")
@@ -485,9 +508,9 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
         raise ConfigError(f"hydra.job.name is not allowed with {len(name.encode())} bytes: expected at most "
                           f"{MAX_JOB_NAME} (it names the job's log file)")
     launcher = cfg.hydra.launcher
+    if "submitit" in str(launcher.get("_target_", "")):
+        _check_submitit(launcher)
     if "joblib" in str(launcher.get("_target_", "")):
-        import os
-
         cores = os.cpu_count() or 1
         n_jobs = launcher.get("n_jobs")
         if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs == 0 or n_jobs < -cores:
@@ -526,6 +549,50 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
                 and not re.fullmatch(r"\d+[KMG]", str(nbytes)):
             raise ConfigError(f"hydra.launcher.max_nbytes={nbytes} is not allowed: expected null, bytes >= 0 or a "
                               "size like 1M (K, M, G)")
+
+
+def _hydra_value_kind(key: str, others: list[str]) -> str:
+    """What a ``hydra.*`` setting takes (its node's type in Hydra's composed config), for a one-line refusal."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+    from omegaconf import OmegaConf
+
+    from impc_bench.util.paths import CONF_DIR
+
+    if GlobalHydra.instance().is_initialized():
+        GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            cfg = hydra_compose("config", overrides=others, return_hydra_config=True)
+        parent_key, _, leaf = key.rpartition(".")
+        parent = OmegaConf.select(cfg, parent_key)
+        node = parent._get_node(leaf) if parent is not None else None
+    except Exception:  # noqa: BLE001 (only the message's wording depends on it)
+        node = None
+    kind = type(node).__name__ if node is not None else ""
+    return {"BooleanNode": "true or false", "IntegerNode": "an integer", "FloatNode": "a number",
+            "ListConfig": "a list, e.g. [A, B]", "DictConfig": "a mapping", "StringNode": "text"}.get(
+        kind, "a value of the type Hydra's setting takes")
+
+
+def _check_submitit(launcher: Any) -> None:
+    """The submitit launchers' counts and limits (submitit takes a negative time or zero CPUs and fails in a
+    traceback as it submits, or asks Slurm for nothing), and a Slurm launcher without ``sbatch`` on the PATH."""
+    for key, low in (("timeout_min", 1), ("cpus_per_task", 1), ("nodes", 1), ("tasks_per_node", 1),
+                     ("gpus_per_node", 0), ("mem_gb", 1), ("array_parallelism", 1)):
+        value = launcher.get(key)
+        if value is None:
+            continue
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise ConfigError(f"hydra.launcher.{key}={value} is not allowed: expected an integer >= {low}")
+    if "slurm" in str(launcher.get("_target_", "")).lower():
+        if shutil.which("sbatch") is None:
+            raise ConfigError("hydra/launcher=submitit_slurm is not allowed here: no sbatch on the PATH (expected a "
+                              "Slurm client; docs/cluster.md)")
+        from impc_bench.study.launch import check_slurm
+
+        check_slurm(launcher.get("partition"), "hydra.launcher.partition", "hydra/launcher=submitit_slurm")
 
 
 #: Hydra's mappings that take keys of the user's (with '+')
