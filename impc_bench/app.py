@@ -18,7 +18,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from impc_bench.config import ConfigError, RunSpec
-from impc_bench.study.compose import register_configs
+from impc_bench.study.compose import apply_preset_folder, register_configs
 from impc_bench.study.plan import resolve_runs
 from impc_bench.util import interrupts
 from impc_bench.util.paths import CONF_DIR
@@ -265,6 +265,8 @@ def run_job(cfg: DictConfig) -> None:
     out_dir = Path(hydra_cfg.runtime.output_dir)
     multirun = hydra_cfg.mode == RunMode.MULTIRUN
     try:
+        apply_preset_folder(cfg, str(hydra_cfg.runtime.choices.get("robot") or "default"),  # tuning.dir
+                            list(hydra_cfg.overrides.task))
         runs = resolve_runs(cfg)
     except ConfigError as exc:
         print(f"impc_bench: error: {exc}", file=sys.stderr)
@@ -301,13 +303,13 @@ def cli() -> None:
     """``python -m impc_bench``: check every override before Hydra starts (one line, exit 2), run, and
     turn Ctrl-C / SIGTERM anywhere into one line and exit 130 / 143 (every started run keeps a valid
     summary.json)."""
-    from impc_bench.study.compose import flags_first, open_free_mappings, quote_numeric_groups
+    from impc_bench.study.compose import flags_first, open_free_mappings, preset_folder_words, quote_numeric_groups
     from impc_bench.study.plan import preflight
 
     interrupts.install()
     interrupts.starting(release_claims)  # (again: install reset the state) a signal before the first run: one line
     try:
-        sys.argv[1:] = flags_first(open_free_mappings(quote_numeric_groups(sys.argv[1:])))
+        sys.argv[1:] = flags_first(preset_folder_words(open_free_mappings(quote_numeric_groups(sys.argv[1:]))))
         argv = sys.argv[1:]
         check_flags(argv)
         if not any(flag in argv for flag in _INFO_FLAGS):

@@ -5,6 +5,7 @@ without parameters passed by hand, under their own names."""
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -57,6 +58,7 @@ def test_the_mpc_keeps_the_input_limit_it_is_given():
     assert max(run.summary["max_abs_torque"]) <= 4.0 + 1e-6
 
 
+@pytest.mark.default_plant  # (the CLI, a subprocess, composes the default plant; simulate() here compares with it)
 def test_both_are_tuned_and_benchmarked_from_their_folder_under_their_names(tmp_path):
     work = tmp_path / "mywork"
     work.mkdir()
@@ -82,6 +84,23 @@ def test_both_are_tuned_and_benchmarked_from_their_folder_under_their_names(tmp_
     assert set(pareto["controller"]) == {"tde_linear_mpc", "tde_lqr"}
     preset = (work / "presets" / "tuned_planar2.yaml").read_text()
     assert "tde_linear_mpc:" in preset and "tde_lqr:TDELQR" in preset  # its section; the ad hoc one's by path
+    # tuning.dir: the folder's presets, from the CLI and the API alike; the user's own settings still win
+    from impc_bench.study import tuning
+
+    preset_file = work / "presets" / "tuned_planar2.yaml"
+    lqr = tuning.load_preset(preset_file, "plugin.presets")["tde_lqr:TDELQR"]
+    mpc = tuning.load_preset(preset_file, "tde_linear_mpc")
+    for name, words in (("lqr", ["controller=plugin", "plugin.cls=tde_lqr:TDELQR"]),
+                        ("mpc", ["controller=tde_linear_mpc"])):
+        proc = subprocess.run([command, "run", *words, "robot=planar2", "tuning=tuned", "tuning.dir=presets",
+                               "duration=0.1", f"hydra.run.dir={work / name}"], cwd=work, env=env, capture_output=True,
+                              text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+    ran = json.loads((work / "lqr" / "summary.json").read_text())
+    alone = simulate(TDELQR, duration=0.1, params=lqr, overrides={"robot": "planar2", "output.plots": False})
+    assert ran["cost_J"] == alone.summary["cost_J"] and ran["preset"] == "tuned"
+    ran = json.loads((work / "mpc" / "summary.json").read_text())
+    assert {k: ran["config"]["tde_linear_mpc"][k] for k in mpc} == mpc
     bench = subprocess.run([command, "benchmark", "--protocol", "p.yaml", "--workers", "1"], cwd=work, env=env,
                            capture_output=True, text=True, timeout=900)
     assert bench.returncode == 0, bench.stdout[-2000:] + bench.stderr[-2000:]
@@ -107,3 +126,22 @@ def test_an_ad_hoc_run_is_called_by_its_class_s_name_in_the_table_and_runs_csv(t
     assert agg.returncode == 0, agg.stderr
     runs = pd.read_csv(tmp_path / "sweep" / "runs.csv")
     assert list(runs["name"]) == ["tde_lqr", "tde_lqr"] and set(runs["controller"]) == {"plugin"}
+
+
+def test_a_presets_folder_is_refused_where_it_cannot_give_the_run_its_parameters(tmp_path):
+    from impc_bench.config import ConfigError
+    from impc_bench.study.compose import compose_config
+
+    (tmp_path / "tuned_default.yaml").write_text("preset: tuned\ntdc:\n  omega_n: 12.5\n")
+    cfg = compose_config(["controller=tdc", "tuning=tuned", f"tuning.dir={tmp_path}"])
+    assert cfg.tdc.omega_n == 12.5 and cfg.tdc.gbar == [14.0, 32.0, 80.0]  # not the package's tuned TDC
+    given = compose_config(["controller=tdc", "tuning=tuned", f"tuning.dir={tmp_path}", "tdc.omega_n=3"])
+    assert given.tdc.omega_n == 3
+    for words, needle in ((["controller=tdc", f"tuning.dir={tmp_path}"], "only tuning=tuned"),
+                          (["controller=tdc", "tuning=tuned", f"tuning.dir={tmp_path}", "robot=planar2"],
+                           "tuned_planar2.yaml does not exist"),
+                          (["controller=impc", "tuning=tuned", f"tuning.dir={tmp_path}"], "has no impc section"),
+                          (["controller=tdc", "tuning=tuned", "~presets"], "~presets")):
+        with pytest.raises(ConfigError, match=needle) as caught:
+            compose_config(words)
+        assert "\n" not in str(caught.value)

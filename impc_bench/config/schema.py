@@ -269,6 +269,14 @@ class TimingConfig:
     compute_delay: float = 0.0
 
 
+@dataclass
+class PresetFolderConfig:
+    """``tuning.dir``: with ``tuning=tuned``, the folder whose ``tuned_<robot>.yaml`` gives the tuned parameters
+    (what ``impc-bench tune --preset-dir`` wrote) instead of the package's conf/presets/; null: those."""
+
+    dir: Optional[str] = None
+
+
 DISTURBANCE_KINDS = ("pulse", "step")
 
 
@@ -422,6 +430,7 @@ class Config:
     plant: PlantConfig = field(default_factory=PlantConfig)
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     timing: TimingConfig = field(default_factory=TimingConfig)
+    tuning: PresetFolderConfig = field(default_factory=PresetFolderConfig)  # tuning.dir (the group: tuning=)
     # which parameter preset the controllers' sections started from (set by conf/tuning/)
     preset: str = "paper"
     metric: MetricConfig = field(default_factory=MetricConfig)

@@ -109,6 +109,7 @@ def config_hash(cfg: Any, label: str) -> str:
     data.pop("hydra", None)
     if isinstance(data.get("plugin"), dict) and not data["plugin"].get("presets"):
         data["plugin"].pop("presets", None)  # (no tuned ad hoc classes: the hash as before the key existed)
+    data.pop("tuning", None)  # (tuning.dir: where the tuned parameters came from; they are in their sections)
     if data.get("timing") == {"mode": "ideal", "compute_delay": 0.0}:
         # (timing=ideal is the loop from before the timing group existed: its runs keep their hashes)
         data.pop("timing")
@@ -126,6 +127,8 @@ def finished_summary(result: EpisodeResult, cfg: Any) -> dict[str, Any]:
     summary["provenance"] = provenance()
     summary["config"] = OmegaConf.to_container(cfg, resolve=True)
     summary["config"]["robot"]["model_path"] = portable_model_path(cfg.robot.model_path)
+    if summary["config"].get("tuning") == {"dir": None}:  # (no presets folder: the record as before the key)
+        summary["config"].pop("tuning")
     return json_ready(summary)
 
 

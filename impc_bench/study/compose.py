@@ -12,10 +12,11 @@ import copy
 import math
 import os
 import re
+from pathlib import Path
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 
 from impc_bench.config import Config, ConfigError
 from impc_bench.util.paths import CONF_DIR
@@ -512,7 +513,80 @@ def _conf_fingerprint() -> tuple[Any, ...]:
     return tuple(sorted(files)), tuple(sorted(entry_points())), id(schema())
 
 
+def preset_folder_words(overrides: list[str]) -> list[str]:
+    """``overrides`` with ``~presets`` added where ``tuning.dir=`` names a folder: the package's tuned presets
+    are then not composed, and ``apply_preset_folder`` merges the folder's instead."""
+    given = [w.split("=", 1)[1].strip().strip("'\"") for w in overrides if w.split("=", 1)[0].strip() == "tuning.dir"]
+    if given and given[-1].lower() not in ("null", "none", "~", "") and "~presets" not in overrides:
+        return [*overrides, "~presets"]
+    return overrides
+
+
+def apply_preset_folder(cfg: DictConfig, robot: str, overrides: list[str] = ()) -> DictConfig:
+    """``tuning.dir``: merge ``<dir>/tuned_<robot>.yaml`` (a preset file ``impc-bench tune --preset-dir`` wrote)
+    into ``cfg``, in place; a ConfigError in one line for a folder without it, a file that is no preset, or
+    ``tuning.dir`` without ``tuning=tuned``."""
+    from omegaconf.errors import OmegaConfBaseException
+
+    folder = OmegaConf.select(cfg, "tuning.dir")
+    if folder is None:
+        return cfg
+    if str(cfg.preset) != "tuned":
+        raise ConfigError(f"tuning.dir={folder} is not allowed with tuning={cfg.preset}: only tuning=tuned reads a "
+                          "presets folder")
+    path = Path(str(folder)).expanduser() / f"tuned_{robot}.yaml"
+    if not path.is_file():
+        raise ConfigError(f"tuning.dir={folder} is not allowed with robot={robot}: {path} does not exist "
+                          f"(impc-bench tune --robots {robot} --preset-dir {folder} writes it)")
+    try:
+        loaded = OmegaConf.load(path)
+    except Exception as exc:  # noqa: BLE001 (yaml's errors: any of several types)
+        raise ConfigError(f"tuning.dir={folder}: {path} is not allowed: not a YAML mapping "
+                          f"({' '.join(str(exc).split())[:160]})") from None
+    if not isinstance(loaded, DictConfig) or loaded.get("preset") != "tuned":
+        raise ConfigError(f"tuning.dir={folder}: {path} is not allowed: expected a preset file of impc-bench tune "
+                          "(preset: tuned and one section per controller)")
+    names = list(cfg.get("controllers") or cfg.scenario.get("controllers") or [])
+    for name in names:  # a controller the folder has no section for would run untuned, labelled "tuned"
+        found = (str(cfg.plugin.cls) in (OmegaConf.select(loaded, "plugin.presets") or {})) if name == "plugin" \
+            else name in loaded
+        if not found:
+            what = f"plugin.presets.{cfg.plugin.cls}" if name == "plugin" else name
+            given = f"plugin:{cfg.plugin.cls}" if name == "plugin" else name
+            raise ConfigError(f"tuning.dir={folder} is not allowed for {name} on robot={robot}: {path} has no "
+                              f"{what} section (impc-bench tune --robots {robot} --controllers {given} --preset-dir "
+                              f"{folder} writes it)")
+    try:
+        with open_dict(cfg.plugin):  # (plugin.presets: a mapping of the user's module:Class paths)
+            merged = OmegaConf.merge(cfg, loaded)
+    except OmegaConfBaseException as exc:
+        raise ConfigError(f"tuning.dir={folder}: {path} is not allowed: {hydra_error_line(exc)[:200]}") from None
+    for key in merged:
+        cfg[key] = merged[key]
+    # what the user gave still wins, as over the package's presets (Hydra applies overrides after the defaults)
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    values = [w for w in overrides if not _is_group(w.split("=", 1)[0].lstrip("+~")) and not w.startswith("hydra")]
+    ConfigLoaderImpl._apply_overrides_to_config(OverridesParser.create().parse_overrides(values), cfg)
+    return cfg
+
+
+def _robot_choice(overrides: list[str]) -> str:
+    chosen = [w.split("=", 1)[1].strip().strip("'\"") for w in overrides if w.split("=", 1)[0].strip() == "robot"]
+    return chosen[-1] if chosen else "default"
+
+
 def compose_overrides(overrides: list[str], cache: bool = True, read_only: bool = False) -> DictConfig:
+    """``_compose_overrides`` of ``overrides`` and a ``tuning.dir`` folder's presets merged in."""
+    overrides = preset_folder_words(overrides)
+    cfg = _compose_overrides(overrides, cache=cache, read_only=read_only)
+    if any(w.split("=", 1)[0].strip() == "tuning.dir" for w in overrides):
+        cfg = apply_preset_folder(copy.deepcopy(cfg) if read_only else cfg, _robot_choice(overrides), overrides)
+    return cfg
+
+
+def _compose_overrides(overrides: list[str], cache: bool = True, read_only: bool = False) -> DictConfig:
     """Hydra's composition of ``overrides``. With ``cache`` the config groups' part is composed once per
     process and choice of groups, and the value overrides are applied to a copy by Hydra's own step
     (``ConfigLoaderImpl._apply_overrides_to_config``, which its composition runs last, on the struct-mode
@@ -589,6 +663,9 @@ def check_overrides(argv: list[str]) -> None:
     """``ConfigError`` (one line) for any override of ``argv`` that is malformed, names no key or group
     option, has a wrong type or a non-finite value, or indexes past a list of the chosen robot, and a key given
     twice (Hydra would keep the last value without a word)."""
+    without = [w for w in argv if w != "~presets"]
+    if len(without) < len(argv) and preset_folder_words(without) != without:
+        argv = without  # (what tuning.dir= adds itself: the folder's presets instead of the package's)
     seen: dict[str, str] = {}
     for word in override_words(argv):
         key = word.split("=", 1)[0].lstrip("+~").strip()

@@ -624,8 +624,8 @@ def _check_preset_exists(words: list[str]) -> None:
     from impc_bench.util.paths import CONF_DIR
 
     choice = {w.split("=", 1)[0].lstrip("+"): w.split("=", 1)[1].strip("'\"") for w in words if "=" in w}
-    if choice.get("tuning") != "tuned":
-        return
+    if choice.get("tuning") != "tuned" or choice.get("tuning.dir", "null").lower() not in ("null", "none", "~", ""):
+        return  # (a presets folder of the user's: apply_preset_folder names what it lacks)
     robot = choice.get("robot", "default")
     if not (CONF_DIR / "presets" / f"tuned_{robot}.yaml").is_file():
         raise ConfigError(f"tuning=tuned is not allowed with robot={robot}: it has no tuned presets "
