@@ -153,3 +153,31 @@ def test_report_labels_protocol_results_of_an_earlier_plant(tmp_path):
     assert "earlier plant" in section({**plant_record(), "physics_dt": 0.001})
     assert "physics_dt=0.001" in section({**plant_record(), "physics_dt": 0.001})
     assert "earlier plant" not in section(plant_record())
+
+
+def test_the_width_study_runs_the_picks_on_more_references_and_reports_the_narrowing(tmp_path):
+    """benchmark --widths N: refused before the studies are complete; then each pick on the references beyond the
+    protocol's (further seeds of its families, disjoint from training), and SUMMARY's width line at up to N."""
+    import subprocess
+    import sys
+
+    (tmp_path / "p.yaml").write_text(
+        "name: p\nrobots: [default]\ncontrollers: [tdc, ctc]\nbudget: {trials: 3, startup_trials: 2, seed: 0}\n"
+        "max_saturated_fraction: 1.0\ntrain: {duration: 0.05, sensing: {sensor.noise_counts: 0}, references: "
+        "[{family: cosine}, {family: multisine, seed: 12}]}\ntest: {duration: 0.05, sensing: [{sensor.noise_counts: "
+        "0}], references: [{family: multisine, seed: 11}, {family: waypoints, seed: 21}, "
+        "{family: waypoints, seed: 22}]}\n")
+    command = [str(Path(sys.executable).parent / "impc-bench"), "benchmark", "--workers", "1", "--protocol",
+               str(tmp_path / "p.yaml"), "--runs-dir", str(tmp_path / "runs"), "--results", str(tmp_path / "r")]
+    early = subprocess.run([*command, "--widths", "6"], capture_output=True, text=True, timeout=300)
+    assert early.returncode == 2 and "holds 0 of its 3 trials" in early.stderr, early.stderr
+    assert subprocess.run(command, capture_output=True, text=True, timeout=600).returncode == 0
+    proc = subprocess.run([*command, "--widths", "6"], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    more = pd.read_csv(tmp_path / "r" / "tests_widths.csv")
+    # multisine 12 is a training reference: skipped, so multisine 13 is the next
+    assert sorted(set(more["reference"])) == ["multisine:13", "multisine:14", "waypoints:23"]
+    assert len(more) == 2 * 3 and more["pick"].all()
+    widths = pd.read_csv(tmp_path / "r" / "claims_width.csv")
+    assert widths["references"].max() == 6
+    assert "its picks ran on 6 with benchmark --widths 6" in (tmp_path / "r" / "SUMMARY.md").read_text()

@@ -20,6 +20,7 @@ import contextlib
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import optuna
@@ -76,6 +77,10 @@ def write_claims(results: Path, focus: str | None) -> int:
         section += [*claims.claims_markdown(table), ""]
     # how the interval narrows with the number of test references: subsets of the references there are (the
     # first focus controller's J against the second controller's; 12 or 24 need a protocol testing on more)
+    protocol_references = int(tests["reference"].nunique())
+    more = results / "tests_widths.csv"  # the picks on further references (benchmark --widths N)
+    if more.is_file():
+        tests = pd.concat([claims.picks(tests), pd.read_csv(more)], ignore_index=True)
     references = int(tests["reference"].nunique())
     if len(names) and len(dict.fromkeys(tests["controller"])) > 1 and references >= 3:
         other = next(c for c in dict.fromkeys(tests["controller"]) if c != names[0])
@@ -87,7 +92,9 @@ def write_claims(results: Path, focus: str | None) -> int:
             section += [f"Interval width against the number of test references ({names[0]} / {other}, J, the mean "
                         "width of the log-ratio interval over random subsets; claims_width.csv): "
                         + ", ".join(f"{int(k)}: {v:.3g}" for k, v in mean.items())
-                        + f" (the protocol tests on {references} references).", ""]
+                        + f" (the protocol tests on {protocol_references} references"
+                        + (f"; its picks ran on {references} with benchmark --widths {references})" if references >
+                           protocol_references else ")") + ".", ""]
     write_text(summary, kept + "\n".join(section))
     print(f"claims of {', '.join(names)}: {results / 'claims.csv'}, {summary}")
     return 0
@@ -122,8 +129,16 @@ def main(argv: list[str] | None = None) -> int:
                              "(default: every controller in turn)")
     parser.add_argument("--claims-only", action="store_true",
                         help="only (re)write claims.csv and SUMMARY.md's claims from --results' tests.csv")
+    parser.add_argument("--widths", type=int, default=None, metavar="N",
+                        help="only the interval-width study: the picks of the protocol's complete studies on N test "
+                             "references (the protocol's and further seeds of its families; tests_widths.csv), then "
+                             "claims_width.csv and SUMMARY.md's width line at 3/6/12/24/N references")
     launch.add_arguments(parser)
     args = parser.parse_args(argv)
+    if args.widths is not None and (args.claims_only or args.fresh):
+        print("impc-bench benchmark: error: --widths is not allowed with --claims-only or --fresh: it reads the "
+              "protocol's complete studies", file=sys.stderr)
+        return 2
     if args.claims_only:
         return write_claims(args.results, args.focus)
     try:
@@ -153,9 +168,10 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError(f"--focus {unknown[0]} is not allowed: expected one of {', '.join(names)} (the "
                               "controllers this benchmark runs, as its tables name them)")
         settings = protocol.settings()
+        widths = proto.more_references(protocol, args.widths) if args.widths is not None else ()
         problems = {t: tuning.Problem.build(t, settings) for t in targets}  # every target refused up front
         for problem in {t.robot: p for t, p in problems.items()}.values():  # every test episode kind, per robot
-            for reference in protocol.test:
+            for reference in dict.fromkeys((*protocol.test, *widths)):
                 for sensing in protocol.test_sensing:
                     proto.test_config(problem, reference, sensing, protocol.test_duration)
         runs_dir = args.runs_dir or work_dir() / "outputs" / "benchmark" / (protocol.name + ("-quick" * args.quick))
@@ -175,6 +191,11 @@ def main(argv: list[str] | None = None) -> int:
             with contextlib.suppress(ConfigError):
                 existing = len(tuning.read_study(target, settings, tuning.storage_for(args.storage, journal))
                                .get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)))
+        if args.widths is not None and existing < settings.trials:
+            print(f"impc-bench benchmark: error: --widths {args.widths} is not allowed yet: the study "
+                  f"{target.study_name} holds {existing} of its {settings.trials} trials in {runs_dir} (run "
+                  "impc-bench benchmark with this protocol first)", file=sys.stderr)
+            return 2
         print(f"{i}/{len(problems)} tune {target.robot}/{target.label}: {settings.trials} trials on "
               f"{len(protocol.train)} training references", flush=True)
         try:
@@ -195,15 +216,11 @@ def main(argv: list[str] | None = None) -> int:
                        "trials_run_now": len(table) - min(existing, len(table)),  # the rest: an earlier run's
                        "wall_s": round(time.time() - start, 1)})
     trials = pd.concat(tables, ignore_index=True)
+    if args.widths is not None:
+        return _width_study(args, protocol, problems, trials, widths, launcher)
     tasks = []
     for target in problems:
-        rows = trials[(trials["robot"] == target.robot) & (trials["controller"] == target.label)
-                      & trials["pareto"].astype(bool)]
-        prefix_cols = f"{tuning.PARAM_PREFIX}{target.section}."
-        points = [(int(row["trial"]), {c[len(prefix_cols):]: (v.item() if hasattr(v, "item") else v)
-                                       for c, v in row.items()
-                                       if c.startswith(prefix_cols) and not (isinstance(v, float) and np.isnan(v))})
-                  for _, row in rows.iterrows()]
+        points = _points(trials, target)
         size = max(1, protocol.batch)
         for reference in protocol.test:  # ordered so that a worker's consecutive tasks share one composition
             for sensing in protocol.test_sensing:
@@ -269,6 +286,41 @@ def main(argv: list[str] | None = None) -> int:
     print("\n".join(proto.verdicts(board, tests.groupby(["robot", "controller", "sensing", "trial"], as_index=False)
                                    .mean(numeric_only=True))))
     return 0
+
+
+def _points(trials: pd.DataFrame, target: tuning.Target, only_pick: bool = False) -> list[tuple[int, dict]]:
+    """(trial, parameters) of a target's feasible front (or its pick alone), from the trials table."""
+    rows = trials[(trials["robot"] == target.robot) & (trials["controller"] == target.label)
+                  & trials["pick" if only_pick else "pareto"].astype(bool)]
+    prefix_cols = f"{tuning.PARAM_PREFIX}{target.section}."
+    return [(int(row["trial"]), {c[len(prefix_cols):]: (v.item() if hasattr(v, "item") else v)
+                                 for c, v in row.items()
+                                 if c.startswith(prefix_cols) and not (isinstance(v, float) and np.isnan(v))})
+            for _, row in rows.iterrows()]
+
+
+def _width_study(args: Any, protocol: proto.Protocol, problems: dict, trials: pd.DataFrame,
+                 references: tuple, launcher: Any) -> int:
+    """``--widths N``: each target's pick on the references beyond the protocol's (tests_widths.csv); the claims'
+    width line then reads the protocol's test episodes and these together (``write_claims``)."""
+    extra = [r for r in references if r not in protocol.test]
+    tasks = [(target, problem.settings, [trial], [params], reference, sensing, protocol.test_duration)
+             for target, problem in problems.items() for trial, params in _points(trials, target, only_pick=True)
+             for reference in extra for sensing in protocol.test_sensing]
+    print(f"widths: {len(tasks)} episodes (the picks on {len(extra)} more references x "
+          f"{len(protocol.test_sensing)} sensing levels; {len(references)} references in all)", flush=True)
+    start = time.time()
+
+    def report(n: int, total: int) -> None:
+        if n % max(1, total // 10) == 0 or n == total:
+            print(f"  {n}/{total} episodes ({time.time() - start:.0f} s)", flush=True)
+
+    rows = [row for group in launcher.map(_evaluate, tasks, progress=report) for row in group]
+    frame = pd.DataFrame(rows).assign(pick=True)
+    args.results.mkdir(parents=True, exist_ok=True)
+    write_csv(args.results / "tests_widths.csv", frame)
+    print(f"widths: {len(frame)} episodes in {time.time() - start:.0f} s -> {args.results / 'tests_widths.csv'}")
+    return write_claims(args.results, args.focus)
 
 
 def _fronts(trials: pd.DataFrame, tests: pd.DataFrame) -> pd.DataFrame:

@@ -238,6 +238,32 @@ BUDGET_KEYS = ("trials", "startup_trials", "seed", "batch")
 SET_KEYS = ("duration", "references", "sensing")
 
 
+def more_references(protocol: Protocol, count: int) -> tuple[ReferenceSpec, ...]:
+    """``count`` test references: the protocol's, then further seeds of its test families in turn (each family's
+    next seed past those it uses, skipping any the training set has), in the protocol's scenarios. For the
+    interval-width study (``benchmark --widths``): the same kind of held-out reference, more of them."""
+    first = [r for r in protocol.test if r.scenario == protocol.test[0].scenario]
+    if count < len(first):
+        raise ConfigError(f"--widths {count} is not allowed: expected at least the protocol's {len(first)} test "
+                          "references")
+    families = [r.family for r in dict.fromkeys(first, None) if r.family != "cosine"]
+    families = list(dict.fromkeys(families))
+    if not families and count > len(first):
+        raise ConfigError(f"--widths {count} is not allowed: the protocol's test set has no family with seeds")
+    taken = {(r.family, r.seed) for r in (*protocol.train, *protocol.test)}
+    nxt = {f: max(r.seed for r in first if r.family == f) + 1 for f in families}
+    extra: list[ReferenceSpec] = []
+    while len(first) + len(extra) < count:
+        for family in families:
+            if len(first) + len(extra) == count:
+                break
+            while (family, nxt[family]) in taken:
+                nxt[family] += 1
+            extra.append(ReferenceSpec(family, nxt[family]))
+            taken.add((family, nxt[family]))
+    return tuple(r.in_scenario(s) for s in protocol.scenarios for r in (*first, *extra))
+
+
 def _reference(item: Any, where: str) -> ReferenceSpec:
     given = item
     if isinstance(item, str):
