@@ -155,6 +155,24 @@ def test_report_labels_protocol_results_of_an_earlier_plant(tmp_path):
     assert "earlier plant" not in section(plant_record())
 
 
+def test_the_benchmark_re_renders_only_the_report_s_benchmark_section(tmp_path):
+    """After a benchmark, REPORT.md's benchmark section is rendered again from results/benchmark/ and says so; the
+    sections before and after it stay byte for byte."""
+    import shutil
+
+    from impc_bench.results.report import BENCHMARK_HEADING, refresh_benchmark_section
+
+    shutil.copytree(Path(__file__).resolve().parents[1] / "results" / "benchmark", tmp_path / "benchmark")
+    before, after = "# Report\n\n## Table II\n\nkept 1\n\n", "## Why our numbers differ\n\nkept 2\n"
+    (tmp_path / "REPORT.md").write_text(f"{before}{BENCHMARK_HEADING} (`default`)\n\nstale numbers\n\n{after}")
+    assert refresh_benchmark_section(tmp_path)
+    text = (tmp_path / "REPORT.md").read_text()
+    assert text.startswith(before + BENCHMARK_HEADING) and text.endswith(after) and "stale numbers" not in text
+    assert "re-rendered by `impc-bench benchmark`" in text and "| robot | sensing | controller |" in text
+    (tmp_path / "REPORT.md").write_text(before)  # no benchmark section: nothing to refresh
+    assert not refresh_benchmark_section(tmp_path) and (tmp_path / "REPORT.md").read_text() == before
+
+
 def test_the_width_study_runs_the_picks_on_more_references_and_reports_the_narrowing(tmp_path):
     """benchmark --widths N: refused before the studies are complete; then each pick on the references beyond the
     protocol's (further seeds of its families, disjoint from training), and SUMMARY's width line at up to N."""

@@ -282,6 +282,10 @@ def main(argv: list[str] | None = None) -> int:
     write_text(args.results / "SUMMARY.md", summary_text(protocol, board, tests, wall, args.quick))
     if write_claims(args.results, args.focus) != 0:
         return 2
+    from impc_bench.results.report import refresh_benchmark_section
+
+    if refresh_benchmark_section(args.results.parent):  # results/REPORT.md beside results/benchmark/
+        print(f"REPORT.md's benchmark section re-rendered: {args.results.parent / 'REPORT.md'}")
     print(f"done in {wall:.0f} s: {args.results / 'leaderboard.csv'}")
     print("\n".join(proto.verdicts(board, tests.groupby(["robot", "controller", "sensing", "trial"], as_index=False)
                                    .mean(numeric_only=True))))

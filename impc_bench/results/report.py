@@ -410,6 +410,31 @@ def _estimator_table(add, frame: pd.DataFrame) -> None:
     add("")
 
 
+BENCHMARK_HEADING = "## The benchmark protocol: tuned on training trajectories, ranked on held-out ones"
+
+
+def refresh_benchmark_section(results: Path) -> bool:
+    """Re-render REPORT.md's benchmark section in place from ``results/benchmark/`` (what ``impc-bench benchmark``
+    just wrote), leaving every other section as ``impc-bench reproduce`` wrote it; False where there is no
+    REPORT.md with that section. The section says when and at which commit it was rendered."""
+    path = results / "REPORT.md"
+    if not path.is_file() or BENCHMARK_HEADING not in path.read_text():
+        return False
+    text = path.read_text()
+    start = text.index(BENCHMARK_HEADING)
+    following = text.find("\n## ", start + len(BENCHMARK_HEADING))
+    lines: list[str] = []
+    benchmark_section(lines.append, results)
+    if not lines:
+        return False
+    commit = (provenance()["git_commit"] or "unknown")[:10]
+    lines.insert(1, f"*This section: re-rendered by `impc-bench benchmark` on {dt.date.today().isoformat()} (commit "
+                    f"`{commit}`) from `results/benchmark/`; the rest of this report is `impc-bench reproduce`'s.*\n")
+    rest = text[following + 1:] if following >= 0 else ""
+    write_text(path, text[:start] + "\n".join(lines) + ("\n" + rest if rest else "\n"))
+    return True
+
+
 def benchmark_section(add, results: Path) -> None:
     """The benchmark protocol's verdicts (results/benchmark/, impc-bench benchmark), per robot: whether IMPC's
     advantage in J and smoothness survives on held-out trajectories and under noise, with intervals."""
@@ -430,7 +455,7 @@ def benchmark_section(add, results: Path) -> None:
     if meta.is_file():
         data = yaml.safe_load(meta.read_text()) or {}
         name, recorded = data.get("name", name), data.get("plant")
-    add(f"## The benchmark protocol: tuned on training trajectories, ranked on held-out ones (`{name}`)\n")
+    add(f"{BENCHMARK_HEADING} (`{name}`)\n")
     from dataclasses import asdict
 
     from impc_bench.config.schema import PlantConfig
