@@ -55,6 +55,7 @@ def run_spec(cfg: Any, spec: RunSpec, run_dir: Path | None = None, progress: Cal
     summary.json, streamed chunk by chunk. Returns the summary (as written) and the timeseries frame
     (for a long episode written to disk, its evenly strided preview)."""
     from impc_bench.results import run_files as outputs
+    from impc_bench.sim.episode import failure_reason
     from impc_bench.study.episode import run_episode
 
     if run_dir is None:
@@ -65,6 +66,17 @@ def run_spec(cfg: Any, spec: RunSpec, run_dir: Path | None = None, progress: Cal
     writer = outputs.TimeseriesWriter(Path(run_dir) / "timeseries.csv", cfg.output.record_every)
     try:
         result = run_episode(cfg, spec, progress=progress, sink=writer)
+    except Exception as exc:  # a failed run is recorded: its steps up to the failure, or (before the loop) its setup
+        partial = getattr(exc, "episode_result", None)
+        with interrupts.held():
+            if partial is not None:
+                writer.close()
+                exc.record = outputs.write_run(partial, run_dir, cfg, plots=plots, csv_written=True)[0]
+            else:
+                writer.discard()
+                exc.record = outputs.failure_record(cfg, spec, failure_reason(exc))
+                outputs.write_json(Path(run_dir) / "summary.json", exc.record)
+        raise
     except BaseException:
         writer.discard()
         raise

@@ -18,6 +18,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from impc_bench.config import ConfigError, RunSpec
+from impc_bench.sim.episode import failure_reason
 from impc_bench.study.compose import apply_preset_folder, register_configs
 from impc_bench.study.plan import resolve_runs
 from impc_bench.util import interrupts
@@ -127,12 +128,13 @@ def _run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> li
             if isinstance(exc, KeyboardInterrupt):
                 summary = _interrupted_record(cfg, spec, run_dir, exc)
             else:  # a broken run (a plugin's exception too) is recorded, never lost
-                reason = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+                reason = failure_reason(exc)
                 log.error("run %s failed: %s (traceback in the log file)", spec.label, reason)
                 log_to_file(f"run {spec.label} failed:\n{traceback.format_exc()}")
-                summary = {"error": reason, "controller": spec.controller, "scenario": spec.scenario,
-                           "variant": spec.variant, "completed": False}
-                outputs.write_json(run_dir / "summary.json", summary)
+                summary = getattr(exc, "record", None)  # run_spec wrote it: the steps recorded, config, hash
+                if not isinstance(summary, dict):
+                    summary = outputs.failure_record(cfg, spec, reason)
+                    outputs.write_json(run_dir / "summary.json", summary)
         summary["label"] = spec.label
         summaries.append(summary)
         if not summary.get("completed", True) and "error" not in summary:

@@ -58,6 +58,18 @@ def test_protocol_checks_training_and_test_apart(tmp_path):
         proto.Protocol.load(_protocol(tmp_path, **{"robots: [default]": "robots: [nosuch]"}))
 
 
+@pytest.mark.parametrize(("change", "needle"), [
+    ({"controllers: [impc, tdc, tsmc, ctc]": "controllers: []"}, "controllers=[] is not allowed"),
+    ({"robots: [default]": "robots: []"}, "robots=[] is not allowed"),
+    ({"objectives: [rms_error_mean_deg, rms_delta_u_mean]": "objectives: [rms_error_mean_deg, rms_error_mean_deg]"},
+     "each objective once"),
+    ({"references: [{family: cosine}, ": "references: [{family: cosine, seed: 3}, "}, "the cosine has no seed")])
+def test_protocol_mistakes_of_the_fifteenth_pass_are_one_line(tmp_path, change, needle):
+    with pytest.raises(ConfigError, match=needle.replace("[", "\\[").replace("]", "\\]")) as caught:
+        proto.Protocol.load(_protocol(tmp_path, **change))
+    assert "\n" not in str(caught.value)
+
+
 def test_a_protocol_states_its_timing_and_every_episode_runs_with_it(tmp_path):
     """timing: measured in a protocol reaches the trials' and the test episodes' configurations; a timing that
     does not exist is refused in one line; without the key the studies are what they were (ideal, unrecorded)."""

@@ -196,6 +196,8 @@ HYDRA_CASES = [
     (["-m", "seed=0,1", "hydra.sweeper._target_=nope.Nope"], "hydra/sweeper=basic"),
     (["-m", "seed=0,1", "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=-1"], "timeout_min=-1"),
     (["-m", "seed=0,1", "hydra/launcher=submitit_local", "hydra.launcher.cpus_per_task=0"], "cpus_per_task=0"),
+    # the fifteenth pass
+    (["hydra.job.chdir=2"], "hydra.job.chdir=2 is not allowed: expected true or false"),
 ]
 
 

@@ -103,10 +103,37 @@ def test_bad_plugin_class_is_one_line_exit_2(plugin_dir, cls, needle):
 
 
 def test_a_plugins_exception_is_recorded_exit_1(plugin_dir):
+    """The run's record keeps the 20 steps before the exception (their metrics, timeseries rows), the
+    configuration, hash and provenance (fifteenth pass); simulate(output_dir=) writes the same record and a
+    failure before the first step (the constructor) is recorded with its configuration too."""
     proc = cli(plugin_dir, "controller=plugin", "plugin.cls=myplug:Raising", "duration=0.2")
     assert proc.returncode == 1
     assert "Traceback" not in proc.stderr and "plugin bug at step 20" in proc.stderr
-    assert "plugin bug" in json.loads((plugin_dir / "run" / "summary.json").read_text())["error"]
+    summary = json.loads((plugin_dir / "run" / "summary.json").read_text())
+    assert "plugin bug" in summary["error"] and summary["completed"] is False
+    assert summary["simulated_s"] == pytest.approx(0.02) and summary["cost_J"] is not None
+    assert {"config", "config_hash", "provenance"} <= set(summary)
+    assert len(pd.read_csv(plugin_dir / "run" / "timeseries.csv")) == 20
+    sys.path.insert(0, str(plugin_dir))
+    try:
+        import myplug
+
+        with pytest.raises(ValueError, match="plugin bug at step 20"):
+            simulate(myplug.Raising, duration=0.2, output_dir=plugin_dir / "api")
+        again = json.loads((plugin_dir / "api" / "summary.json").read_text())
+        assert again["error"] == summary["error"] and again["cost_J"] == summary["cost_J"]
+
+        class Unbuildable(myplug.PD):
+            def __init__(self, *args, **kwargs):
+                raise RuntimeError("no hardware")
+
+        with pytest.raises(RuntimeError, match="no hardware"):
+            simulate(Unbuildable, duration=0.2, output_dir=plugin_dir / "api2")
+        record = json.loads((plugin_dir / "api2" / "summary.json").read_text())
+        assert record["error"] == "RuntimeError: no hardware" and "config_hash" in record and "config" in record
+    finally:
+        sys.path.remove(str(plugin_dir))
+        sys.modules.pop("myplug", None)
 
 
 def test_entry_point_plugin(plugin_dir):

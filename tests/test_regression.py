@@ -122,11 +122,49 @@ def test_a_regressed_seed_among_good_ones_fails(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("bogus", [{"diverged": "no"}, {"cost_J": "0.5"}, {"rms_error_deg": ["0.01", 0.01, 0.01]},
-                                   {"error": "RuntimeError: boom", "diverged": None}])
+                                   {"error": "RuntimeError: boom", "diverged": None}, {"error": ""}])
 def test_a_bogus_summary_beside_a_good_one_is_refused(tmp_path, capsys, bogus):
     assert regress.main(_folder(tmp_path, {"a_bogus": _summary(0.5, **bogus), "b_good": _summary(0.5)})) == 1
     out = capsys.readouterr().out
-    assert "a valid summary" in out and "a_bogus" in out
+    assert ("a valid summary" in out or "the run failed: RuntimeError: boom" in out) and "a_bogus" in out
+
+
+@pytest.mark.parametrize("changed", [{"rms_error_deg": [5.0, 0.01, 0.01]}, {"completed": False},
+                                     {"diverged": True, "diverged_at_s": 0.3}, {"rms_error_deg": [None, 0.01, 0.01]},
+                                     {"error": "ZeroDivisionError: late boom"}])
+def test_a_copy_of_a_run_that_disagrees_in_any_field_is_checked_not_dropped(tmp_path, capsys, changed):
+    """Fifteenth pass: a summary with a run's hash and seed is one run with it only where every recorded field
+    agrees (the clocks aside); an edited or regressed copy is checked and breaks the entry."""
+    same = {"config_hash": "abc", "seed": 0}
+    assert regress.main(_folder(tmp_path, {"tdc": _summary(0.5, **same), "tdc_x": _summary(0.5, **same, **changed)})
+                        ) == 1
+    assert "tdc_x" in capsys.readouterr().out
+
+
+def test_an_exact_copy_counts_once_even_with_other_clock_readings(tmp_path, capsys):
+    same = {"config_hash": "abc", "seed": 0}
+    assert regress.main(_folder(tmp_path, {"tdc": _summary(0.5, **same, wall_time_s=1.0),
+                                           "tdc_copy": _summary(0.5, **same, wall_time_s=2.5)})) == 0
+    assert "1 run checked" in capsys.readouterr().out
+
+
+def test_a_failed_run_beside_good_ones_breaks_its_entry_naming_the_failure(tmp_path, capsys):
+    failed = {"error": "RuntimeError: boom", "controller": "tdc", "scenario": "1", "variant": "main",
+              "completed": False}
+    assert regress.main(_folder(tmp_path, {"good": _summary(0.5), "x_failed": failed})) == 1
+    assert "the run failed: RuntimeError: boom" in capsys.readouterr().out
+
+
+def test_a_thresholds_entry_twice_and_a_summary_file_for_a_folder_are_one_line(tmp_path, capsys):
+    args = _folder(tmp_path, {"good": _summary(0.5)})
+    data = yaml.safe_load((tmp_path / "t.yaml").read_text())
+    (tmp_path / "t.yaml").write_text(yaml.safe_dump({"runs": data["runs"] * 2}))
+    assert regress.main(args) == 2
+    assert "repeats runs[0]" in capsys.readouterr().err
+    (tmp_path / "t.yaml").write_text(yaml.safe_dump(data))
+    assert regress.main([str(tmp_path / "runs" / "good" / "summary.json"), *args[1:]]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "expected a folder of runs or a runs.csv" in err[0]
 
 
 def test_runs_of_another_duration_are_refused_in_one_line(tmp_path, capsys):

@@ -119,6 +119,18 @@ def config_hash(cfg: Any, label: str) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
+def failure_record(cfg: Any, spec: Any, reason: str) -> dict[str, Any]:
+    """summary.json of a run that failed before its first step (its controller's construction or reset): the
+    reason, what it was, and the configuration, hash and provenance it was made with."""
+    config = OmegaConf.to_container(cfg, resolve=True)
+    config["robot"]["model_path"] = portable_model_path(cfg.robot.model_path)
+    if config.get("tuning") == {"dir": None}:
+        config.pop("tuning")
+    return json_ready({"error": reason, "controller": spec.controller, "scenario": spec.scenario,
+                       "variant": spec.variant, "completed": False, "simulated_s": 0.0,
+                       "config_hash": config_hash(cfg, spec.label), "provenance": provenance(), "config": config})
+
+
 def finished_summary(result: EpisodeResult, cfg: Any) -> dict[str, Any]:
     """summary.json's content: the run's metrics plus config hash, provenance and resolved config,
     JSON-safe (non-finite numbers as None, listed under ``non_finite``)."""

@@ -41,6 +41,23 @@ class ControllerContractError(RuntimeError):
     SystemExit / KeyboardInterrupt): the run fails with this one-line reason, the sweep goes on."""
 
 
+def _bad_step_attribute(controller: Any) -> str | None:
+    """What is wrong with the per-step information a controller sets (docs/controllers.md), or None."""
+    for name, kind in (("status", "an integer status code (STATUS_OK, STATUS_FALLBACK)"),
+                       ("iterations", "an integer count"), ("slack_used", "true or false")):
+        value = getattr(controller, name, None)
+        try:
+            np.asarray(value, dtype=bool if name == "slack_used" else np.int64).item()
+        except (TypeError, ValueError, OverflowError):
+            return f"the controller's {name}={value!r} is not allowed: expected {kind}"
+    return None
+
+
+def failure_reason(exc: BaseException) -> str:
+    """A failed run's one-line reason, as summary.json's ``error`` records it: ``TypeName: message``."""
+    return f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+
+
 def guarded(call: Callable[[], Any], what: str) -> Any:
     """``call()`` (controller code: construction, reset), with anything that would end the process or the
     run by surprise (SystemExit, GeneratorExit, a KeyboardInterrupt no signal caused, a bare BaseException)
@@ -230,6 +247,7 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
     ndarray, float64, shape = np.ndarray, np.float64, (n,)
     wall_start = time.perf_counter()
     start = 0
+    raised = None
     while start < n_steps:
         # between the steps' loops a signal is held (the chunk's bookkeeping is never cut) and then stops the run
         with interrupts.held() as between:
@@ -241,6 +259,7 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
             completed = False
             break
         i = -1
+        raised: BaseException | None = None  # the controller's (or plant's) exception: the run fails after its steps
         try:
             for i, k in enumerate(range(start, start + length)):
                 measure()  # refreshes q_now, qd_now in place (q_sim, qd_sim are MjData views)
@@ -300,27 +319,32 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
                     break
                 if progress is not None and k % 1000 == 999:
                     progress(1000)
-        except ValueError as exc:
-            if "read-only" in str(exc):
+        except KeyboardInterrupt as exc:
+            if interrupts.by_signal(exc):
+                # Ctrl-C / SIGTERM: keep what was recorded; the summary says completed: false, the caller stops
+                completed = False
+            else:  # raised by the controller, not by Ctrl-C or SIGTERM
+                raised = ControllerContractError(f"the controller raised KeyboardInterrupt at step {start + i}")
+            i -= 1  # step i was not (fully) recorded
+        except Exception as exc:  # the run fails, with the steps before this one recorded (the caller writes them)
+            raised = exc
+            wrong = _bad_step_attribute(controller)
+            if wrong is not None:  # (numpy's own message names no attribute)
+                raised = ControllerContractError(f"{wrong} at step {start + i}")
+            if isinstance(exc, ValueError) and "read-only" in str(exc):
                 k = start + i
                 name = _written_argument(step, k if period is None or k < wrap else begin + (k - begin) % period,
                                          (q_copy, qd_copy, u_copy))
-                raise ControllerContractError(f"the controller changed {name} in place at step {k}: q, qd and "
-                                              "u_prev are read-only (copy them to change them)") from None
-            raise
-        except KeyboardInterrupt as exc:
-            if not interrupts.by_signal(exc):  # raised by the controller, not by Ctrl-C or SIGTERM
-                raise ControllerContractError(f"the controller raised KeyboardInterrupt at step {start + i}") from None
-            # Ctrl-C / SIGTERM: keep what was recorded; the summary says completed: false, the caller stops
-            completed = False
-            i -= 1  # step i was not (fully) recorded
-        except Exception:
-            raise
+                raised = ControllerContractError(f"the controller changed {name} in place at step {k}: q, qd and "
+                                                 "u_prev are read-only (copy them to change them)")
+            i -= 1
         except BaseException as exc:  # SystemExit, GeneratorExit, a bare BaseException: this run fails, recorded
-            raise ControllerContractError(f"the controller raised {type(exc).__name__}({exc}) at step "
-                                          f"{start + i}") from None
-        # an episode interrupted at its very first step still records that step (as it always did)
-        used = max(i + 1, 1) if start == 0 else i + 1
+            raised = ControllerContractError(f"the controller raised {type(exc).__name__}({exc}) at step "
+                                             f"{start + i}")
+            i -= 1
+        # an episode interrupted at its very first step still records that step (as it always did); a failed
+        # step is never recorded
+        used = max(i + 1, 1) if start == 0 and raised is None else i + 1
         with interrupts.held() as caught:  # the chunk's metrics and file whole; a signal meanwhile then stops the run
             if used > 0:
                 chunk = Chunk(start, (start + np.arange(used)) * ts, {name: a[:used] for name, a in rec.items()},
@@ -335,8 +359,10 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
             start += used
         if caught.signum is not None:
             completed = False
-        if failure is not None or not completed:
+        if failure is not None or not completed or raised is not None:
             break
+    if raised is not None and not kept:  # it failed at its first step: nothing recorded (the caller records why)
+        raise raised
     wall = time.perf_counter() - wall_start
     whole = _concatenate(kept)
     result = EpisodeResult(spec=spec, t=whole.t, signals=whole.signals, step_time_ns=whole.step_time_ns,
@@ -358,6 +384,11 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
         result.summary["late_commands"] = schedule.late  # commands that acted only after the next instant
     if plant.randomized is not None:
         result.summary["randomized"] = plant.randomized  # the plant this seed drew
+    if raised is not None:  # the exception, with this episode's record up to the failed step on it
+        result.summary["completed"] = False
+        result.summary["error"] = failure_reason(raised)
+        raised.episode_result = result
+        raise raised
     return result
 
 

@@ -210,8 +210,10 @@ def summary_problem(summary: Any) -> str | None:
     stored as a string is refused, never read."""
     if not isinstance(summary, dict):
         return f"a JSON {type(summary).__name__}, expected an object"
-    if "error" in summary:
-        return None if isinstance(summary["error"], str) else f"error={summary['error']!r} is not text"
+    if "error" in summary:  # a failed run's record: what went wrong, in words
+        if not isinstance(summary["error"], str):
+            return f"error={summary['error']!r} is not text"
+        return None if summary["error"].strip() else "error='' is empty: a failed run's record names what went wrong"
     for key in ("controller", "completed"):
         if key not in summary:
             return f"no {key!r} field"

@@ -473,6 +473,13 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
             raise ConfigError(f"{merging.group(1)}={merging.group(2)} is not allowed: expected "
                               f"{_hydra_value_kind(merging.group(1), others)}") from None
         raise ConfigError(f"{' '.join(words)} is not allowed: {text[:200]}") from None
+    for word in words:  # a switch of Hydra's takes true or false (OmegaConf's BooleanNode reads 2 as true)
+        key, _, value = word.lstrip("+~").partition("=")
+        parent_key, _, leaf = key.rpartition(".")
+        parent = OmegaConf.select(cfg, parent_key) if parent_key else None
+        node = parent._get_node(leaf) if OmegaConf.is_dict(parent) and leaf in parent else None
+        if type(node).__name__ == "BooleanNode" and value.strip().lower() not in ("true", "false"):
+            raise ConfigError(f"{key}={value} is not allowed: expected true or false")
     for key in ("hydra.sweep.dir", "hydra.run.dir"):  # both (a sweep's subdir needs its job, not checked)
         try:
             OmegaConf.select(cfg, key, throw_on_missing=True)

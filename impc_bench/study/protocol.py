@@ -182,6 +182,13 @@ class Protocol:
         if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}", self.name):  # it names files: no path in it
             raise ConfigError(f"{where} name={self.name!r} is not allowed: expected letters, digits, '_', '-' or '.' "
                               "(up to 100, not starting with '.'; it names the study's journal files)")
+        for key, names in (("robots", self.robots), ("controllers", self.controllers)):
+            if not names or len(set(names)) != len(names) or not all(isinstance(x, str) for x in names):
+                raise ConfigError(f"{where} {key}={list(names)!r} is not allowed: expected a non-empty list of names, "
+                                  "each once")
+        if len(set(self.objectives)) != len(self.objectives):
+            raise ConfigError(f"{where} objectives={list(self.objectives)!r} is not allowed: expected each objective "
+                              "once")
         unknown = [r for r in self.robots if r not in tuning.robots()]
         if unknown:
             raise ConfigError(f"{where} robots={unknown} is not allowed: expected names from {tuning.robots()}")
@@ -282,6 +289,9 @@ def _reference(item: Any, where: str) -> ReferenceSpec:
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"{where} reference {given!r} is not allowed: expected its seed an integer >= 0 (got "
                           f"{seed!r})")
+    if item["family"] == "cosine" and seed != 0:  # the paper's cosine draws nothing: a seed would be ignored
+        raise ConfigError(f"{where} reference {given!r} is not allowed: the cosine has no seed (expected 0 or none; "
+                          "the CLI refuses reference.seed with reference.family=cosine alike)")
     return ReferenceSpec(str(item["family"]), seed)
 
 

@@ -31,6 +31,8 @@ def load_runs(path: Path) -> pd.DataFrame:
     from impc_bench.study.aggregate import collect
 
     path = Path(path)
+    if path.is_file() and path.suffix.lower() != ".csv":  # a summary.json, a log: no table of runs
+        raise OSError(f"expected a folder of runs or a runs.csv, not the file {path.name}")
     if path.is_file():
         frame = _cells(pd.read_csv(path, dtype={"scenario": str}))
     elif (path / "runs.csv").is_file():
@@ -87,12 +89,20 @@ def _select(runs: pd.DataFrame, scenario: str, variant: str, controller: str,
     # old run: with other numbers it is another run, and both are checked (never the first one found only)
     if not {"config_hash", "seed"} <= set(chosen):
         return chosen
-    numbers = [c for c in ("cost_J", "rms_error_deg") if c in chosen]
-    key = chosen[numbers].astype(str) if numbers else pd.DataFrame(index=chosen.index)
+    # a copy agrees in every recorded field but where it lies and what the clock measured (a rerun's wall and step
+    # times differ, its numbers do not): a copy with another error, completion, divergence or metric is checked
+    numbers = [c for c in chosen.columns if c not in ("config_hash", "seed") and not _clock_field(c)]
+    key = chosen[numbers].astype(str)
     frame = pd.concat([chosen[["config_hash", "seed"]].astype(str), key], axis=1)
     known = chosen["config_hash"].notna() & chosen["seed"].notna()  # (a run without them is its own)
     copies = known & frame.duplicated()
     return chosen[~copies]
+
+
+def _clock_field(column: str) -> bool:
+    """A runs-table column that differs between identical reruns: the folder, wall and CPU clocks, provenance."""
+    return column in ("run_dir", "wall_time_s", "real_time_factor", "deadline_misses", "late_commands") or \
+        column.startswith(("step_time_us", "step_time_clock", "provenance"))
 
 
 class ThresholdsError(ValueError):
@@ -118,8 +128,15 @@ def read_thresholds(path: Path) -> dict[str, Any]:
     unknown = sorted(set(data) - {"margin", "runs", "relations"})
     if unknown:
         raise ThresholdsError(f"--thresholds {path}: unknown key(s) {unknown}, expected margin, runs, relations")
+    seen: dict[tuple, int] = {}
     for i, entry in enumerate(data.get("runs") or []):
         _check_entry(path, f"runs[{i}]", entry, ENTRY_KEYS, ("scenario", "controller"))
+        key = (entry.get("robot", PAPER_ROBOT), str(entry["scenario"]), entry.get("variant", "main"),
+               entry["controller"])
+        if key in seen:  # its runs would be checked and counted twice
+            raise ThresholdsError(f"--thresholds {path}: runs[{i}] is not allowed: it repeats runs[{seen[key]}] (the "
+                                  "same robot, scenario, variant and controller); expected each once")
+        seen[key] = i
         if not any(key in entry for key in BOUND_KEYS):  # it would "hold" on any run: counted as a bound, checking none
             raise ThresholdsError(f"--thresholds {path}: runs[{i}] has no bound: expected at least one of "
                                   f"{', '.join(BOUND_KEYS)}")
@@ -260,6 +277,18 @@ def check(runs: pd.DataFrame, thresholds: dict[str, Any], present_only: bool = F
         relation reuses them, neither counted nor reported twice)."""
         name = _name(robot, scenario, variant, controller)
         rows = _select(runs, scenario, variant, controller, robot)
+        if "error" in rows:  # a failed run breaks its entry, whatever it recorded before failing (never a pass)
+            errors = rows["error"].astype(object)
+            bogus = errors.astype(str).str.startswith(INVALID_SUMMARY) | errors.eq("unreadable summary.json")
+            failed = rows[errors.notna() & ~bogus]  # (a summary that is no record: reported as such below)
+            if entry and not failed.empty:
+                for _, row in failed.iterrows():
+                    broken.append((f"{name} {row.get('run_dir', '')}".rstrip(), "a run that did not fail",
+                                   f"the run failed: {row['error']}"))
+                counts[name] = counts.get(name, 0) + len(failed)
+            rows = rows.drop(failed.index)
+            if rows.empty and not failed.empty:
+                return rows
         for key, wanted in (pinned or {}).items():
             if key not in rows and not rows.empty:  # a runs.csv without the column: unknown, never assumed
                 mismatched.append(f"{name}: the runs record no {key} (thresholds: {wanted})")

@@ -677,8 +677,12 @@ def run_study(problem: Problem, journal: Path, workers: int = 2, storage_url: st
 
         try:
             run_worker(problem, own, claimed=note)
-        except KeyboardInterrupt:  # the parent's terminate() while a storage write held it: its trial is failed
-            raise SystemExit(143) from None
+        except BaseException as exc:
+            # the parent's terminate() (its trial is failed), also where it cut a storage write and the storage's
+            # own clean-up then failed (optuna's journal lock release): a quiet exit, never a traceback
+            if isinstance(exc, KeyboardInterrupt) or interrupts.received() is not None:
+                raise SystemExit(143) from None
+            raise
 
     context = multiprocessing.get_context("fork")
     current = context.Array("q", [-1] * workers, lock=False)  # each worker's running trial id, or -1
