@@ -59,7 +59,9 @@ def test_a_run_that_raises_exits_1_with_one_line_and_a_valid_summary(tmp_path):
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["completed"] is False and "boom" in summary["error"]
     assert "Traceback" in (tmp_path / "run" / "app.log").read_text()  # the traceback went to the log file
-    assert not (tmp_path / "run" / "timeseries.csv").exists()  # no half-written file left behind
+    # the 50 steps before the exception are its record, whole: their rows and metrics, never a half-written file
+    assert len(pd.read_csv(tmp_path / "run" / "timeseries.csv")) == 50 and summary["simulated_s"] == 0.05
+    assert summary["cost_J"] is not None and {"config", "config_hash", "provenance"} <= set(summary)
 
 
 def test_a_nan_torque_is_a_diverged_record_with_exit_0(tmp_path):
