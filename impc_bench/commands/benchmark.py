@@ -97,6 +97,10 @@ def write_claims(results: Path, focus: str | None) -> int:
                            protocol_references else ")") + ".", ""]
     write_text(summary, kept + "\n".join(section))
     print(f"claims of {', '.join(names)}: {results / 'claims.csv'}, {summary}")
+    from impc_bench.results.report import refresh_benchmark_section
+
+    if refresh_benchmark_section(results.parent):  # results/REPORT.md beside results/benchmark/
+        print(f"REPORT.md's benchmark section re-rendered: {results.parent / 'REPORT.md'}")
     return 0
 
 
@@ -280,12 +284,8 @@ def main(argv: list[str] | None = None) -> int:
     for robot in robots:
         benchmark_figure(tests, trials, robot, args.results / f"fig_benchmark_{robot}.png")
     write_text(args.results / "SUMMARY.md", summary_text(protocol, board, tests, wall, args.quick))
-    if write_claims(args.results, args.focus) != 0:
+    if write_claims(args.results, args.focus) != 0:  # (and REPORT.md's benchmark section, where there is one)
         return 2
-    from impc_bench.results.report import refresh_benchmark_section
-
-    if refresh_benchmark_section(args.results.parent):  # results/REPORT.md beside results/benchmark/
-        print(f"REPORT.md's benchmark section re-rendered: {args.results.parent / 'REPORT.md'}")
     print(f"done in {wall:.0f} s: {args.results / 'leaderboard.csv'}")
     print("\n".join(proto.verdicts(board, tests.groupby(["robot", "controller", "sensing", "trial"], as_index=False)
                                    .mean(numeric_only=True))))
