@@ -246,12 +246,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"test: {episodes} episodes (front points x {len(protocol.test)} references x "
           f"{len(protocol.test_sensing)} sensing levels; batch {protocol.batch})", flush=True)
     start = time.time()
-
-    def report(n: int, total: int) -> None:
-        if n % max(1, total // 10) == 0 or n == total:
-            print(f"  {n}/{total} test groups ({time.time() - start:.0f} s)", flush=True)
-
-    results = [row for rows in launcher.map(_evaluate, tasks, progress=report) for row in rows]
+    results = [row for rows in launcher.map(_evaluate, tasks, progress=_progress("test groups", start))
+               for row in rows]
     timing.append({"phase": "test", "robot": "all", "controller": "all", "trials": episodes, "batch": protocol.batch,
                    "wall_s": round(time.time() - start, 1)})
     tests = pd.DataFrame(results)
@@ -292,6 +288,15 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _progress(what: str, start: float) -> Any:
+    """A launcher's progress callback: a line every tenth of the tasks, with the time since ``start``."""
+    def report(n: int, total: int) -> None:
+        if n % max(1, total // 10) == 0 or n == total:
+            print(f"  {n}/{total} {what} ({time.time() - start:.0f} s)", flush=True)
+
+    return report
+
+
 def _points(trials: pd.DataFrame, target: tuning.Target, only_pick: bool = False) -> list[tuple[int, dict]]:
     """(trial, parameters) of a target's feasible front (or its pick alone), from the trials table."""
     rows = trials[(trials["robot"] == target.robot) & (trials["controller"] == target.label)
@@ -314,12 +319,7 @@ def _width_study(args: Any, protocol: proto.Protocol, problems: dict, trials: pd
     print(f"widths: {len(tasks)} episodes (the picks on {len(extra)} more references x "
           f"{len(protocol.test_sensing)} sensing levels; {len(references)} references in all)", flush=True)
     start = time.time()
-
-    def report(n: int, total: int) -> None:
-        if n % max(1, total // 10) == 0 or n == total:
-            print(f"  {n}/{total} episodes ({time.time() - start:.0f} s)", flush=True)
-
-    rows = [row for group in launcher.map(_evaluate, tasks, progress=report) for row in group]
+    rows = [row for group in launcher.map(_evaluate, tasks, progress=_progress("episodes", start)) for row in group]
     frame = pd.DataFrame(rows).assign(pick=True)
     args.results.mkdir(parents=True, exist_ok=True)
     write_csv(args.results / "tests_widths.csv", frame)
