@@ -11,6 +11,7 @@ The CLI runs every episode through ``run_spec`` too, so both give the same numbe
 from __future__ import annotations
 
 import contextlib
+import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -214,8 +215,13 @@ def simulate(controller: str | type, scenario: str | int | None = None, horizon:
         raise ConfigError(f"controller={type(controller).__name__}(...) instance is not allowed: expected a "
                           f"registered name or the class itself, simulate(controller={type(controller).__name__}) "
                           "(it builds one instance per episode; its parameters go in params=)")
+    if output_dir is not None and not isinstance(output_dir, (str, os.PathLike)):
+        raise ConfigError(f"output_dir={output_dir!r} is not allowed: expected a folder (a str or a Path; None: no "
+                          "files written)")
     if output_dir is not None and not str(output_dir).strip():
         raise ConfigError("output_dir='' is not allowed: expected a folder (None: no files written)")
+    if isinstance(controller, str):  # (a numpy or other str subclass: its plain text)
+        controller = str(controller)
     extra = _override_list(overrides)
     if params is not None and not isinstance(params, Mapping):
         raise ConfigError(f"params={params!r} is not allowed: expected a mapping of parameter names to values")

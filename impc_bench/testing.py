@@ -109,6 +109,10 @@ def check_controller(controller: type[Controller] | Controller, params: Mapping[
     bad_keys = [k for k in (params or {}) if not isinstance(k, str)]
     if bad_keys:  # (as simulate(): a configuration's keys are names)
         raise ConfigError(f"params key {bad_keys[0]!r} is not allowed: expected parameter names (strings)")
+    if params is not None:  # values of the types a configuration holds (as simulate(): one line, not the controller's
+        from impc_bench.api import _literal  # fault)
+
+        _literal(dict(params))
     checked = getattr(controller, "__name__", type(controller).__name__)
     try:  # the episode is composed as a TDC run (the checker swaps the controller in): its errors name the class
         from impc_bench.api import _override_list

@@ -63,7 +63,9 @@ def test_protocol_checks_training_and_test_apart(tmp_path):
     ({"robots: [default]": "robots: []"}, "robots=[] is not allowed"),
     ({"objectives: [rms_error_mean_deg, rms_delta_u_mean]": "objectives: [rms_error_mean_deg, rms_error_mean_deg]"},
      "each objective once"),
-    ({"references: [{family: cosine}, ": "references: [{family: cosine, seed: 3}, "}, "the cosine has no seed")])
+    ({"references: [{family: cosine}, ": "references: [{family: cosine, seed: 3}, "}, "the cosine has no seed"),
+    ({"objectives: [rms_error_mean_deg, rms_delta_u_mean]": "objectives: rms_error_mean_deg"},
+     "objectives='rms_error_mean_deg' is not allowed: expected a list")])
 def test_protocol_mistakes_of_the_fifteenth_pass_are_one_line(tmp_path, change, needle):
     with pytest.raises(ConfigError, match=needle.replace("[", "\\[").replace("]", "\\]")) as caught:
         proto.Protocol.load(_protocol(tmp_path, **change))
@@ -199,6 +201,8 @@ def test_the_width_study_runs_the_picks_on_more_references_and_reports_the_narro
         "{family: waypoints, seed: 22}]}\n")
     command = [str(Path(sys.executable).parent / "impc-bench"), "benchmark", "--workers", "1", "--protocol",
                str(tmp_path / "p.yaml"), "--runs-dir", str(tmp_path / "runs"), "--results", str(tmp_path / "r")]
+    huge = subprocess.run([*command, "--widths", "1000000000"], capture_output=True, text=True, timeout=300)
+    assert huge.returncode == 2 and "expected 3 (the protocol's test references) to 96" in huge.stderr, huge.stderr
     early = subprocess.run([*command, "--widths", "6"], capture_output=True, text=True, timeout=300)
     assert early.returncode == 2 and "holds 0 of its 3 trials" in early.stderr, early.stderr
     assert subprocess.run(command, capture_output=True, text=True, timeout=600).returncode == 0

@@ -198,6 +198,9 @@ HYDRA_CASES = [
     (["-m", "seed=0,1", "hydra/launcher=submitit_local", "hydra.launcher.cpus_per_task=0"], "cpus_per_task=0"),
     # the fifteenth pass
     (["hydra.job.chdir=2"], "hydra.job.chdir=2 is not allowed: expected true or false"),
+    # the sixteenth pass
+    (["hydra=1"], "hydra= is not allowed"),
+    (["tuning=tuned", "tuning.dir=${oc.env:IMPC_SURELY_UNSET_VARIABLE}"], "tuning.dir is not allowed as given"),
 ]
 
 
@@ -932,3 +935,16 @@ def test_a_protocol_sensing_level_holds_sensor_keys_only(tmp_path):
                                  "sensing: [{sensor.noise_counts: 0}, {timing: measured}]"))
     with pytest.raises(ConfigError, match="sensing key 'timing' is not allowed"):
         proto.Protocol.load(path)
+
+
+def test_the_sixteenth_pass_s_api_arguments_are_one_line():
+    import numpy as np
+
+    from impc_bench import check_controller, simulate
+    from impc_bench.controllers import TDC
+
+    with pytest.raises(ConfigError, match="output_dir=5 is not allowed"):
+        simulate("tdc", duration=0.05, output_dir=5)
+    with pytest.raises(ConfigError, match=r"params\['x'\]=object object is not allowed"):
+        check_controller(TDC, params={"x": object()})
+    assert simulate(np.str_("tdc"), duration=0.05).summary["controller"] == "tdc"

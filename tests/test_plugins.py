@@ -327,3 +327,33 @@ def test_a_class_s_defaults_apply_on_every_path_and_a_misspelt_parameter_is_refu
     assert simulate(Typed, duration=0.05).summary["completed"]
     with pytest.raises(ConfigError, match="gain"):
         simulate(Typed, duration=0.05, params={"gian": 1.0})
+
+
+@pytest.mark.parametrize(("attribute", "value", "needle"), [
+    ("status", 2, "status=2"), ("status", 0.9, "status=0.9"), ("status", -1, "status=-1"),
+    ("iterations", 2.5, "iterations=2.5"), ("iterations", -5, "iterations=-5"),
+    ("slack_used", "yes", "slack_used='yes'"), ("slack_used", "no", "slack_used='no'")])
+def test_per_step_information_is_checked_not_cast(attribute, value, needle):
+    """Sixteenth pass: status, iterations and slack_used are never cast ("yes" is no bool, 0.9 no status): the
+    run fails naming the attribute and what it takes, and check_controller says so."""
+    from impc_bench.sim.episode import ControllerContractError
+
+    class Odd(TDC):
+        def step(self, k, q, qd, u_prev):
+            out = super().step(k, q, qd, u_prev)
+            setattr(self, attribute, value)
+            return out
+
+    with pytest.raises(ControllerContractError, match=needle.replace(".", "\\.")):
+        simulate(Odd, duration=0.05)
+    assert any(attribute in line for line in check_controller(Odd, duration=0.1))
+
+
+@pytest.mark.parametrize("name", ["", 5, " padded "])
+def test_a_class_whose_name_is_no_name_is_refused(name):
+    class Named(TDC):
+        pass
+
+    Named.name = name
+    with pytest.raises(ConfigError, match="Named.name="):
+        simulate(Named, duration=0.05)

@@ -228,3 +228,24 @@ def test_write_thresholds_takes_the_worst_seed_and_pins_the_settings(tmp_path):
     (entry,) = yaml.safe_load((tmp_path / "t.yaml").read_text())["runs"]
     assert entry["cost_J"] == pytest.approx(0.96) and entry["rms_error_deg"] == [0.024, 0.012, 0.036]
     assert entry["duration"] == 30.0 and entry["ts"] == 0.001
+
+
+@pytest.mark.parametrize(("changed", "needle"), [
+    ({"preset": "tuned", "config": {"preset": "paper"}}, "contradicts its config.preset"),
+    ({"preset": 5}, "preset=5"), ({"preset": "Paper"}, "preset='Paper' is not allowed"),
+    ({"config": {"controller": "tsmc"}}, "contradicts its config.controller")])
+def test_a_summary_s_label_that_contradicts_its_record_is_refused(tmp_path, capsys, changed, needle):
+    """Sixteenth pass: a regressed run relabelled "tuned" (or with a preset that is none) is never dropped as
+    another preset's run, nor one whose config names another controller read as this one's."""
+    bad = _summary(500.0, **changed)
+    assert regress.main(_folder(tmp_path, {"a_bad": bad, "b_good": _summary(0.5)})) == 1
+    assert needle in capsys.readouterr().out
+
+
+def test_a_summary_with_a_key_twice_is_refused(tmp_path, capsys):
+    args = _folder(tmp_path, {"b_good": _summary(0.5)})
+    (tmp_path / "runs" / "a_twice").mkdir()
+    text = json.dumps(_summary(0.5)).replace('"cost_J": 0.5', '"cost_J": 999, "cost_J": 0.5')
+    (tmp_path / "runs" / "a_twice" / "summary.json").write_text(text)
+    assert regress.main(args) == 1
+    assert "'cost_J' is given twice" in capsys.readouterr().out

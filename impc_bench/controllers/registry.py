@@ -97,7 +97,9 @@ def controller_class(name: str, cfg: Any) -> type[Controller]:
     if name in CONTROLLERS:
         return CONTROLLERS[name]
     if name == PLUGIN:
-        return load_class(str(cfg.plugin.cls))
+        cls = load_class(str(cfg.plugin.cls))
+        display_name(cls, PLUGIN)  # (a class whose `name` is no name is refused before it runs)
+        return cls
     if name in entry_points():
         return load_class(entry_points()[name].value, key=f"entry point {ENTRY_POINT_GROUP}:{name}")
     raise ConfigError(f"controller={name!r} is not allowed: expected one of {available()}")
@@ -112,8 +114,12 @@ def display_name(cls: type, key: str) -> str:
     for base in cls.__mro__:
         if base in CONTROLLERS.values() or base is Controller:
             break
-        if isinstance(base.__dict__.get("name"), str) and base.__dict__["name"]:
-            return base.__dict__["name"]
+        if "name" in base.__dict__:
+            given = base.__dict__["name"]
+            if not isinstance(given, str) or not given.strip() or given != given.strip():
+                raise ConfigError(f"{base.__name__}.name={given!r} is not allowed: expected a non-empty name (text, "
+                                  "no surrounding spaces: what tables call the controller)")
+            return given
     return cls.__name__
 
 

@@ -25,7 +25,7 @@ from impc_bench.sim import metrics
 from impc_bench.sim.plant import ArmPlant
 from impc_bench.sim.reference import ReferenceTable, make_reference
 from impc_bench.sim.robot import robot_name
-from impc_bench.sim.status import STATUS_FALLBACK
+from impc_bench.sim.status import STATUS_FALLBACK, STATUS_OK
 from impc_bench.sim.timing import CommandSchedule, lateness_steps
 from impc_bench.util import interrupts
 
@@ -42,14 +42,18 @@ class ControllerContractError(RuntimeError):
 
 
 def _bad_step_attribute(controller: Any) -> str | None:
-    """What is wrong with the per-step information a controller sets (docs/controllers.md), or None."""
-    for name, kind in (("status", "an integer status code (STATUS_OK, STATUS_FALLBACK)"),
-                       ("iterations", "an integer count"), ("slack_used", "true or false")):
-        value = getattr(controller, name, None)
-        try:
-            np.asarray(value, dtype=bool if name == "slack_used" else np.int64).item()
-        except (TypeError, ValueError, OverflowError):
-            return f"the controller's {name}={value!r} is not allowed: expected {kind}"
+    """What is wrong with the per-step information a controller sets (docs/controllers.md), or None: ``status``
+    one of STATUS_OK (0) and STATUS_FALLBACK (1), ``iterations`` an integer >= 0, ``slack_used`` a bool (numpy's
+    too). Never cast: "yes" is no bool, 0.9 no status."""
+    status, iterations, slack = (getattr(controller, name, None) for name in ("status", "iterations", "slack_used"))
+    if isinstance(status, bool) or not isinstance(status, (int, np.integer)) or status not in (STATUS_OK,
+                                                                                                STATUS_FALLBACK):
+        return (f"the controller's status={status!r} is not allowed: expected STATUS_OK ({STATUS_OK}) or "
+                f"STATUS_FALLBACK ({STATUS_FALLBACK})")
+    if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) or iterations < 0:
+        return f"the controller's iterations={iterations!r} is not allowed: expected an integer >= 0"
+    if not isinstance(slack, (bool, np.bool_)):
+        return f"the controller's slack_used={slack!r} is not allowed: expected True or False"
     return None
 
 
@@ -342,6 +346,12 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
             raised = ControllerContractError(f"the controller raised {type(exc).__name__}({exc}) at step "
                                              f"{start + i}")
             i -= 1
+        if raised is None and i >= 0:
+            # the per-step information, checked once per chunk (not cast silently: a float status, "yes" as slack)
+            wrong = _bad_step_attribute(controller)
+            if wrong is not None:
+                raised = ControllerContractError(f"{wrong} (at step {start + i})")
+                i = -1  # the chunk's steps carry that information: none of them is recorded
         # an episode interrupted at its very first step still records that step (as it always did); a failed
         # step is never recorded
         used = max(i + 1, 1) if start == 0 and raised is None else i + 1

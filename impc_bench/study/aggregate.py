@@ -160,6 +160,9 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
+#: what a run's ``preset`` records (tuning=paper or tuning=tuned)
+PRESETS = ("paper", "tuned")
+
 #: the configuration's numbers a summary is checked against (a number stored as a string there is refused too)
 _CONFIG_NUMBERS = ("duration", "ts", "seed", "horizon")
 
@@ -178,6 +181,12 @@ def _inconsistency(summary: dict) -> str | None:
             given, recorded = summary.get(key), config.get(key)
             if _is_number(given) and _is_number(recorded) and abs(float(given) - float(recorded)) > 1e-12:
                 return f"{key}={given!r} contradicts its config.{key}={recorded!r}"
+    for key in ("controller", "preset"):  # (config.controller: a record naming one; config.preset: the label's)
+        if key in config and config[key] is not None and summary.get(key) is not None \
+                and config[key] != summary[key]:
+            return f"{key}={summary[key]!r} contradicts its config.{key}={config[key]!r}"
+    if summary.get("preset") is not None and summary["preset"] not in PRESETS:
+        return f"preset={summary['preset']!r} is not allowed: expected one of {', '.join(PRESETS)}"
     controllers = config.get("controllers")  # the run's controller is one its config ran
     if isinstance(controllers, list) and controllers and isinstance(summary.get("controller"), str) \
             and summary["controller"] not in controllers:
@@ -248,12 +257,33 @@ def summary_problem(summary: Any) -> str | None:
     return None
 
 
+def _key_twice(path: Path) -> str | None:
+    """A key an object of the JSON file holds twice (``"cost_J": 999, ..., "cost_J": 0.5``), or None."""
+    found: list[str] = []
+
+    def pairs(items: list) -> dict:
+        keys = [k for k, _ in items]
+        found.extend(sorted({k for k in keys if keys.count(k) > 1}))
+        return dict(items)
+
+    try:
+        json.loads(path.read_text(), object_pairs_hook=pairs)
+    except (OSError, ValueError):
+        return None
+    return f"{found[0]!r} is given twice (JSON would keep the last)" if found else None
+
+
 def collect(root: Path, config_keys: list[str] | tuple[str, ...] = ()) -> pd.DataFrame:
     """One row per summary.json below ``root`` (the path of its folder in column ``run_dir``), plus a
     column per dotted config key asked for."""
     rows = []
     for path in sorted(Path(root).rglob("summary.json")):
         summary = read_json(path) if path.is_file() else None
+        twice = _key_twice(path) if isinstance(summary, dict) else None
+        if twice is not None:  # JSON keeps the last of a key given twice: an edited record, never read
+            rows.append({"run_dir": str(path.parent.relative_to(root)), "error": f"{INVALID_SUMMARY}: {twice}",
+                         "completed": False})
+            continue
         if not isinstance(summary, dict):  # not JSON, not an object ([1, 2], null, "hello"), a folder
             rows.append({"run_dir": str(path.parent.relative_to(root)), "error": "unreadable summary.json",
                          "completed": False})

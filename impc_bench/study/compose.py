@@ -528,7 +528,10 @@ def apply_preset_folder(cfg: DictConfig, robot: str, overrides: list[str] = ()) 
     ``tuning.dir`` without ``tuning=tuned``."""
     from omegaconf.errors import OmegaConfBaseException
 
-    folder = OmegaConf.select(cfg, "tuning.dir")
+    try:
+        folder = OmegaConf.select(cfg, "tuning.dir")
+    except OmegaConfBaseException as exc:  # an interpolation that does not resolve (${oc.env:UNSET})
+        raise ConfigError(f"tuning.dir is not allowed as given: {hydra_error_line(exc)[:200]}") from None
     if folder is None:
         return cfg
     if str(cfg.preset) != "tuned":

@@ -411,6 +411,9 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
                   "hydra.job.override_dirname", "hydra.job.config_name")  # Hydra writes these itself at launch
     for word in words:
         key = word.split("=", 1)[0].lstrip("+~")
+        if key == "hydra":  # Hydra: a traceback ("Config group override must be a string or a list")
+            raise ConfigError("hydra= is not allowed: expected one of Hydra's settings, hydra.<key>=value (e.g. "
+                              "hydra.run.dir=DIR), or a choice of its groups, hydra/<group>=<option>")
         if any(key == prefix or key.startswith(prefix + ".") for prefix in hydra_sets):
             raise ConfigError(f"{key}= is not allowed: Hydra sets it itself for each run (-m chooses a sweep; "
                               "hydra.job.config.override_dirname.* shapes the folder names)")
@@ -453,8 +456,11 @@ def _check_hydra(argv: list[str], multirun: bool) -> None:
     compose.register_configs()
     if GlobalHydra.instance().is_initialized():
         GlobalHydra.instance().clear()
+    import warnings
+
     try:
-        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"), warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # (Hydra warns of a searchpath it cannot find; refused below in one line)
             cfg = hydra_compose("config", overrides=words, return_hydra_config=True)
     except (HydraException, OmegaConfBaseException) as exc:
         text = compose.hydra_error_line(exc)  # an unknown group choice: "group=choice ... expected one of"

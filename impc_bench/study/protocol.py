@@ -136,6 +136,12 @@ class Protocol:
                                       or (key == "batch" and value < 1)):
                 raise ConfigError(f"{where} budget.{key}={value!r} is not allowed: expected an integer >= "
                                   f"{1 if key == 'batch' else 0}")
+        examples = {"robots": "[default, planar2]", "controllers": "[impc, tdc]",
+                    "objectives": f"[{', '.join(tuning.OBJECTIVE_COLUMNS)}]"}
+        for key, example in examples.items():  # (a string would be read as its characters)
+            if key in data and not isinstance(data[key], list):
+                raise ConfigError(f"{where} {key}={data[key]!r} is not allowed: expected a list, e.g. {key}: "
+                                  f"{example}")
         scenarios = data.get("scenarios", ["1"])
         if not isinstance(scenarios, list) or not scenarios or not all(isinstance(x, (str, int)) and not
                                                                         isinstance(x, bool) for x in scenarios):
@@ -245,14 +251,19 @@ BUDGET_KEYS = ("trials", "startup_trials", "seed", "batch")
 SET_KEYS = ("duration", "references", "sensing")
 
 
+#: the most references ``benchmark --widths`` runs (24 is the issue's largest count; each one is an episode per
+#: pick and sensing level)
+MAX_WIDTH_REFERENCES = 96
+
+
 def more_references(protocol: Protocol, count: int) -> tuple[ReferenceSpec, ...]:
     """``count`` test references: the protocol's, then further seeds of its test families in turn (each family's
     next seed past those it uses, skipping any the training set has), in the protocol's scenarios. For the
     interval-width study (``benchmark --widths``): the same kind of held-out reference, more of them."""
     first = [r for r in protocol.test if r.scenario == protocol.test[0].scenario]
-    if count < len(first):
-        raise ConfigError(f"--widths {count} is not allowed: expected at least the protocol's {len(first)} test "
-                          "references")
+    if not len(first) <= count <= MAX_WIDTH_REFERENCES:
+        raise ConfigError(f"--widths {count} is not allowed: expected {len(first)} (the protocol's test references) "
+                          f"to {MAX_WIDTH_REFERENCES}")
     families = [r.family for r in dict.fromkeys(first, None) if r.family != "cosine"]
     families = list(dict.fromkeys(families))
     if not families and count > len(first):
