@@ -472,8 +472,9 @@ def benchmark_section(add, results: Path) -> None:
     add("Every controller tuned on every robot with the same budget on the protocol's training references (the "
         "objectives' mean over them), then its pick and whole feasible training front re-run on held-out "
         "references, one family (waypoints) never seen in training, with and without encoder noise "
-        "(`conf/protocol/`, `impc-bench benchmark`, `results/benchmark/`). Means with 95 % t-intervals over the "
-        "test references; significant where the intervals are disjoint."
+        "(`conf/protocol/`, `impc-bench benchmark`, `results/benchmark/`). Means with 95 % intervals over the "
+        "test references (a positive quantity: the percentile bootstrap of the mean, which stays positive; others: "
+        "t); significant where the intervals are disjoint (the paired claims per controller: SUMMARY.md)."
         + (f" This invocation's wall time: {float(timing[timing['phase'] == 'total']['wall_s'].iloc[0]):.0f} s on "
            "this machine (`timing.csv`; a study continued from an earlier invocation costs it no tuning time)."
            if timing is not None and (timing["phase"] == "total").any() else "") + "\n")

@@ -7,7 +7,8 @@ trial budget, objectives, failure rule and pick rule. Training and test referenc
 when the file loads). Each controller is tuned on each robot by the tuning engine (``study.tuning``)
 with the objectives' **mean over the training references**; then its pick and its whole feasible
 training front are re-run on every test reference and sensing level. ``leaderboard`` reduces that to
-mean and 95 % t-interval over the test references per metric, ranks and train -> test ratios.
+mean and 95 % interval over the test references per metric (positive ones: the percentile bootstrap; others:
+t), ranks and train -> test ratios.
 """
 
 from __future__ import annotations

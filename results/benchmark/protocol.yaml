@@ -11,6 +11,7 @@ controllers:
 - tsmc
 - ctc
 trials: 250
+batch: 1
 train:
 - cosine
 - multisine:1
@@ -26,3 +27,17 @@ test_duration: 10.0
 test_sensing:
 - sensor.noise_counts=0
 - sensor.noise_counts=1
+timing: ideal
+scenarios:
+- '1'
+limit_rule: hardware
+plant:
+  physics_dt: 0.000125
+  integrator: RK4
+  friction_regularization: 0.5
+  current_loop_hz: 0.0
+  io_latency_steps: 0
+  warmstart: period
+  divergence_position: 3.5
+  divergence_velocity: 30.0
+  actuation_delay: 0
