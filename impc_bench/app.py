@@ -19,7 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from impc_bench.config import ConfigError, RunSpec
 from impc_bench.sim.episode import failure_reason
-from impc_bench.study.compose import apply_preset_folder, register_configs
+from impc_bench.study.compose import INFO_CHOICES, apply_preset_folder, register_configs
 from impc_bench.study.plan import resolve_runs
 from impc_bench.util import interrupts
 from impc_bench.util.paths import CONF_DIR
@@ -366,7 +366,33 @@ def claim_before_hydra(folder: Path, argv: list[str], multirun: bool) -> None:
                                             seed=int(cfg.seed), cfg=cfg)
         if not single:
             run_files.refuse_foreign_record(folder, None, single=False)
+    else:
+        refuse_other_sweep(folder, argv)
     CLAIMED.append(run_files.claim_folder(folder, "hydra.sweep.dir" if multirun else "hydra.run.dir"))
+
+
+def refuse_other_sweep(folder: Path, argv: list[str]) -> None:
+    """A sweep folder whose earlier sweep laid its jobs out otherwise (another hydra.sweep.subdir) is refused: the
+    two layouts' job folders would mix in one folder and its report. (Other overrides: ``run_files`` refuses them.)"""
+    import yaml
+
+    from impc_bench.study.compose import override_words
+
+    record = folder / "multirun.yaml"
+    if not record.is_file():
+        return
+    try:
+        earlier = (yaml.safe_load(record.read_text()) or {}).get("hydra", {}).get("overrides", {})
+    except (OSError, yaml.YAMLError, AttributeError):
+        return
+
+    def subdir(words: list) -> list[str]:
+        return sorted(str(w) for w in words if str(w).split("=", 1)[0] == "hydra.sweep.subdir")
+
+    if subdir(override_words(argv)) != subdir(earlier.get("hydra") or []):
+        shown = " ".join(subdir(earlier.get("hydra") or [])) or "the default hydra.sweep.subdir"
+        raise ConfigError(f"hydra.sweep.dir={folder} is not allowed: its earlier sweep laid out its job folders with "
+                          f"{shown}; expected a new folder, or the same sweep again to complete it")
 
 
 def release_claims() -> None:
@@ -440,7 +466,6 @@ HYDRA_FLAGS = ("-h", "--help", "--hydra-help", "--version", "-c", "--cfg", "-p",
 #: the value of Hydra's --cfg
 CFG_CHOICES = ("job", "hydra", "all")
 #: the optional value of Hydra's --info
-INFO_CHOICES = ("all", "config", "defaults", "defaults-tree", "plugins", "searchpath")
 
 
 def override_words_of(argv: list[str]) -> list[str]:

@@ -104,6 +104,8 @@ def check_controller(controller: type[Controller] | Controller, params: Mapping[
     from impc_bench.study.episode import run_episode
     from impc_bench.study.plan import resolve_runs
 
+    if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not duration > 0:
+        raise ConfigError(f"duration={duration!r} is not allowed: expected seconds > 0 (a number)")
     if params is not None and not isinstance(params, Mapping):
         raise ConfigError(f"params={params!r} is not allowed: expected a mapping of parameter names to values")
     bad_keys = [k for k in (params or {}) if not isinstance(k, str)]

@@ -65,7 +65,10 @@ def test_protocol_checks_training_and_test_apart(tmp_path):
      "each objective once"),
     ({"references: [{family: cosine}, ": "references: [{family: cosine, seed: 3}, "}, "the cosine has no seed"),
     ({"objectives: [rms_error_mean_deg, rms_delta_u_mean]": "objectives: rms_error_mean_deg"},
-     "objectives='rms_error_mean_deg' is not allowed: expected a list")])
+     "objectives='rms_error_mean_deg' is not allowed: expected a list"),
+    ({"controllers: [impc, tdc, tsmc, ctc]": "controllers: [[tdc]]"}, "not of lists or mappings"),
+    ({"robots: [default]": "robots: [{default: 1}]"}, "not of lists or mappings"),
+    ({"name: paper_arm": "name: paper_arm\nname: other"}, "the key 'name' is given twice")])
 def test_protocol_mistakes_of_the_fifteenth_pass_are_one_line(tmp_path, change, needle):
     with pytest.raises(ConfigError, match=needle.replace("[", "\\[").replace("]", "\\]")) as caught:
         proto.Protocol.load(_protocol(tmp_path, **change))

@@ -948,3 +948,34 @@ def test_the_sixteenth_pass_s_api_arguments_are_one_line():
     with pytest.raises(ConfigError, match=r"params\['x'\]=object object is not allowed"):
         check_controller(TDC, params={"x": object()})
     assert simulate(np.str_("tdc"), duration=0.05).summary["controller"] == "tdc"
+
+
+def test_the_seventeenth_pass_s_flags_and_folders(tmp_path):
+    """--info after the overrides (bare or with a choice) is Hydra's --info, not a refusal; a sweep into a folder
+    whose earlier sweep laid out its jobs with another hydra.sweep.subdir is refused in one line; check_controller's
+    duration is a number."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from impc_bench import check_controller
+    from impc_bench.controllers import TDC
+    from impc_bench.study.compose import flags_first
+
+    assert flags_first(["controller=tdc", "duration=0.05", "--info", "searchpath"]) == [
+        "--info", "searchpath", "controller=tdc", "duration=0.05"]
+    assert flags_first(["controller=tdc", "--info"]) == ["controller=tdc", "--info"]
+    command = str(Path(sys.executable).parent / "impc-bench")
+    info = subprocess.run([command, "run", "controller=tdc", "--info", "searchpath"], capture_output=True, text=True,
+                          timeout=120)
+    assert info.returncode == 0 and "Config search path" in info.stdout, info.stderr
+    sweep = ["run", "-m", "controller=tdc", "seed=0,1", "duration=0.05", "output.plots=false",
+             f"hydra.sweep.dir={tmp_path / 's'}"]
+    first = subprocess.run([command, *sweep, "hydra.sweep.subdir=s${seed}"], capture_output=True, text=True,
+                           timeout=300)
+    assert first.returncode == 0, first.stderr
+    other = subprocess.run([command, *sweep], capture_output=True, text=True, timeout=300)
+    assert other.returncode == 2 and "hydra.sweep.subdir=s${seed}" in other.stderr
+    assert len(other.stderr.strip().splitlines()) == 1
+    with pytest.raises(ConfigError, match="duration='0.1' is not allowed"):
+        check_controller(TDC, duration="0.1")

@@ -125,25 +125,40 @@ _FLAGS_WITH_VALUE = {"--cfg", "-c", "--package", "-p", "--config-path", "-cp", "
                      "--config-dir", "-cd", "--experimental-rerun", "--shell-completion"}
 
 
+#: ``--info``'s optional value (Hydra: ``--info [all|config|...]``)
+INFO_CHOICES = ("all", "config", "defaults", "defaults-tree", "plugins", "searchpath")
+
+
+def _takes_value(word: str, following: str | None) -> bool:
+    """Whether ``following`` is the value of the flag ``word`` (``--info``'s only when it is one of its choices)."""
+    if word in ("--info", "-i"):
+        return following in INFO_CHOICES
+    return word in _FLAGS_WITH_VALUE
+
+
 def flags_first(argv: list[str]) -> list[str]:
     """Hydra's flags (and their values) before the overrides: Hydra's parser refuses overrides that
     follow a flag which follows an override (``a=1 -m b=2``)."""
-    flags, skip = [], False
-    for word in argv:
+    flags, last, skip = [], [], False
+    for i, word in enumerate(argv):
         if skip or word.startswith("-"):
+            following = argv[i + 1] if i + 1 < len(argv) else None
+            if word in ("--info", "-i") and following not in INFO_CHOICES:
+                last.append(word)  # a bare --info goes last: Hydra's parser would take an override as its value
+                continue
             flags.append(word)
-            skip = not skip and word in _FLAGS_WITH_VALUE
-    return flags + override_words(argv)
+            skip = not skip and _takes_value(word, following)
+    return flags + override_words(argv) + last
 
 
 def override_words(argv: list[str]) -> list[str]:
     """The words of ``argv`` that are overrides (not Hydra's flags, nor a flag's value)."""
     words, skip = [], False
-    for word in argv:
+    for i, word in enumerate(argv):
         if skip:
             skip = False
         elif word.startswith("-"):
-            skip = word in _FLAGS_WITH_VALUE
+            skip = _takes_value(word, argv[i + 1] if i + 1 < len(argv) else None)
         else:
             words.append(word)
     return words

@@ -103,7 +103,7 @@ class Protocol:
             raise ConfigError(f"--protocol {path} is not allowed: expected one of {', '.join(names)} (conf/protocol/) "
                               "or a protocol file")
         try:
-            data = yaml.safe_load(path.read_text()) or {}
+            data = yaml.load(path.read_text(), Loader=_UniqueKeyLoader) or {}  # noqa: S506 (a SafeLoader)
         except (OSError, yaml.YAMLError) as exc:
             raise ConfigError(f"protocol {path} cannot be read: {' '.join(str(exc).split())}") from None
         where = f"protocol {path.name}"
@@ -189,8 +189,12 @@ class Protocol:
         if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}", self.name):  # it names files: no path in it
             raise ConfigError(f"{where} name={self.name!r} is not allowed: expected letters, digits, '_', '-' or '.' "
                               "(up to 100, not starting with '.'; it names the study's journal files)")
+        for key, names in (("robots", self.robots), ("controllers", self.controllers), ("objectives", self.objectives)):
+            if not all(isinstance(x, str) for x in names):  # (a nested list or mapping: no name)
+                raise ConfigError(f"{where} {key}={list(names)!r} is not allowed: expected a list of names (text), "
+                                  "not of lists or mappings")
         for key, names in (("robots", self.robots), ("controllers", self.controllers)):
-            if not names or len(set(names)) != len(names) or not all(isinstance(x, str) for x in names):
+            if not names or len(set(names)) != len(names):
                 raise ConfigError(f"{where} {key}={list(names)!r} is not allowed: expected a non-empty list of names, "
                                   "each once")
         if len(set(self.objectives)) != len(self.objectives):
@@ -250,6 +254,18 @@ PROTOCOL_KEYS = ("name", "description", "robots", "controllers", "budget", "trai
 EPISODE_SCENARIOS = ("1", "2", "3", "4", "5")
 BUDGET_KEYS = ("trials", "startup_trials", "seed", "batch")
 SET_KEYS = ("duration", "references", "sensing")
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """YAML's safe loader, refusing a key given twice in one mapping (PyYAML keeps the last silently)."""
+
+    def construct_mapping(self, node: Any, deep: bool = False) -> Any:
+        keys = [self.construct_object(key, deep=deep) for key, _ in node.value]
+        twice = sorted({str(k) for k in keys if keys.count(k) > 1})
+        if twice:
+            raise yaml.constructor.ConstructorError(None, None, f"the key {twice[0]!r} is given twice (each once)",
+                                                    node.start_mark)
+        return super().construct_mapping(node, deep=deep)
 
 
 #: the most references ``benchmark --widths`` runs (24 is the issue's largest count; each one is an episode per
