@@ -107,7 +107,7 @@ HYDRA_CASES = [
     (["--config-dir", "/nonexistent"], "--config-dir /nonexistent"),
     (["--config-path", "/nonexistent"], "--config-path /nonexistent"),
     (["--hydra-help", "controller=tdc"], "--hydra-help"),
-    (["--info", "tdc.kp=5"], "--info tdc.kp=5"),
+    (["--info", "nope"], "nope"),  # (--info tdc.kp=5 is --info with an override: the seventeenth pass)
     (["reference.seed=3"], "reference.seed"),
     (["reference.multisine.harmonics=4"], "reference.multisine.harmonics"),
     (["reference=multisine", "reference.waypoints.count=3"], "reference.waypoints.count"),
