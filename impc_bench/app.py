@@ -338,13 +338,49 @@ def cli() -> None:
         if interrupts.received() is None:
             raise
         code = interrupts.exit_code()  # a library failed while the signal unwound it: still an interrupt
+        record_unstarted_jobs(code)
         print(f"impc_bench: interrupted ({'SIGTERM' if code == 143 else 'SIGINT'})", file=sys.stderr)
         sys.exit(code)
     except KeyboardInterrupt as exc:
         code = interrupts.exit_code(getattr(exc, "signum", None))
+        record_unstarted_jobs(code)
         print(f"impc_bench: interrupted ({'SIGTERM' if code == 143 else 'SIGINT'}); every started run has a "
               "summary.json (completed: false where it stopped)", file=sys.stderr)
         sys.exit(code)
+
+
+def record_unstarted_jobs(code: int) -> None:
+    """A pool sweep stopped while a worker was still making a job's folder (Hydra's .hydra/ and log, before the
+    job's own handler took over) leaves that folder without a record: it gets one here, its configuration, hash
+    and provenance with ``completed: false`` and no metrics, as every started job has; a dead job's running
+    marker is removed."""
+    import yaml
+
+    from impc_bench.results import run_files
+
+    sweep = interrupts.sweep_folder()
+    if sweep is None or not sweep.is_dir():
+        return
+    for folder in sorted(p for p in sweep.iterdir() if (p / ".hydra" / "config.yaml").is_file()):
+        marker = folder / interrupts.RUNNING_MARKER
+        if marker.is_file() and not interrupts.process_alive(interrupts.marker_pid(marker)):
+            marker.unlink(missing_ok=True)
+        if (folder / "summary.json").exists() or any(folder.glob("*/summary.json")) or marker.is_file():
+            continue
+        with contextlib.suppress(Exception):  # (a record of a job nothing was run of: best effort, never a crash)
+            cfg = OmegaConf.load(folder / ".hydra" / "config.yaml")
+            names = list(cfg.get("controllers") or cfg.scenario.get("controllers") or ["?"])
+            try:
+                config, digest = OmegaConf.to_container(cfg, resolve=True), run_files.config_hash(cfg, str(names[0]))
+            except Exception:  # noqa: BLE001 (a configuration that does not resolve is recorded as given)
+                config, digest = OmegaConf.to_container(cfg, resolve=False), None
+            overrides = folder / ".hydra" / "overrides.yaml"
+            run_files.write_json(folder / "summary.json", {
+                "controller": str(names[0]), "scenario": str(OmegaConf.select(cfg, "scenario.name", default="?")),
+                "variant": "main", "completed": False, "simulated_s": 0.0,
+                "interrupted": f"{'SIGTERM' if code == 143 else 'SIGINT'} before the job's run began",
+                "overrides": yaml.safe_load(overrides.read_text()) if overrides.is_file() else [],
+                "config_hash": digest, "provenance": run_files.provenance(), "config": config})
 
 
 #: the folder this process claimed before Hydra started; removed when the CLI ends

@@ -31,6 +31,7 @@ class SweepReport(Callback):
         if "joblib" in target or target.endswith("LocalLauncher"):  # pool workers: our child processes
             sweep_dir = Path(str(config.hydra.sweep.dir))
             interrupts.set_forwarder(lambda signum: interrupts.forward_to_children(signum, sweep_dir))
+            interrupts.set_sweep_folder(sweep_dir)  # (a job stopped while its folder was made: its record, app.py)
         elif target.endswith("SlurmLauncher"):  # Slurm jobs: scancel sends SIGTERM, KillWait later SIGKILL
             folder = Path(str(config.hydra.launcher.submitit_folder)).parent
             interrupts.set_forwarder(lambda signum: cancel_sweep_jobs(folder))

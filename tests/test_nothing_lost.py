@@ -383,3 +383,35 @@ def test_a_signal_while_hydra_makes_a_jobs_folder_is_handed_to_the_job_not_raise
     finally:
         interrupts.forget()
         interrupts.uninstall(previous)
+
+
+def test_a_pool_job_stopped_while_its_folder_was_made_gets_a_record(tmp_path):
+    """Seventeenth pass: a joblib sweep stopped while a worker was still making a job's folder (.hydra/ written, the
+    job's handler not yet in place) left it without summary.json and with a stale running marker; the CLI now
+    writes that job's record (its configuration, hash, completed: false) and drops the dead job's marker."""
+    import json
+
+    from omegaconf import OmegaConf
+
+    from impc_bench.app import record_unstarted_jobs
+    from impc_bench.study.aggregate import summary_problem
+    from impc_bench.study.compose import compose_config
+    from impc_bench.util import interrupts
+
+    job, done = tmp_path / "0_seed=0", tmp_path / "1_seed=1"
+    for folder in (job, done):
+        (folder / ".hydra").mkdir(parents=True)
+        OmegaConf.save(compose_config(["controller=tdc", "duration=0.1"]), folder / ".hydra" / "config.yaml")
+    (job / ".hydra" / "overrides.yaml").write_text("- seed=0\n")
+    (job / interrupts.RUNNING_MARKER).write_text("999999999")  # a pid that is not alive
+    (done / "summary.json").write_text('{"kept": true}')
+    interrupts.set_sweep_folder(tmp_path)
+    try:
+        record_unstarted_jobs(143)
+    finally:
+        interrupts.set_sweep_folder(None)
+    record = json.loads((job / "summary.json").read_text())
+    assert summary_problem(record) is None and record["completed"] is False and record["controller"] == "tdc"
+    assert "SIGTERM before the job's run began" in record["interrupted"] and record["config_hash"]
+    assert record["overrides"] == ["seed=0"] and not (job / interrupts.RUNNING_MARKER).exists()
+    assert json.loads((done / "summary.json").read_text()) == {"kept": True}  # a record is never replaced

@@ -380,6 +380,20 @@ def forward_to_children(signum: int, sweep_dir: Path, wait_s: float = FORWARD_WA
         time.sleep(0.05)
 
 
+def set_sweep_folder(folder: Path | None) -> None:
+    """The folder of the pool sweep this process runs (the CLI records its unstarted jobs when it is stopped)."""
+    _state["sweep_folder"] = folder
+
+
+def sweep_folder() -> Path | None:
+    return _state.get("sweep_folder")  # type: ignore[return-value]
+
+
+def marker_pid(marker: Path) -> int:
+    """The pid a running marker holds (0 when it holds none)."""
+    return _marker_pid(marker)
+
+
 def _marker_pid(marker: Path) -> int:
     try:
         return int(marker.read_text().strip() or 0)
