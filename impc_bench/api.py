@@ -222,6 +222,10 @@ def simulate(controller: str | type, scenario: str | int | None = None, horizon:
         raise ConfigError("output_dir='' is not allowed: expected a folder (None: no files written)")
     if isinstance(controller, str):  # (a numpy or other str subclass: its plain text)
         controller = str(controller)
+    for name, value in (("ts", ts), ("duration", duration)):  # float32 0.001 is 0.0010000000475: never a grid
+        if getattr(value, "dtype", None) is not None and str(value.dtype) != "float64" and "float" in str(value.dtype):
+            raise ConfigError(f"{name}={value!r} ({value.dtype}) is not allowed: expected a Python float or float64 "
+                              f"({value.dtype} holds {float(value)!r})")
     extra = _override_list(overrides)
     if params is not None and not isinstance(params, Mapping):
         raise ConfigError(f"params={params!r} is not allowed: expected a mapping of parameter names to values")

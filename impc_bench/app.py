@@ -461,6 +461,9 @@ def check_flags(argv: list[str]) -> None:
                               ".hydra/config.pickle file (written with hydra.job.flags.save_config_pickle)")
         if flag in ("--config-path", "-cp", "--config-dir", "-cd") and (value is None or not Path(value).is_dir()):
             raise ConfigError(f"{flag} {value} is not allowed: expected an existing folder of config files")
+        if flag in ("--config-path", "-cp") and not (Path(value) / "config.yaml").is_file():
+            raise ConfigError(f"{flag} {value} is not allowed: expected a folder holding config.yaml (the primary "
+                              "config: impc-bench's conf/ or a copy of it)")
         if flag in ("--cfg", "-c") and value not in CFG_CHOICES:
             raise ConfigError(f"{flag} {value} is not allowed: expected {flag} followed by one of "
                               f"{', '.join(CFG_CHOICES)}")

@@ -979,3 +979,34 @@ def test_the_seventeenth_pass_s_flags_and_folders(tmp_path):
     assert len(other.stderr.strip().splitlines()) == 1
     with pytest.raises(ConfigError, match="duration='0.1' is not allowed"):
         check_controller(TDC, duration="0.1")
+
+
+def test_the_eighteenth_pass_s_types_and_flags(tmp_path):
+    """A plugin's bool parameter takes true or false only (OmegaConf reads 2 as true); a float32 ts is named, not
+    refused as "not a whole multiple" of what looks like itself; --config-path to a folder without config.yaml
+    is one line."""
+    from dataclasses import dataclass
+
+    import numpy as np
+
+    from impc_bench import Controller, simulate
+    from impc_bench.app import check_flags
+
+    class Switched(Controller):
+        @dataclass
+        class Params:
+            flag: bool = False
+
+        def reset(self, reference, q0):
+            pass
+
+        def step(self, k, q, qd, u_prev):
+            return np.zeros(self.n_joints)
+
+    with pytest.raises(ConfigError, match="plugin.params.flag=2 is not allowed: expected true or false"):
+        simulate(Switched, duration=0.05, params={"flag": 2})
+    assert simulate(Switched, duration=0.05, params={"flag": True}).summary["completed"]
+    with pytest.raises(ConfigError, match=r"ts=np.float32\(0.001\) \(float32\) is not allowed"):
+        simulate("tdc", duration=0.05, ts=np.float32(0.001))
+    with pytest.raises(ConfigError, match="expected a folder holding config.yaml"):
+        check_flags(["--config-path", str(tmp_path)])

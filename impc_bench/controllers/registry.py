@@ -153,6 +153,10 @@ def with_defaults(cls: type, given: Any, cfg: Any, key: str = "plugin.params") -
     defaults = default_params(cls, cfg)
     if defaults is None:
         return given
+    for name, value in dict(given or {}).items():  # a switch takes true or false (OmegaConf reads 2 as true)
+        if name in defaults and type(defaults._get_node(name)).__name__ == "BooleanNode" \
+                and value is not None and not isinstance(value, bool):
+            raise ConfigError(f"{key}.{name}={value!r} is not allowed: expected true or false")
     try:
         return OmegaConf.merge(defaults, OmegaConf.create(dict(given or {})))
     except OmegaConfBaseException as exc:
