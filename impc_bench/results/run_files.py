@@ -119,16 +119,23 @@ def config_hash(cfg: Any, label: str) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
-def failure_record(cfg: Any, spec: Any, reason: str) -> dict[str, Any]:
-    """summary.json of a run that failed before its first step (its controller's construction or reset): the
-    reason, what it was, and the configuration, hash and provenance it was made with."""
+def recorded_config(cfg: Any) -> dict[str, Any]:
+    """The resolved configuration as summary.json records it: the model by its portable path, and no
+    ``tuning`` section where no presets folder was given (the record as before the key existed)."""
     config = OmegaConf.to_container(cfg, resolve=True)
     config["robot"]["model_path"] = portable_model_path(cfg.robot.model_path)
     if config.get("tuning") == {"dir": None}:
         config.pop("tuning")
+    return config
+
+
+def failure_record(cfg: Any, spec: Any, reason: str) -> dict[str, Any]:
+    """summary.json of a run that failed before its first step (its controller's construction or reset): the
+    reason, what it was, and the configuration, hash and provenance it was made with."""
     return json_ready({"error": reason, "controller": spec.controller, "scenario": spec.scenario,
                        "variant": spec.variant, "completed": False, "simulated_s": 0.0,
-                       "config_hash": config_hash(cfg, spec.label), "provenance": provenance(), "config": config})
+                       "config_hash": config_hash(cfg, spec.label), "provenance": provenance(),
+                       "config": recorded_config(cfg)})
 
 
 def finished_summary(result: EpisodeResult, cfg: Any) -> dict[str, Any]:
@@ -137,10 +144,7 @@ def finished_summary(result: EpisodeResult, cfg: Any) -> dict[str, Any]:
     summary = dict(result.summary)
     summary["config_hash"] = config_hash(cfg, result.spec.label)
     summary["provenance"] = provenance()
-    summary["config"] = OmegaConf.to_container(cfg, resolve=True)
-    summary["config"]["robot"]["model_path"] = portable_model_path(cfg.robot.model_path)
-    if summary["config"].get("tuning") == {"dir": None}:  # (no presets folder: the record as before the key)
-        summary["config"].pop("tuning")
+    summary["config"] = recorded_config(cfg)
     return json_ready(summary)
 
 

@@ -251,7 +251,7 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
     ndarray, float64, shape = np.ndarray, np.float64, (n,)
     wall_start = time.perf_counter()
     start = 0
-    raised = None
+    raised: BaseException | None = None  # the controller's (or plant's) exception: the run fails after its steps
     while start < n_steps:
         # between the steps' loops a signal is held (the chunk's bookkeeping is never cut) and then stops the run
         with interrupts.held() as between:
@@ -263,7 +263,6 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
             completed = False
             break
         i = -1
-        raised: BaseException | None = None  # the controller's (or plant's) exception: the run fails after its steps
         try:
             for i, k in enumerate(range(start, start + length)):
                 measure()  # refreshes q_now, qd_now in place (q_sim, qd_sim are MjData views)
