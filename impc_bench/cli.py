@@ -31,6 +31,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "convergence": ("impc_bench.commands.convergence", "every Table II quantity over physics steps and friction "
                     "regularisations (docs/model.md)"),
     "sensitivity": ("impc_bench.commands.sensitivity", "Morris screening of the plant space: what decides the numbers"),
+    "elastic-check": ("impc_bench.commands.elastic_check", "the elastic arm with x1000 gear stiffness against the "
+                      "rigid arm (docs/model.md)"),
     "calibrate": ("impc_bench.commands.calibrate", "fit a labelled calibrated arm to Table II's TDC and IMPC rows"),
     "bench-latency": ("impc_bench.commands.bench_latency", "controller step times and throughput (docs/speed.md)"),
     "bench-engine": ("impc_bench.commands.bench_engine", "batch engine throughput against the physics-only rollout "

@@ -1,0 +1,53 @@
+"""The elastic transmission against the rigid arm (issue 27): with the gear stiffness x1000 the elastic arm's
+Table II (RMS error per joint and J of eq. (39), IMPC, TDC, TSMC and CTC at the paper presets, Scenario 1) must be
+the rigid arm's within 5 % (or 0.002 deg), each quantity the mean over sub-count starts, added in blocks until its
+standard error is a third of the tolerance (impc_bench/study/stiff_check.py).
+
+    impc-bench elastic-check                                   # results/elastic_stiff_check.csv (~25 min on 2 cores)
+    impc-bench elastic-check --duration 2 --controllers tdc     # a quick look
+
+Exit 0 when every quantity is within tolerance, 1 when not (the table says which), 2 for bad flags.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from impc_bench.util.arguments import ArgumentParser, positive_float, positive_int, word_list
+from impc_bench.util.paths import work_dir
+
+
+def main(argv: list[str] | None = None) -> int:
+    from impc_bench.study import stiff_check
+    from impc_bench.util.files import write_csv
+
+    parser = ArgumentParser(prog="impc-bench elastic-check", description=__doc__.strip().split("\n")[0])
+    parser.add_argument("--results", type=Path, default=work_dir() / "results",
+                        help="where elastic_stiff_check.csv and elastic_stiff_episodes.csv go")
+    parser.add_argument("--duration", type=positive_float, default=30.0, help="episode length [s] (Table II: 30)")
+    parser.add_argument("--block", type=positive_int, default=4, help="starts added per arm and round")
+    parser.add_argument("--max-starts", type=positive_int, default=32, help="starts per arm at most")
+    parser.add_argument("--controllers", type=word_list(stiff_check.CONTROLLERS),
+                        default=list(stiff_check.CONTROLLERS),
+                        help=f"comma-separated, of {','.join(stiff_check.CONTROLLERS)}")
+    parser.add_argument("--workers", type=positive_int, default=2, help="episodes run at once (processes)")
+    args = parser.parse_args(argv)
+    parser.distinct("--controllers", args.controllers)
+    if args.max_starts < 2:
+        parser.error("--max-starts must be at least 2 (a standard error needs two starts)")
+    episodes, table = stiff_check.study(args.controllers, args.duration, args.block, args.max_starts, args.workers,
+                                        progress=lambda line: print(line, flush=True))
+    args.results.mkdir(parents=True, exist_ok=True)
+    table.insert(len(table.columns), "duration", args.duration)
+    write_csv(args.results / "elastic_stiff_check.csv", table)
+    write_csv(args.results / "elastic_stiff_episodes.csv", episodes)
+    print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    print(f"within 5 % (or 0.002 deg): {int(table['within'].sum())} of {len(table)}; standard errors pinned for "
+          f"{int(table.groupby('controller')['resolved'].first().sum())} of {table['controller'].nunique()} "
+          f"controllers ({args.results / 'elastic_stiff_check.csv'})")
+    return 0 if table["within"].all() else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
