@@ -187,3 +187,39 @@ def test_io_latency_holds_the_previous_command_for_its_physics_steps():
     np.testing.assert_array_equal(late.data.qvel, by_hand.data.qvel)
     with pytest.raises(ConfigError, match="plant.io_latency_steps"):
         ArmPlant.from_config(make_cfg("plant.io_latency_steps=8"), 0.001)
+
+
+def test_the_stiff_check_places_starts_evenly_and_stops_on_standard_errors():
+    """impc-bench elastic-check (study/stiff_check.py): the van der Corput starts fill one count evenly in every
+    prefix; a controller is resolved only when every quantity's mean on both arms has a standard error of at most
+    a third of the tolerance; the verdict is 5 % of the rigid mean, or 0.002 deg for an RMS error."""
+    import pandas as pd
+
+    from impc_bench.study import stiff_check
+
+    assert [stiff_check.start_fraction(i) for i in range(6)] == [0.0, 0.5, 0.25, 0.75, 0.125, 0.625]
+    assert sorted(stiff_check.start_fraction(i) for i in range(8)) == [i / 8 for i in range(8)]
+    cfg = make_cfg()
+    count = 2 * math.pi / (np.asarray(cfg.sensor.encoder_counts_per_rev) * np.asarray(cfg.sensor.gear_ratio))
+    np.testing.assert_allclose(np.subtract(stiff_check.start_offset(cfg, 1), cfg.reference.offset), count / 2)
+
+    def frame(rms1_rigid, rms1_stiff, j=10.0):
+        rows = [{"controller": "tdc", "arm": arm, "start": i, "rms_error_deg_1": v, "rms_error_deg_2": 0.05,
+                 "rms_error_deg_3": 0.05, "cost_J": j}
+                for arm, values in (("rigid", rms1_rigid), ("stiff_elastic", rms1_stiff)) for i, v in enumerate(values)]
+        return pd.DataFrame(rows)
+
+    # joint 1 at 0.15 deg: the target SE is max(5 % x 0.15, 0.002) / 3 = 0.0025 deg
+    tight = frame([0.150, 0.151, 0.149, 0.150], [0.155, 0.156, 0.154, 0.155])
+    loose = frame([0.12, 0.18, 0.13, 0.17], [0.155, 0.156, 0.154, 0.155])  # SE 0.0147 on the rigid arm
+    assert stiff_check.resolved(tight) and not stiff_check.resolved(loose)
+    assert not stiff_check.resolved(frame([0.15], [0.15]))  # one start has no standard error
+    table = stiff_check.verdict(tight).set_index("quantity")
+    assert table.loc["rms_error_deg_1", "relative_difference"] == pytest.approx(0.005 / 0.15)
+    assert table["within"].all() and table["resolved"].all() and (table["starts"] == 4).all()
+    far = stiff_check.verdict(frame([0.150] * 4, [0.160] * 4)).set_index("quantity")  # 6.7 %, 0.01 deg
+    assert not far.loc["rms_error_deg_1", "within"]
+    small = stiff_check.verdict(frame([0.010] * 4, [0.0115] * 4)).set_index("quantity")  # 15 %, but 0.0015 deg
+    assert small.loc["rms_error_deg_1", "within"]
+    costly = stiff_check.verdict(frame([0.15] * 4, [0.15] * 4, j=0.001)).set_index("quantity")
+    assert costly.loc["cost_J", "within"]  # J: the relative rule only (here equal)

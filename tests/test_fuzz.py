@@ -318,6 +318,8 @@ SUBCOMMAND_CASES = [
     ["calibrate", "--seed", "-1"], ["aggregate", ".", "--stats", "s.csv"],
     ["tune", "--runs-dir", f"/tmp/{'a' * 300}", "--trials", "1"],
     ["benchmark", "--quick", "--focus", "nosuch"],
+    ["elastic-check", "--max-starts", "1"], ["elastic-check", "--controllers", "tdc,tdc"],
+    ["elastic-check", "--results", "/proc/impc_x", "--duration", "0.1"], ["elastic-check", "--block", "0"],
 ]
 
 

@@ -34,6 +34,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=positive_int, default=2, help="episodes run at once (processes)")
     args = parser.parse_args(argv)
     parser.distinct("--controllers", args.controllers)
+    parser.writable("--results", args.results, folder=True)
     if args.max_starts < 2:
         parser.error("--max-starts must be at least 2 (a standard error needs two starts)")
     episodes, table = stiff_check.study(args.controllers, args.duration, args.block, args.max_starts, args.workers,
