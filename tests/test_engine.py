@@ -400,3 +400,22 @@ def test_a_batched_benchmark_with_one_worker_does_not_hang(tmp_path):
                            "--results", str(tmp_path / "results")], capture_output=True, text=True, timeout=180)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     assert (tmp_path / "results" / "leaderboard.csv").is_file()
+
+
+def test_a_protocols_simulated_time_counts_every_training_trial_and_test_episode():
+    """bench-engine --protocol-floor: training is trials x controllers x references (one per scenario) x duration; the
+    test episodes come from the protocol's own full tests.csv (their front points vary), else the picks alone."""
+    import pandas as pd
+
+    from impc_bench.commands.bench_engine import simulated_seconds
+    from impc_bench.study.protocol import Protocol
+
+    default, constrained = Protocol.load("default"), Protocol.load("constrained")
+    train, test, episodes, source = simulated_seconds(default, "planar2", None)
+    assert train == 250 * 4 * 2 * 1 * 5.0 and (episodes, source) == (4 * 6 * 2, "picks only")
+    assert test == episodes * 10.0
+    train4, _, episodes4, _ = simulated_seconds(constrained, "planar2", None)
+    assert train4 == 4 * train and episodes4 == 4 * episodes  # four scenarios
+    tests = pd.DataFrame({"robot": ["planar2"] * 7 + ["panda7"] * 3})
+    assert simulated_seconds(default, "planar2", tests)[2:] == (7, "tests.csv")
+    assert simulated_seconds(default, "default", tests)[3] == "picks only"

@@ -319,6 +319,7 @@ SUBCOMMAND_CASES = [
     ["tune", "--runs-dir", f"/tmp/{'a' * 300}", "--trials", "1"],
     ["benchmark", "--quick", "--focus", "nosuch"],
     ["elastic-check", "--max-starts", "1"], ["elastic-check", "--controllers", "tdc,tdc"],
+    ["bench-engine", "--protocol-floor", "nosuch"],
     ["elastic-check", "--results", "/proc/impc_x", "--duration", "0.1"], ["elastic-check", "--block", "0"],
 ]
 

@@ -1,11 +1,12 @@
 """Throughput of the batch engine (sim/batch.py): episodes per second and real-time factor for batches of B
 episodes, per controller and robot, at physics steps 1 ms and 0.25 ms, beside the physics-only floor
 measured in the same run (one ``mujoco.rollout`` call stepping the same B plants through the whole episode
-with the torque held, on the same thread pool) and the single-episode loop (``run_episode`` one after the
-other).
+with the torque held, on the same thread pool), the engine's bound (the same motion in one call per control
+period, nothing between the calls) and the single-episode loop (``run_episode`` one after the other).
 
     impc-bench bench-engine                               # results/bench_engine.csv (~6 min), docs/speed.md
     impc-bench bench-engine --controllers tdc --batches 1,64 --physics-dts 0.001 --duration 1
+    impc-bench bench-engine --protocol-floor default      # the protocol's physics alone: results/protocol_floor.csv
 
 Every episode of a batch is Scenario 1 at the paper's parameters with its own seed (numbers equal to its single
 run: tests/test_engine.py); only wall-clock times are measured here, so the numbers depend on the machine and
@@ -89,6 +90,42 @@ def physics_only_seconds(plants: list[Any], starts: list[Any], torques: list[Any
     return time.perf_counter() - t0
 
 
+def per_period_seconds(plants: list[Any], starts: list[Any], torques: list[Any], steps: int,
+                       threads: int) -> float:
+    """Wall time of the same open-loop motion as ``physics_only_seconds`` stepped the way the lockstep engine
+    must: one ``mujoco.rollout`` call per control period (the state handed back, the warm start zero, as
+    ``plant.warmstart=period``), with nothing between the calls. The engine's bound: what it would take with no
+    controller, sensing, recording or checks at all."""
+    import mujoco
+    import numpy as np
+
+    from impc_bench.sim import batch
+
+    full = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    first = plants[0]
+    for plant, q0 in zip(plants, starts):
+        plant.reset(q0)
+    state = np.zeros((len(plants), mujoco.mj_stateSize(first.model, full)))
+    for b, plant in enumerate(plants):
+        mujoco.mj_getState(plant.model, plant.data, state[b], full)
+    held = np.stack([np.vstack([t, np.repeat(t[-1:], steps - len(t), axis=0)]) for t in torques])  # (B, steps, n)
+    control = np.ascontiguousarray(np.repeat(held[:, :, None, :], first.substeps, axis=2))  # (B, steps, sub, n)
+    count = batch.usable_threads(max(1, min(threads, len(plants))))
+    pool = batch._pool(count)
+    datas = [mujoco.MjData(first.model) for _ in range(count)]
+    models = [p.model for p in plants]
+    out = np.zeros((len(plants), first.substeps, state.shape[1]))
+    period = np.zeros((len(plants), first.substeps, control.shape[3]))
+    chunk = max(1, -(-len(plants) // len(datas)))
+    t0 = time.perf_counter()
+    for k in range(steps):
+        period[:] = control[:, k]
+        pool.rollout(models, datas, state, period, nstep=first.substeps, state=out, skip_checks=True,
+                     chunk_size=chunk)
+        state[:] = out[:, -1]
+    return time.perf_counter() - t0
+
+
 def measure(controller: str, robot: str, physics_dt: float, batch_size: int, duration: float,
             threads: int) -> dict[str, Any]:
     from impc_bench.sim import batch
@@ -108,6 +145,8 @@ def measure(controller: str, robot: str, physics_dt: float, batch_size: int, dur
     steps = round(duration / specs[0].ts)
     floor_s = physics_only_seconds(_built(items)[2], [r.signals["q_ref"][0] for r in results],
                                    [r.signals["torque"] for r in results], steps, threads)
+    period_s = per_period_seconds(_built(items)[2], [r.signals["q_ref"][0] for r in results],
+                                  [r.signals["torque"] for r in results], steps, threads)
     loop_items = items[:min(LOOP_EPISODES, batch_size)]
     t0 = time.perf_counter()
     for cfg, spec in loop_items:
@@ -121,8 +160,67 @@ def measure(controller: str, robot: str, physics_dt: float, batch_size: int, dur
             "loop_episodes_per_s": 1.0 / loop_s,
             "real_time_factor": batch_size * duration / engine_s,
             "share_of_physics_only": floor_s / engine_s, "speedup_over_loop": loop_s * batch_size / engine_s,
+            "per_period_only_episodes_per_s": batch_size / period_s, "bound_share_of_physics_only": floor_s / period_s,
             "vectorised_controller": bool(results[0].summary["engine"]["vectorised_controller"]),
             "diverged": diverged}
+
+
+def simulated_seconds(protocol: Any, robot: str, tests: Any | None) -> tuple[float, float, int, str]:
+    """A protocol's simulated time on one robot: (training, test) seconds, the test episodes and where their
+    count comes from. Training: every trial of every controller runs each training reference.
+    Test: the episodes of a tests.csv of this protocol when given (its front points vary), otherwise the picks
+    alone (one per controller, reference and sensing level: a lower bound). A protocol's references are already
+    one per scenario (``Protocol.load`` expands them)."""
+    train = protocol.trials * len(protocol.controllers) * len(protocol.train) * protocol.train_duration
+    if tests is not None and (tests["robot"] == robot).any():
+        episodes, source = int((tests["robot"] == robot).sum()), "tests.csv"
+    else:
+        episodes = len(protocol.controllers) * len(protocol.test) * len(protocol.test_sensing)
+        source = "picks only"
+    return train, episodes * protocol.test_duration, episodes, source
+
+
+def _tests_of(tests_path: Path, name: str) -> bool:
+    """Whether a tests.csv is the named protocol's full run: the protocol.yaml the benchmark wrote beside it says
+    so (its name, not --quick)."""
+    import yaml
+
+    record = tests_path.parent / "protocol.yaml"
+    try:
+        data = yaml.safe_load(record.read_text()) if record.is_file() else None
+        return isinstance(data, dict) and data.get("name") == name and data.get("quick") is False
+    except yaml.YAMLError:
+        return False
+
+
+def protocol_floor(name: str, tests_path: Path, threads: int, batch_size: int = 64,
+                   duration: float = 2.0) -> Any:
+    """The wall time a protocol's physics alone takes on this machine: per robot its simulated seconds
+    (``simulated_seconds``) over the physics-only rollout throughput at the default physics step (``measure``'s
+    floor, TDC's closed-loop torques replayed open loop in one ``mujoco.rollout`` call on ``threads`` threads):
+    no controller, no Python, no recording. A protocol cannot run faster than this with this physics."""
+    import pandas as pd
+
+    from impc_bench.config import PlantConfig
+    from impc_bench.study import protocol as proto
+
+    protocol = proto.Protocol.load(name)
+    tests = pd.read_csv(tests_path) if tests_path.is_file() and _tests_of(tests_path, protocol.name) else None
+    rows = []
+    for robot in protocol.robots:
+        row = measure("tdc", robot, PlantConfig.physics_dt, batch_size, duration, threads)
+        if not row:
+            break
+        rate = row["physics_only_episodes_per_s"] * duration  # simulated seconds per wall second
+        train, test, episodes, source = simulated_seconds(protocol, robot, tests)
+        rows.append({"protocol": protocol.name, "robot": robot, "physics_dt": PlantConfig.physics_dt,
+                     "threads": row["threads"], "train_simulated_s": train, "test_episodes": episodes,
+                     "test_episodes_from": source, "test_simulated_s": test,
+                     "physics_only_simulated_s_per_s": rate, "physics_floor_s": (train + test) / rate,
+                     "engine_simulated_s_per_s": row["real_time_factor"]})
+        print(f"{robot:8s}: {train + test:9.0f} simulated s at {rate:6.1f} x real time (physics only) -> "
+              f"{(train + test) / rate:7.0f} s", flush=True)
+    return pd.DataFrame(rows)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -143,7 +241,27 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=positive_float, default=1.0, help="episode length [s]")
     parser.add_argument("--threads", type=positive_int, default=threads_default(),
                         help="rollout threads (default: the cores this process may use)")
+    parser.add_argument("--protocol-floor", default=None, metavar="PROTOCOL",
+                        help="instead: the physics-only wall time of this protocol's episodes (a conf/protocol/ name "
+                             "or file; test episodes counted from --tests) -> results/protocol_floor.csv")
+    parser.add_argument("--tests", type=Path, default=work_dir() / "results" / "benchmark" / "tests.csv",
+                        help="a tests.csv of that protocol, for its number of test episodes per robot")
     args = parser.parse_args(argv)
+    if args.protocol_floor is not None:
+        from impc_bench.config import ConfigError
+        from impc_bench.study import protocol as proto
+
+        try:
+            proto.Protocol.load(args.protocol_floor)
+        except ConfigError as exc:
+            parser.error(str(exc).replace("--protocol ", "--protocol-floor ", 1))
+        parser.writable("--results", args.results, folder=True)
+        table = protocol_floor(args.protocol_floor, args.tests, args.threads)
+        write_csv(args.results / "protocol_floor.csv", table)
+        total = float(table["physics_floor_s"].sum()) if len(table) else float("nan")
+        print(f"{args.protocol_floor}: the physics alone takes {total:.0f} s ({total / 60:.1f} min) on "
+              f"{args.threads} threads -> {args.results / 'protocol_floor.csv'}")
+        return 0
     for flag in ("controllers", "robots", "batches", "physics_dts"):
         parser.distinct(f"--{flag.replace('_', '-')}", getattr(args, flag))
     import pandas as pd
@@ -169,7 +287,9 @@ def main(argv: list[str] | None = None) -> int:
                     print(f"{controller:5s} {robot:8s} dt {dt * 1e3:5.3g} ms  B {size:4d}: "
                           f"{row['episodes_per_s']:8.2f} episodes/s (real time x{row['real_time_factor']:7.1f}), "
                           f"{100 * row['share_of_physics_only']:5.1f} % of physics only "
-                          f"({row['physics_only_episodes_per_s']:.2f}/s), x{row['speedup_over_loop']:.2f} the loop",
+                          f"({row['physics_only_episodes_per_s']:.2f}/s; per-period calls alone "
+                          f"{100 * row['bound_share_of_physics_only']:.1f} %), "
+                          f"x{row['speedup_over_loop']:.2f} the loop",
                           flush=True)
     args.results.mkdir(parents=True, exist_ok=True)
     write_csv(args.results / "bench_engine.csv", pd.DataFrame(rows))
