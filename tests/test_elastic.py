@@ -130,18 +130,19 @@ def _table2(*overrides: str, duration: float = 0.6, starts: int = 3) -> dict[str
 
 
 def test_a_stiff_elastic_arm_is_the_rigid_arm():
-    """With the gear stiffness x1000 the elastic arm's Table II is within 5 % (or 0.002 deg, the convergence
-    study's rule) of the rigid arm's, at a physics step its 70 krad/s link resonance allows and hard friction; a
-    difference below three standard errors of the start-to-start spread cannot be told from it (TDC's joint 1
-    sticks differently from one sub-count start to the next) and counts as equal."""
-    fine = ("plant.physics_dt=0.000015625", "plant.friction_regularization=2")  # 125 us: near-hard Coulomb
-    stiff = _table2(*ELASTIC, "robot.transmission.stiffness=[4.7e6,3.4e6,1e6]", *fine)
-    rigid = _table2(*fine)
+    """With the gear stiffness x1000 the elastic arm's Table II is within 5 % of the rigid arm's, at the settings of
+    impc-bench elastic-check (a physics step the 70 krad/s link resonance allows, friction converged on both arms:
+    study/stiff_check.py), shortened to 2 s and two starts; a difference below three standard errors of the
+    start-to-start spread cannot be told from it at this length (TDC's joint 1 sticks differently from one
+    sub-count start to the next) and counts as equal. The full-length check: results/elastic_stiff_check.csv."""
+    from impc_bench.study.stiff_check import FINE, STIFF
+
+    stiff = _table2(*STIFF, *FINE, duration=2.0, starts=2)  # (0.6 s is all start transient, where friction rules)
+    rigid = _table2(*FINE, duration=2.0, starts=2)
     for controller in rigid:
         (a, se_a), (b, se_b) = stiff[controller], rigid[controller]
         difference = np.abs(a - b)
-        within = (difference <= 0.05 * np.abs(b)) | (np.arange(4) < 3) & (difference <= 0.002)
-        within |= difference <= 3.0 * np.hypot(se_a, se_b)
+        within = (difference <= 0.05 * np.abs(b)) | (difference <= 3.0 * np.hypot(se_a, se_b))
         assert within.all(), (controller, a, b, se_a, se_b)
 
 
@@ -192,7 +193,7 @@ def test_io_latency_holds_the_previous_command_for_its_physics_steps():
 def test_the_stiff_check_places_starts_evenly_and_stops_on_standard_errors():
     """impc-bench elastic-check (study/stiff_check.py): the van der Corput starts fill one count evenly in every
     prefix; a controller is resolved only when every quantity's mean on both arms has a standard error of at most
-    a third of the tolerance; the verdict is 5 % of the rigid mean, or 0.002 deg for an RMS error."""
+    a third of the tolerance; the verdict is 5 % of the rigid mean for every quantity."""
     import pandas as pd
 
     from impc_bench.study import stiff_check
@@ -209,7 +210,7 @@ def test_the_stiff_check_places_starts_evenly_and_stops_on_standard_errors():
                 for arm, values in (("rigid", rms1_rigid), ("stiff_elastic", rms1_stiff)) for i, v in enumerate(values)]
         return pd.DataFrame(rows)
 
-    # joint 1 at 0.15 deg: the target SE is max(5 % x 0.15, 0.002) / 3 = 0.0025 deg
+    # joint 1 at 0.15 deg: the target SE is 5 % x 0.15 / 3 = 0.0025 deg
     tight = frame([0.150, 0.151, 0.149, 0.150], [0.155, 0.156, 0.154, 0.155])
     loose = frame([0.12, 0.18, 0.13, 0.17], [0.155, 0.156, 0.154, 0.155])  # SE 0.0147 on the rigid arm
     assert stiff_check.resolved(tight) and not stiff_check.resolved(loose)
@@ -219,7 +220,7 @@ def test_the_stiff_check_places_starts_evenly_and_stops_on_standard_errors():
     assert table["within"].all() and table["resolved"].all() and (table["starts"] == 4).all()
     far = stiff_check.verdict(frame([0.150] * 4, [0.160] * 4)).set_index("quantity")  # 6.7 %, 0.01 deg
     assert not far.loc["rms_error_deg_1", "within"]
-    small = stiff_check.verdict(frame([0.010] * 4, [0.0115] * 4)).set_index("quantity")  # 15 %, but 0.0015 deg
-    assert small.loc["rms_error_deg_1", "within"]
+    small = stiff_check.verdict(frame([0.010] * 4, [0.0115] * 4)).set_index("quantity")  # 15 %, though 0.0015 deg
+    assert not small.loc["rms_error_deg_1", "within"]  # (no absolute floor: the issue's line is 5 %)
     costly = stiff_check.verdict(frame([0.15] * 4, [0.15] * 4, j=0.001)).set_index("quantity")
     assert costly.loc["cost_J", "within"]  # J: the relative rule only (here equal)

@@ -1,12 +1,14 @@
 """The elastic transmission against the rigid arm (issue 27): with the gear stiffness x1000 the elastic arm's
 Table II (RMS error per joint and J of eq. (39), IMPC, TDC, TSMC and CTC at the paper presets, Scenario 1) must be
-the rigid arm's within 5 % (or 0.002 deg), each quantity the mean over sub-count starts, added in blocks until its
-standard error is a third of the tolerance (impc_bench/study/stiff_check.py).
+the rigid arm's within 5 %, each quantity the mean over sub-count starts, added in blocks until its standard error
+is a third of the tolerance (impc_bench/study/stiff_check.py). 30 s episodes, a 15.6 us physics step and a 31 us
+friction time constant.
 
-    impc-bench elastic-check                                   # results/elastic_stiff_check.csv (~25 min on 2 cores)
+    impc-bench elastic-check                                   # results/elastic_stiff_check.csv (~30 min on 2 cores)
     impc-bench elastic-check --duration 2 --controllers tdc     # a quick look
 
-Exit 0 when every quantity is within tolerance, 1 when not (the table says which), 2 for bad flags.
+Exit 0 when every quantity is within 5 % and every standard error was pinned (the stopping rule met before
+--max-starts), 1 when not (the table says which), 2 for bad flags.
 """
 
 from __future__ import annotations
@@ -16,6 +18,9 @@ from pathlib import Path
 
 from impc_bench.util.arguments import ArgumentParser, positive_float, positive_int, word_list
 from impc_bench.util.paths import work_dir
+
+#: the longest episode the check runs [s] (Table II's is 30)
+MAX_DURATION = 600.0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -35,6 +40,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     parser.distinct("--controllers", args.controllers)
     parser.writable("--results", args.results, folder=True)
+    if args.duration > MAX_DURATION:
+        parser.error(f"--duration {args.duration:g} is not allowed: expected at most {MAX_DURATION:g} s (at the "
+                     "check's 15.6 us physics step an episode costs about 1.2 s per simulated second)")
     if args.max_starts < 2:
         parser.error("--max-starts must be at least 2 (a standard error needs two starts)")
     episodes, table = stiff_check.study(args.controllers, args.duration, args.block, args.max_starts, args.workers,
@@ -44,10 +52,13 @@ def main(argv: list[str] | None = None) -> int:
     write_csv(args.results / "elastic_stiff_check.csv", table)
     write_csv(args.results / "elastic_stiff_episodes.csv", episodes)
     print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
-    print(f"within 5 % (or 0.002 deg): {int(table['within'].sum())} of {len(table)}; standard errors pinned for "
-          f"{int(table.groupby('controller')['resolved'].first().sum())} of {table['controller'].nunique()} "
-          f"controllers ({args.results / 'elastic_stiff_check.csv'})")
-    return 0 if table["within"].all() else 1
+    pinned = table.groupby("controller", sort=False)["resolved"].first()
+    print(f"within 5 %: {int(table['within'].sum())} of {len(table)}; standard errors pinned for "
+          f"{int(pinned.sum())} of {len(pinned)} controllers ({args.results / 'elastic_stiff_check.csv'})")
+    if not pinned.all():
+        print(f"not decided: {', '.join(pinned.index[~pinned])} reached --max-starts {args.max_starts} before its "
+              "standard errors were a third of the tolerance (more starts or longer episodes)", file=sys.stderr)
+    return 0 if table["within"].all() and pinned.all() else 1
 
 
 if __name__ == "__main__":

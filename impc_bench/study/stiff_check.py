@@ -1,14 +1,22 @@
 """Issue 27's check of the elastic transmission: with the gear stiffness x1000 the elastic arm's Table II is the
-rigid arm's (within 5 %, or 0.002 deg for an RMS error: the convergence study's rule).
+rigid arm's within 5 % (relative, for every quantity: no absolute floor).
 
 Both arms run the same sub-count starts (the convergence study's design, study/convergence.py). One start says
-little about TDC's joint 1: its RMS error scatters from start to start by about 10 % at 10 s (5-6 % at 30 s),
-because a shift far below one encoder count changes when the joint sticks and breaks away, and that scatter is
-chaotic: the rigid and the stiff arm's values at the same start are uncorrelated (measured: r = -0.03 over 16
-starts), so pairing does not help. A Table II quantity is therefore the mean over starts, and starts are added in
-blocks until the standard error of every quantity's mean, on both arms, is at most a third of the tolerance
-(``SE_FRACTION`` x 5 % of the rigid mean, or a third of 0.002 deg), or ``max_starts`` is reached; then a 5 %
-difference is three standard errors of each mean, and the verdict is not a coin toss.
+little about TDC's joint 1: its RMS error scatters from start to start by about 10 % at 10 s (7 % at 30 s:
+6.7 % rigid, 7.5 % elastic over 24 starts, results/elastic_stiff_episodes.csv), because a shift far below one
+encoder count changes when the joint sticks and breaks away, and that scatter is chaotic: the rigid and the stiff
+arm's values at the same start are uncorrelated (measured: r = -0.03 over 16 starts at 10 s), so pairing does not
+help. A Table II quantity is therefore the mean over starts, and starts are added in blocks until the standard
+error of every quantity's mean, on both arms, is at most a third of the tolerance (``SE_FRACTION`` x 5 % of the
+rigid mean), or ``max_starts`` is reached; then a 5 % difference is three standard errors of each mean, and the
+verdict is not a coin toss.
+
+The friction must be converged for both arms, and it converges later on the elastic one: MuJoCo's friction loss
+lets a joint under a load F below its Coulomb friction creep at a velocity proportional to the time constant and
+to F over the inertia its constraint sees (docs/model.md), and on the elastic arm that is the rotor's alone. For
+joint 2 the rigid link's inertia is 4.7x its reflected rotor inertia, so at one time constant the elastic arm's
+joint-2 friction is about 4.7x softer: at 125 us CTC's joint-2 error differed by 15 % between the arms (0.0036
+against 0.0041 deg, 28 standard errors), at 31 us by 1.8 %. The check runs at 31 us (two physics steps).
 
 The starts are placed by the van der Corput sequence (fractions 0, 1/2, 1/4, 3/4, ... of one count on every
 joint), so that every prefix of them spreads evenly over the count whatever block the study stops at.
@@ -23,12 +31,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from impc_bench.study.convergence import ABSOLUTE_TOLERANCE_DEG, QUANTITIES, RELATIVE_TOLERANCE
+from impc_bench.study.convergence import QUANTITIES, RELATIVE_TOLERANCE
 
 CONTROLLERS = ("impc", "tdc", "tsmc", "ctc")
 #: a physics step the x1000 gears' 70 krad/s link resonance allows (RK4: 1.1 rad per step) and near-hard Coulomb
-#: friction (friction_regularization 2 at this step: a 125 us time constant, the convergence study's finest)
-FINE = ("plant.physics_dt=0.000015625", "plant.friction_regularization=2")
+#: friction on both arms (friction_regularization 0.5 at this step: a 31 us time constant, two physics steps)
+FINE = ("plant.physics_dt=0.000015625", "plant.friction_regularization=0.5")
 #: x1000 the cited gear stiffness of conf/robot/arm3dof_elastic.yaml (Harmonic Drive RSF-14B/11B/8B)
 STIFF = ("robot=arm3dof_elastic", "robot.transmission.stiffness=[4.7e6,3.4e6,1e6]")
 ARMS = {"rigid": (), "stiff_elastic": STIFF}
@@ -79,8 +87,6 @@ def resolved(frame: pd.DataFrame) -> bool:
     rigid = frame[frame["arm"] == "rigid"]
     for quantity in QUANTITIES:
         target = RELATIVE_TOLERANCE * abs(float(rigid[quantity].mean()))
-        if quantity.startswith("rms_error_deg"):
-            target = max(target, ABSOLUTE_TOLERANCE_DEG)
         for _, group in frame.groupby("arm"):
             if len(group) < 2 or group[quantity].std(ddof=1) / math.sqrt(len(group)) > SE_FRACTION * target:
                 return False
@@ -89,8 +95,7 @@ def resolved(frame: pd.DataFrame) -> bool:
 
 def verdict(episodes: pd.DataFrame) -> pd.DataFrame:
     """One row per controller and quantity: both arms' means and standard errors, the relative and absolute
-    difference, and ``within`` (5 %, or 0.002 deg for an RMS error) and ``resolved`` (the study's stopping rule
-    met)."""
+    difference, and ``within`` (5 % of the rigid mean) and ``resolved`` (the study's stopping rule met)."""
     rows = []
     for controller, frame in episodes.groupby("controller", sort=False):
         done = resolved(frame)
@@ -99,8 +104,7 @@ def verdict(episodes: pd.DataFrame) -> pd.DataFrame:
                      for arm, g in frame.groupby("arm")}
             (rigid, se_rigid, starts), (stiff, se_stiff, _) = stats["rigid"], stats["stiff_elastic"]
             difference = abs(stiff - rigid)
-            within = difference <= RELATIVE_TOLERANCE * abs(rigid) or (
-                quantity.startswith("rms_error_deg") and difference <= ABSOLUTE_TOLERANCE_DEG)
+            within = difference <= RELATIVE_TOLERANCE * abs(rigid)
             rows.append({"controller": controller, "quantity": quantity, "rigid": rigid, "stiff_elastic": stiff,
                          "rigid_se": se_rigid, "stiff_elastic_se": se_stiff, "abs_difference": difference,
                          "relative_difference": difference / abs(rigid), "within": bool(within),
