@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from impc_bench.util.arguments import ArgumentParser, positive_float, positive_int, word_list
+from impc_bench.util.arguments import ArgumentParser, describe, positive_float, positive_int, word_list
 from impc_bench.util.paths import work_dir
 
 CONTROLLERS = ("tdc", "tsmc", "ctc", "impc")
@@ -228,7 +228,7 @@ def main(argv: list[str] | None = None) -> int:
     from impc_bench.study.compose import group_choices
     from impc_bench.util.files import write_csv
 
-    parser = ArgumentParser(prog="impc-bench bench-engine", description=__doc__.strip().split("\n")[0])
+    parser = ArgumentParser(prog="impc-bench bench-engine", description=describe(__doc__))
     parser.add_argument("--results", type=Path, default=work_dir() / "results", help="where bench_engine.csv goes")
     parser.add_argument("--controllers", type=word_list(CONTROLLERS), default=list(CONTROLLERS),
                         help=f"comma-separated, of {','.join(CONTROLLERS)}")

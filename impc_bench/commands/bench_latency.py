@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from impc_bench.util.arguments import ArgumentParser
+from impc_bench.util.arguments import ArgumentParser, describe
 from impc_bench.util.paths import work_dir
 
 SLOW_US = 2000.0
@@ -255,7 +255,7 @@ def plot(frame: pd.DataFrame, path: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = ArgumentParser(prog="impc-bench bench-latency", description=__doc__.split("\n")[0])
+    parser = ArgumentParser(prog="impc-bench bench-latency", description=describe(__doc__))
     parser.add_argument("--quick", action="store_true", help="tiny setting (seconds), for tests")
     parser.add_argument("--out", type=Path, default=work_dir() / "results")
     parser.add_argument("--robots", default="default,panda7", help="conf/robot/ names, comma-separated")

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from impc_bench.util.arguments import ArgumentParser
+from impc_bench.util.arguments import ArgumentParser, describe
 from impc_bench.util.paths import work_dir
 
 
@@ -46,7 +46,7 @@ def step_times(controller: str, duration: float) -> dict[str, float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = ArgumentParser(prog="impc-bench bench-timing", description=__doc__.split("\n")[0])
+    parser = ArgumentParser(prog="impc-bench bench-timing", description=describe(__doc__))
     parser.add_argument("--controllers", default="tdc,impc", help="built-in controllers, comma-separated")
     parser.add_argument("--duration", type=float, default=5.0, help="episode length [s]")
     parser.add_argument("--load", type=int, default=os.cpu_count() or 2,

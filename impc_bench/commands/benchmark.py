@@ -30,7 +30,7 @@ from impc_bench.config import ConfigError
 from impc_bench.study import launch, tuning
 from impc_bench.study import protocol as proto
 from impc_bench.study.storage import check_url
-from impc_bench.util.arguments import ArgumentParser
+from impc_bench.util.arguments import ArgumentParser, describe
 from impc_bench.util.files import write_csv, write_text
 from impc_bench.util.paths import portable_path, work_dir
 
@@ -115,7 +115,7 @@ def plant_record() -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = ArgumentParser(prog="impc-bench benchmark", description=__doc__.split("\n")[1])
+    parser = ArgumentParser(prog="impc-bench benchmark", description=describe(__doc__))
     parser.add_argument("--protocol", default="default", help="a conf/protocol/ name or a protocol file")
     parser.add_argument("--quick", action="store_true", help="the protocol made small: 8 trials, 1 s episodes")
     parser.add_argument("--robots", default=None, help="only these of the protocol's robots (comma-separated)")

@@ -14,7 +14,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from impc_bench.util.arguments import ArgumentParser, nonnegative_int, positive_float, positive_int
+from impc_bench.util.arguments import ArgumentParser, describe, nonnegative_int, positive_float, positive_int
 from impc_bench.util.paths import CONF_DIR, work_dir
 
 
@@ -22,7 +22,7 @@ def main(argv: list[str] | None = None) -> int:
     from impc_bench.study import calibration
     from impc_bench.util.files import atomic_write, write_csv
 
-    parser = ArgumentParser(prog="impc-bench calibrate", description=__doc__.strip().split("\n")[0])
+    parser = ArgumentParser(prog="impc-bench calibrate", description=describe(__doc__))
     parser.add_argument("--results", type=Path, default=work_dir() / "results", help="where calibration.csv goes")
     parser.add_argument("--robot-file", type=Path, default=None,
                         help="the robot config to write (default: conf/robot/arm3dof_calibrated.yaml of a checkout, "

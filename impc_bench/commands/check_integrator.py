@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from impc_bench.util.arguments import ArgumentParser
+from impc_bench.util.arguments import ArgumentParser, describe
 from impc_bench.util.paths import work_dir
 
 REFERENCE = ("RK4", 0.00001)
@@ -65,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     from impc_bench.study.plan import resolve_runs
     from impc_bench.util.files import write_csv
 
-    parser = ArgumentParser(prog="impc-bench check-integrator", description=__doc__.strip().split("\n")[0])
+    parser = ArgumentParser(prog="impc-bench check-integrator", description=describe(__doc__))
     parser.add_argument("--results", type=Path, default=work_dir() / "results", help="where integrator_check.csv goes")
     args = parser.parse_args(argv)
     cfg = make_cfg("controller=impc", "duration=8")

@@ -14,7 +14,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from impc_bench.util.arguments import ArgumentParser, positive_float, positive_int, word_list
+from impc_bench.util.arguments import ArgumentParser, describe, positive_float, positive_int, word_list
 from impc_bench.util.paths import work_dir
 
 
@@ -23,7 +23,7 @@ def main(argv: list[str] | None = None) -> int:
     from impc_bench.study import convergence
     from impc_bench.util.files import write_csv
 
-    parser = ArgumentParser(prog="impc-bench convergence", description=__doc__.strip().split("\n")[0])
+    parser = ArgumentParser(prog="impc-bench convergence", description=describe(__doc__))
     parser.add_argument("--results", type=Path, default=work_dir() / "results",
                         help="where convergence.csv and fig16_convergence.png go")
     parser.add_argument("--duration", type=positive_float, default=30.0, help="episode length [s] (Table II: 30)")

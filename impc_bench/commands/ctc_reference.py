@@ -17,7 +17,7 @@ import pandas as pd
 from impc_bench.study.compose import compose_config
 from impc_bench.study.episode import run_or_stop
 from impc_bench.study.plan import resolve_runs
-from impc_bench.util.arguments import ArgumentParser
+from impc_bench.util.arguments import ArgumentParser, describe
 from impc_bench.util.files import write_csv
 from impc_bench.util.paths import work_dir
 
@@ -27,7 +27,7 @@ ORACLE = ["ctc.model=plant", "robot.friction_scale=0", "sensor.encoder_counts_pe
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = ArgumentParser(prog="impc-bench ctc-reference", description=__doc__.split("\n")[1])
+    parser = ArgumentParser(prog="impc-bench ctc-reference", description=describe(__doc__))
     parser.add_argument("--duration", type=float, default=30.0)
     parser.add_argument("--tuning", default="paper")
     parser.add_argument("--out", type=Path, default=work_dir() / "results" / "ctc.csv")

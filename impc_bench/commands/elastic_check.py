@@ -16,7 +16,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from impc_bench.util.arguments import ArgumentParser, positive_float, positive_int, word_list
+from impc_bench.util.arguments import ArgumentParser, describe, positive_float, positive_int, word_list
 from impc_bench.util.paths import work_dir
 
 #: the longest episode the check runs [s] (Table II's is 30)
@@ -27,7 +27,7 @@ def main(argv: list[str] | None = None) -> int:
     from impc_bench.study import stiff_check
     from impc_bench.util.files import write_csv
 
-    parser = ArgumentParser(prog="impc-bench elastic-check", description=__doc__.strip().split("\n")[0])
+    parser = ArgumentParser(prog="impc-bench elastic-check", description=describe(__doc__))
     parser.add_argument("--results", type=Path, default=work_dir() / "results",
                         help="where elastic_stiff_check.csv and elastic_stiff_episodes.csv go")
     parser.add_argument("--duration", type=positive_float, default=30.0, help="episode length [s] (Table II: 30)")

@@ -36,7 +36,7 @@ from impc_bench.sim.plant import ArmPlant, quantise
 from impc_bench.study.compose import compose_config
 from impc_bench.study.episode import run_or_stop
 from impc_bench.study.plan import resolve_runs
-from impc_bench.util.arguments import ArgumentParser, positive_float, positive_int, word_list
+from impc_bench.util.arguments import ArgumentParser, describe, positive_float, positive_int, word_list
 from impc_bench.util.files import write_csv
 from impc_bench.util.paths import work_dir
 
@@ -159,7 +159,7 @@ EXPERIMENTS = ("paths", "gbar", "constraints", "jerk", "estimator")
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = ArgumentParser(prog="impc-bench noise-diagnosis", description=__doc__.split("\n")[1])
+    parser = ArgumentParser(prog="impc-bench noise-diagnosis", description=describe(__doc__))
     parser.add_argument("--duration", type=positive_float, default=10.0)
     parser.add_argument("--seeds", type=positive_int, default=3)
     parser.add_argument("--only", type=word_list(EXPERIMENTS), default=None,

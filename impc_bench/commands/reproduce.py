@@ -24,7 +24,7 @@ from impc_bench.config import ConfigError
 from impc_bench.results.report import FILTER_DIAGNOSTICS_HZ
 from impc_bench.study import launch, tuning
 from impc_bench.study.multirun import SINGLE_THREADED, run_multirun
-from impc_bench.util.arguments import ArgumentParser, word_list
+from impc_bench.util.arguments import ArgumentParser, describe, word_list
 from impc_bench.util.paths import CONF_DIR, work_dir
 
 QUICK_DURATION = 0.4  # [s] --quick: every episode this long
@@ -86,7 +86,7 @@ def tuning_table(runs: dict, duration: float | None) -> pd.DataFrame:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = ArgumentParser(prog="impc-bench reproduce", description=__doc__.split("\n")[1])
+    parser = ArgumentParser(prog="impc-bench reproduce", description=describe(__doc__))
     parser.add_argument("--redo", action="store_true", help="rerun runs whose outputs are already complete")
     parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1), help="parallel jobs")
     parser.add_argument("--runs-dir", type=Path, default=work_dir() / "outputs" / "reproduce")

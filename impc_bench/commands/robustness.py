@@ -27,7 +27,7 @@ from impc_bench.study import launch
 from impc_bench.study.aggregate import collect, group_stats
 from impc_bench.study.multirun import run_multirun
 from impc_bench.study.plan import preflight
-from impc_bench.util.arguments import ArgumentParser, distinct_names, positive_float
+from impc_bench.util.arguments import ArgumentParser, describe, distinct_names, positive_float
 from impc_bench.util.files import write_csv
 from impc_bench.util.paths import work_dir
 
@@ -75,7 +75,7 @@ def level_label(row: pd.Series, keys: list[str]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = ArgumentParser(prog="impc-bench robustness", description=__doc__.split("\n")[1])
+    parser = ArgumentParser(prog="impc-bench robustness", description=describe(__doc__))
     parser.add_argument("--quick", action="store_true", help="few levels and seeds, 2 s episodes")
     parser.add_argument("--controllers", type=distinct_names, default="impc,tdc,tsmc,ctc",
                         help="comma-separated controller names")

@@ -13,7 +13,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from impc_bench.util.arguments import ArgumentParser, nonnegative_int, positive_float, positive_int
+from impc_bench.util.arguments import ArgumentParser, describe, nonnegative_int, positive_float, positive_int
 from impc_bench.util.paths import work_dir
 
 
@@ -22,7 +22,7 @@ def main(argv: list[str] | None = None) -> int:
     from impc_bench.study import sensitivity
     from impc_bench.util.files import write_csv
 
-    parser = ArgumentParser(prog="impc-bench sensitivity", description=__doc__.strip().split("\n")[0])
+    parser = ArgumentParser(prog="impc-bench sensitivity", description=describe(__doc__))
     parser.add_argument("--results", type=Path, default=work_dir() / "results",
                         help="where sensitivity.csv, sensitivity_runs.csv and fig17_sensitivity.png go")
     parser.add_argument("--trajectories", type=positive_int, default=6, help="Morris trajectories r (r x 11 plants)")

@@ -25,7 +25,7 @@ import pandas as pd
 
 from impc_bench.study.multirun import SINGLE_THREADED
 from impc_bench.util import interrupts
-from impc_bench.util.arguments import ArgumentParser
+from impc_bench.util.arguments import ArgumentParser, describe
 from impc_bench.util.files import write_csv
 from impc_bench.util.paths import work_dir
 
@@ -70,7 +70,7 @@ def soak(controller: str, duration: float, record_every: int, runs_dir: Path, ex
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = ArgumentParser(prog="impc-bench soak", description=__doc__.split("\n")[1])
+    parser = ArgumentParser(prog="impc-bench soak", description=describe(__doc__))
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--runs-dir", type=Path, default=work_dir() / "outputs" / "soak")
     parser.add_argument("--results", type=Path, default=work_dir() / "results")

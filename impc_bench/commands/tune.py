@@ -34,13 +34,13 @@ from impc_bench.config import ConfigError
 from impc_bench.results.run_files import provenance
 from impc_bench.study import storage, tuning
 from impc_bench.study.storage import check_url
-from impc_bench.util.arguments import ArgumentParser, nonnegative_int
+from impc_bench.util.arguments import ArgumentParser, describe, nonnegative_int
 from impc_bench.util.files import write_csv
 from impc_bench.util.paths import CHECKOUT_ROOT, work_dir
 
 
 def arguments(argv: list[str] | None = None) -> argparse.Namespace:
-    parser = ArgumentParser(prog="impc-bench tune", description=__doc__.split("\n")[1])
+    parser = ArgumentParser(prog="impc-bench tune", description=describe(__doc__))
     parser.add_argument("--robots", default=",".join(tuning.base_robots()),
                         help="conf/robot/ names, comma-separated (default: every arm but the plant variants)")
     parser.add_argument("--controllers", default=",".join(tuning.BUILT_INS),

@@ -48,7 +48,7 @@ from impc_bench.study.compose import register_configs
 from impc_bench.study.episode import run_or_stop
 from impc_bench.study.objectives import MAX_SATURATED_FRACTION
 from impc_bench.study.plan import resolve_runs
-from impc_bench.util.arguments import ArgumentParser, distinct_names, positive_float
+from impc_bench.util.arguments import ArgumentParser, describe, distinct_names, positive_float
 from impc_bench.util.files import write_csv
 from impc_bench.util.paths import work_dir
 
@@ -108,7 +108,7 @@ def scan(robot: str, controller: str, joint: int, duration: float, factor: float
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = ArgumentParser(prog="impc-bench tune-gbar", description=__doc__.split("\n")[1])
+    parser = ArgumentParser(prog="impc-bench tune-gbar", description=describe(__doc__))
     parser.add_argument("--quick", action="store_true", help="2 s episodes, a coarse grid")
     parser.add_argument("--duration", type=positive_float, default=None,
                         help="episode length [s] (default 10 s; --quick: 2 s unless given)")

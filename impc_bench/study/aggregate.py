@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from impc_bench.util.arguments import ArgumentParser
+from impc_bench.util.arguments import ArgumentParser, describe
 from impc_bench.util.files import read_json, write_csv
 
 #: the configuration sections that make the experiment besides the controller: the arm, its sensing, the
@@ -300,7 +300,7 @@ def collect(root: Path, config_keys: list[str] | tuple[str, ...] = ()) -> pd.Dat
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = ArgumentParser(prog="impc-bench aggregate", description=__doc__.split("\n")[1])
+    parser = ArgumentParser(prog="impc-bench aggregate", description=describe(__doc__))
     parser.add_argument("root", type=Path, help="folder holding run folders (a Hydra sweep dir, results, ...)")
     parser.add_argument("-o", "--output", type=Path, default=None, help="CSV to write (default: <root>/runs.csv)")
     parser.add_argument("--by", default=None, help="comma-separated keys (e.g. controller,robot.payload_mass): "

@@ -20,7 +20,7 @@ import pandas as pd
 import yaml
 
 from impc_bench.study.aggregate import INVALID_SUMMARY
-from impc_bench.util.arguments import ArgumentParser
+from impc_bench.util.arguments import ArgumentParser, describe
 from impc_bench.util.paths import CONF_DIR
 
 DEFAULT_THRESHOLDS = CONF_DIR / "regression.yaml"
@@ -528,7 +528,7 @@ def measured_thresholds(runs: pd.DataFrame, template: dict[str, Any]) -> dict[st
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = ArgumentParser(prog="impc-bench regress", description=__doc__.split("\n")[0])
+    parser = ArgumentParser(prog="impc-bench regress", description=describe(__doc__))
     parser.add_argument("runs", type=Path, help="runs.csv, a folder holding runs.csv, or a folder of run folders")
     parser.add_argument("--thresholds", type=Path, default=DEFAULT_THRESHOLDS)
     parser.add_argument("--write-thresholds", action="store_true",
