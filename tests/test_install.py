@@ -174,11 +174,21 @@ def test_the_run_help_names_every_group_option_and_section_without_starting_hydr
 
 @pytest.mark.parametrize("name", [n for n in __import__("impc_bench.cli").cli.SUBCOMMANDS if n != "run"])
 def test_every_subcommand_answers_help(name, capsys):
-    from impc_bench.cli import command
+    """--help: the usage, the module docstring's whole first paragraph as the description (not an empty or cut
+    line) and a flag's default where its text does not say it."""
+    import importlib
+
+    from impc_bench.cli import SUBCOMMANDS, command
+    from impc_bench.util.arguments import describe
 
     with pytest.raises(SystemExit) as done:
         command(name)(["--help"])
-    assert done.value.code == 0 and f"usage: impc-bench {name}" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert done.value.code == 0 and f"usage: impc-bench {name}" in out
+    description = describe(importlib.import_module(SUBCOMMANDS[name][0]).__doc__)
+    assert len(description) > 20 and description.endswith((".", ")"))
+    assert "".join(description.split()) in "".join(out.split())  # (argparse wraps, also after a hyphen)
+    assert "(default: None)" not in out and "(default: False)" not in out
 
 
 PLUGIN = '''
