@@ -82,12 +82,12 @@ def four_plants_section(add: Callable[[str], None], all_runs: pd.DataFrame) -> N
     line = rotor_tde_line("arm3dof_elastic")
     if line:
         add("\n" + line)
-    add("\n| claim (the paper: holds) | " + " | ".join(names) + " |")
-    add("|---|" + "---|" * len(names))
+    add("\n| claim | paper | " + " | ".join(names) + " |")
+    add("|---|---|" + "---|" * len(names))
     verdicts = {name: plant_claims(runs) for name, runs in plants.items()}
     for claim, text in CLAIM_TEXT.items():
         cells = ["-" if verdicts[n][claim] is None else ("yes" if verdicts[n][claim] else "**no**") for n in names]
-        add(f"| {text} | " + " | ".join(cells) + " |")
+        add(f"| {text} | yes (its claim) | " + " | ".join(cells) + " |")
     add("")
 
 
@@ -171,14 +171,20 @@ def uncertainty_section(add: Callable[[str], None], results: Path) -> None:
                 add(f"| {text} | {100 * float((near[column] > 0).mean()):.0f} % |")
         add("")
         return
-    add(f"{len(near)} plants lie within 2x the best misfit; the best {len(plants)} of them ran every claim's episodes "
-        f"(`results/uncertainty.csv`; Scenario 1 with IMPC, TDC, TSMC, Scenarios 2-6 and the Ts sweep with IMPC, "
-        f"the calibration's episode length). The share of them on which each claim holds:\n")
-    add("| claim | share of the plants |")
-    add("|---|---|")
+    add(f"{len(near)} plants lie within 2x the best misfit. The Scenario-1 claims are decided on every one of them "
+        "from the calibration's own episodes (`results/calibration.csv`, its `claim_*` margins); every claim was "
+        f"run on the best {len(plants)} of them (`results/uncertainty.csv`; Scenario 1 with IMPC, TDC, TSMC, "
+        "Scenarios 2-6 and the Ts sweep with IMPC, the calibration's episode length; running all of them would take "
+        "about 17 episodes per plant). The share of the plants on which each claim holds:\n")
+    add(f"| claim | all {len(near)} plants (Scenario 1) | the best {len(plants)} (every claim) |")
+    add("|---|---|---|")
     for claim, text in CLAIM_TEXT.items():
         column = f"holds_{claim}"
-        if column in plants:
-            values = plants[column].dropna().astype(bool)
-            add(f"| {text} | {100 * float(values.mean()):.0f} % ({int(values.sum())} of {len(values)}) |")
+        if column not in plants:
+            continue
+        values = plants[column].dropna().astype(bool)
+        margins = near[f"claim_{claim}"].dropna() if f"claim_{claim}" in near else None
+        every = "-" if margins is None or not len(margins) else (
+            f"{100 * float((margins > 0).mean()):.0f} % ({int((margins > 0).sum())} of {len(margins)})")
+        add(f"| {text} | {every} | {100 * float(values.mean()):.0f} % ({int(values.sum())} of {len(values)}) |")
     add("")
