@@ -61,11 +61,9 @@ def _built(items: list[tuple[Any, Any]]) -> tuple[list, list, list, list]:
     return cfgs, specs, plants, controllers
 
 
-def physics_only_seconds(plants: list[Any], starts: list[Any], torques: list[Any], steps: int,
-                         threads: int) -> float:
-    """Wall time of one mujoco.rollout call stepping every plant through ``steps`` control periods open loop, with
-    the torques its closed-loop episode applied (the floor: the same motion's physics, no controller, no Python
-    between the physics steps; a plant at rest under a constant torque would be cheaper than any real run)."""
+def _open_loop(plants: list[Any], starts: list[Any], torques: list[Any], steps: int, threads: int) -> tuple:
+    """The plants reset to their starts and their state rows, each episode's applied torques held to ``steps``
+    periods (B, steps, n), the rollout pool and its MjData: what both timings below step."""
     import mujoco
     import numpy as np
 
@@ -78,15 +76,25 @@ def physics_only_seconds(plants: list[Any], starts: list[Any], torques: list[Any
     state = np.zeros((len(plants), mujoco.mj_stateSize(first.model, full)))
     for b, plant in enumerate(plants):
         mujoco.mj_getState(plant.model, plant.data, state[b], full)
-    nstep = steps * first.substeps
-    held = np.stack([np.vstack([t, np.repeat(t[-1:], steps - len(t), axis=0)]) for t in torques])  # (B, steps, n)
-    control = np.ascontiguousarray(np.repeat(held, first.substeps, axis=1))
+    held = np.stack([np.vstack([t, np.repeat(t[-1:], steps - len(t), axis=0)]) for t in torques])
     count = batch.usable_threads(max(1, min(threads, len(plants))))
-    pool = batch._pool(count)
     datas = [mujoco.MjData(first.model) for _ in range(count)]
+    return state, held, batch._pool(count), datas, max(1, -(-len(plants) // len(datas)))
+
+
+def physics_only_seconds(plants: list[Any], starts: list[Any], torques: list[Any], steps: int,
+                         threads: int) -> float:
+    """Wall time of one mujoco.rollout call stepping every plant through ``steps`` control periods open loop, with
+    the torques its closed-loop episode applied (the floor: the same motion's physics, no controller, no Python
+    between the physics steps; a plant at rest under a constant torque would be cheaper than any real run)."""
+    import numpy as np
+
+    state, held, pool, datas, chunk = _open_loop(plants, starts, torques, steps, threads)
+    substeps = plants[0].substeps
+    control = np.ascontiguousarray(np.repeat(held, substeps, axis=1))
     t0 = time.perf_counter()
-    pool.rollout([p.model for p in plants], datas, state, control, nstep=nstep,
-                 skip_checks=True, chunk_size=max(1, -(-len(plants) // len(datas))))
+    pool.rollout([p.model for p in plants], datas, state, control, nstep=steps * substeps, skip_checks=True,
+                 chunk_size=chunk)
     return time.perf_counter() - t0
 
 
@@ -96,32 +104,18 @@ def per_period_seconds(plants: list[Any], starts: list[Any], torques: list[Any],
     must: one ``mujoco.rollout`` call per control period (the state handed back, the warm start zero, as
     ``plant.warmstart=period``), with nothing between the calls. The engine's bound: what it would take with no
     controller, sensing, recording or checks at all."""
-    import mujoco
     import numpy as np
 
-    from impc_bench.sim import batch
-
-    full = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    first = plants[0]
-    for plant, q0 in zip(plants, starts):
-        plant.reset(q0)
-    state = np.zeros((len(plants), mujoco.mj_stateSize(first.model, full)))
-    for b, plant in enumerate(plants):
-        mujoco.mj_getState(plant.model, plant.data, state[b], full)
-    held = np.stack([np.vstack([t, np.repeat(t[-1:], steps - len(t), axis=0)]) for t in torques])  # (B, steps, n)
-    control = np.ascontiguousarray(np.repeat(held[:, :, None, :], first.substeps, axis=2))  # (B, steps, sub, n)
-    count = batch.usable_threads(max(1, min(threads, len(plants))))
-    pool = batch._pool(count)
-    datas = [mujoco.MjData(first.model) for _ in range(count)]
+    state, held, pool, datas, chunk = _open_loop(plants, starts, torques, steps, threads)
+    substeps = plants[0].substeps
+    control = np.ascontiguousarray(np.repeat(held[:, :, None, :], substeps, axis=2))  # (B, steps, sub, n)
     models = [p.model for p in plants]
-    out = np.zeros((len(plants), first.substeps, state.shape[1]))
-    period = np.zeros((len(plants), first.substeps, control.shape[3]))
-    chunk = max(1, -(-len(plants) // len(datas)))
+    out = np.zeros((len(plants), substeps, state.shape[1]))
+    period = np.zeros((len(plants), substeps, control.shape[3]))
     t0 = time.perf_counter()
     for k in range(steps):
         period[:] = control[:, k]
-        pool.rollout(models, datas, state, period, nstep=first.substeps, state=out, skip_checks=True,
-                     chunk_size=chunk)
+        pool.rollout(models, datas, state, period, nstep=substeps, state=out, skip_checks=True, chunk_size=chunk)
         state[:] = out[:, -1]
     return time.perf_counter() - t0
 
