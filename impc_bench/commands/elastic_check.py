@@ -4,7 +4,7 @@ the rigid arm's within 5 %, each quantity the mean over sub-count starts, added 
 is a third of the tolerance (impc_bench/study/stiff_check.py). 30 s episodes, a 15.6 us physics step and a 31 us
 friction time constant.
 
-    impc-bench elastic-check                                   # results/elastic_stiff_check.csv (~30 min on 2 cores)
+    impc-bench elastic-check                                   # results/elastic_stiff_check.csv (~25 min on 2 cores)
     impc-bench elastic-check --duration 2 --controllers tdc     # a quick look
 
 Exit 0 when every quantity is within 5 % and every standard error was pinned (the stopping rule met before

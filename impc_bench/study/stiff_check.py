@@ -2,21 +2,21 @@
 rigid arm's within 5 % (relative, for every quantity: no absolute floor).
 
 Both arms run the same sub-count starts (the convergence study's design, study/convergence.py). One start says
-little about TDC's joint 1: its RMS error scatters from start to start by about 10 % at 10 s (7 % at 30 s:
-6.7 % rigid, 7.5 % elastic over 24 starts, results/elastic_stiff_episodes.csv), because a shift far below one
+little about TDC's joint 1: its RMS error scatters from start to start by about 10 % at 10 s (5-7 % at 30 s:
+4.9 % rigid, 6.6 % elastic over 16 starts, results/elastic_stiff_episodes.csv), because a shift far below one
 encoder count changes when the joint sticks and breaks away, and that scatter is chaotic: the rigid and the stiff
-arm's values at the same start are uncorrelated (measured: r = -0.03 over 16 starts at 10 s), so pairing does not
-help. A Table II quantity is therefore the mean over starts, and starts are added in blocks until the standard
-error of every quantity's mean, on both arms, is at most a third of the tolerance (``SE_FRACTION`` x 5 % of the
-rigid mean), or ``max_starts`` is reached; then a 5 % difference is three standard errors of each mean, and the
-verdict is not a coin toss.
+arm's values at the same start are uncorrelated (measured: r = -0.03 over 16 starts at 10 s, -0.24 at 30 s), so
+pairing does not help. A Table II quantity is therefore the mean over starts, and starts are added in blocks
+until the standard error of every quantity's mean, on both arms, is at most a third of the tolerance
+(``SE_FRACTION`` x 5 % of the rigid mean), or ``max_starts`` is reached; then a 5 % difference is three standard
+errors of each mean, and the verdict is not a coin toss.
 
 The friction must be converged for both arms, and it converges later on the elastic one: MuJoCo's friction loss
 lets a joint under a load F below its Coulomb friction creep at a velocity proportional to the time constant and
 to F over the inertia its constraint sees (docs/model.md), and on the elastic arm that is the rotor's alone. For
 joint 2 the rigid link's inertia is 4.7x its reflected rotor inertia, so at one time constant the elastic arm's
 joint-2 friction is about 4.7x softer: at 125 us CTC's joint-2 error differed by 15 % between the arms (0.0036
-against 0.0041 deg, 28 standard errors), at 31 us by 1.8 %. The check runs at 31 us (two physics steps).
+against 0.0041 deg, 28 standard errors), at 31 us by 2.4 %. The check runs at 31 us (two physics steps).
 
 The starts are placed by the van der Corput sequence (fractions 0, 1/2, 1/4, 3/4, ... of one count on every
 joint), so that every prefix of them spreads evenly over the count whatever block the study stops at.
