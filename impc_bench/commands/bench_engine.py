@@ -6,7 +6,7 @@ period, nothing between the calls) and the single-episode loop (``run_episode`` 
 
     impc-bench bench-engine                               # results/bench_engine.csv (~6 min), docs/speed.md
     impc-bench bench-engine --controllers tdc --batches 1,64 --physics-dts 0.001 --duration 1
-    impc-bench bench-engine --protocol-floor default      # the protocol's physics alone: results/protocol_floor.csv
+    impc-bench bench-engine --protocol-floor default      # its physics alone: results/protocol_floor_default.csv
 
 Every episode of a batch is Scenario 1 at the paper's parameters with its own seed (numbers equal to its single
 run: tests/test_engine.py); only wall-clock times are measured here, so the numbers depend on the machine and
@@ -237,7 +237,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="rollout threads (default: the cores this process may use)")
     parser.add_argument("--protocol-floor", default=None, metavar="PROTOCOL",
                         help="instead: the physics-only wall time of this protocol's episodes (a conf/protocol/ name "
-                             "or file; test episodes counted from --tests) -> results/protocol_floor.csv")
+                             "or file; test episodes counted from --tests) -> results/protocol_floor_<name>.csv")
     parser.add_argument("--tests", type=Path, default=work_dir() / "results" / "benchmark" / "tests.csv",
                         help="a tests.csv of that protocol, for its number of test episodes per robot")
     args = parser.parse_args(argv)
@@ -251,10 +251,11 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(str(exc).replace("--protocol ", "--protocol-floor ", 1))
         parser.writable("--results", args.results, folder=True)
         table = protocol_floor(args.protocol_floor, args.tests, args.threads)
-        write_csv(args.results / "protocol_floor.csv", table)
+        name = proto.Protocol.load(args.protocol_floor).name
+        write_csv(args.results / f"protocol_floor_{name}.csv", table)
         total = float(table["physics_floor_s"].sum()) if len(table) else float("nan")
-        print(f"{args.protocol_floor}: the physics alone takes {total:.0f} s ({total / 60:.1f} min) on "
-              f"{args.threads} threads -> {args.results / 'protocol_floor.csv'}")
+        print(f"{name}: the physics alone takes {total:.0f} s ({total / 60:.1f} min) on {args.threads} threads -> "
+              f"{args.results / f'protocol_floor_{name}.csv'}")
         return 0
     for flag in ("controllers", "robots", "batches", "physics_dts"):
         parser.distinct(f"--{flag.replace('_', '-')}", getattr(args, flag))
