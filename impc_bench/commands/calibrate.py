@@ -34,8 +34,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=positive_int, default=2, help="trials evaluated at once (processes)")
     parser.add_argument("--seed", type=nonnegative_int, default=0, help="the sampler's seed")
     parser.add_argument("--uncertainty-plants", type=int, default=24,
-                        help="of the plants within 2x the best misfit, the best this many get every claim checked "
-                             "(results/uncertainty.csv; 17 episodes each; 0 = skip)")
+                        help="of the plants within 2x the best misfit, a uniform sample of this many (seeded by "
+                             "--seed) get every claim checked (results/uncertainty.csv; 17 episodes each; 0 = skip)")
     parser.add_argument("--uncertainty-only", action="store_true",
                         help="only the uncertainty step, from an existing results/calibration.csv")
     args = parser.parse_args(argv)
@@ -81,9 +81,9 @@ def _uncertainty(table, args) -> int:
 
     near = calibration.near_best(table)
     count = min(len(near), args.uncertainty_plants)
-    print(f"uncertainty: every claim on the best {count} of the {len(near)} plants within 2x the best misfit",
-          flush=True)
-    plants = calibration.uncertainty(table, args.duration, args.uncertainty_plants, args.workers,
+    print(f"uncertainty: every claim on {count} of the {len(near)} plants within 2x the best misfit (a uniform "
+          f"sample, seed {args.seed})", flush=True)
+    plants = calibration.uncertainty(table, args.duration, args.uncertainty_plants, args.workers, seed=args.seed,
                                      progress=lambda done, total: print(f"  {done}/{total} plants", flush=True))
     write_csv(args.results / "uncertainty.csv", plants)
     holds = [c for c in plants.columns if c.startswith("holds_")]

@@ -171,12 +171,15 @@ def uncertainty_section(add: Callable[[str], None], results: Path) -> None:
                 add(f"| {text} | {100 * float((near[column] > 0).mean()):.0f} % |")
         add("")
         return
+    from impc_bench.study.calibration import wilson_interval
+
     add(f"{len(near)} plants lie within 2x the best misfit. The Scenario-1 claims are decided on every one of them "
-        "from the calibration's own episodes (`results/calibration.csv`, its `claim_*` margins); every claim was "
-        f"run on the best {len(plants)} of them (`results/uncertainty.csv`; Scenario 1 with IMPC, TDC, TSMC, "
-        "Scenarios 2-6 and the Ts sweep with IMPC, the calibration's episode length; running all of them would take "
-        "about 17 episodes per plant). The share of the plants on which each claim holds:\n")
-    add(f"| claim | all {len(near)} plants (Scenario 1) | the best {len(plants)} (every claim) |")
+        "from the calibration's own episodes (`results/calibration.csv`, its `claim_*` margins). Every claim was "
+        f"run on a uniform random sample of {len(plants)} of them (`impc-bench calibrate --uncertainty-only`, seeded; "
+        "`results/uncertainty.csv`: Scenario 1 with IMPC, TDC, TSMC, Scenarios 2-6 and the Ts sweep with IMPC, the "
+        "calibration's episode length; 17 episodes per plant), whose share estimates the share of all of them (in "
+        "brackets its 95 % Wilson interval). The share of the plants on which each claim holds:\n")
+    add(f"| claim | all {len(near)} plants (Scenario 1) | a sample of {len(plants)} (every claim) |")
     add("|---|---|---|")
     for claim, text in CLAIM_TEXT.items():
         column = f"holds_{claim}"
@@ -186,5 +189,7 @@ def uncertainty_section(add: Callable[[str], None], results: Path) -> None:
         margins = near[f"claim_{claim}"].dropna() if f"claim_{claim}" in near else None
         every = "-" if margins is None or not len(margins) else (
             f"{100 * float((margins > 0).mean()):.0f} % ({int((margins > 0).sum())} of {len(margins)})")
-        add(f"| {text} | {every} | {100 * float(values.mean()):.0f} % ({int(values.sum())} of {len(values)}) |")
+        low, high = wilson_interval(int(values.sum()), len(values))
+        add(f"| {text} | {every} | {100 * float(values.mean()):.0f} % ({int(values.sum())} of {len(values)}; "
+            f"{100 * low:.0f}-{100 * high:.0f} %) |")
     add("")

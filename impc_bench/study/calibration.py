@@ -13,6 +13,7 @@ import math
 from collections.abc import Callable, Mapping
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from impc_bench.study import plant_space
@@ -106,13 +107,35 @@ def held_out_claims(point: Mapping[str, float], duration: float) -> dict[str, An
     return {f"holds_{k}": v for k, v in plant_claims(runs).items()}
 
 
+def uncertainty_sample(table: pd.DataFrame, most: int, seed: int = 0) -> pd.DataFrame:
+    """The plants within 2x the best misfit that part 6 runs every claim on: all of them when there are at most
+    ``most``, else a uniform random sample of ``most`` (seeded; each plant costs 17 episodes), so that the share of
+    the sample on which a claim holds estimates its share of all of them (the best ``most`` would not: they are the
+    plants closest to the paper's numbers). Sorted by trial."""
+    near = near_best(table)
+    if len(near) > most:
+        rng = np.random.default_rng(seed)
+        near = near.iloc[np.sort(rng.choice(len(near), size=most, replace=False))]
+    return near.sort_values("trial")
+
+
+def wilson_interval(holds: int, count: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """The 95 % Wilson score interval of a share ``holds`` / ``count`` (binomial sampling; sound at 0 and 1)."""
+    if count == 0:
+        return (float("nan"), float("nan"))
+    share = holds / count
+    centre = (share + z * z / (2 * count)) / (1 + z * z / count)
+    half = z * np.sqrt(share * (1 - share) / count + z * z / (4 * count * count)) / (1 + z * z / count)
+    return (float(max(0.0, centre - half)), float(min(1.0, centre + half)))
+
+
 def uncertainty(table: pd.DataFrame, duration: float, most: int = 24, workers: int = 1,
-                progress: Callable[[int, int], None] | None = None) -> pd.DataFrame:
-    """Part 6: the plants within 2x the best misfit (at most ``most``, the best ones: each costs 17 episodes), every
-    claim of the four-column table on each; one row per plant (its trial, misfit and verdicts)."""
+                progress: Callable[[int, int], None] | None = None, seed: int = 0) -> pd.DataFrame:
+    """Part 6: every claim of the four-column table on the plants of ``uncertainty_sample``; one row per plant
+    (its trial, misfit and verdicts)."""
     from joblib import Parallel, delayed
 
-    near = near_best(table).sort_values("misfit").head(most)
+    near = uncertainty_sample(table, most, seed)
     points = [{name: float(row[name]) for name in plant_space.FACTOR_NAMES} for _, row in near.iterrows()]
     rows: list[dict[str, Any]] = []
     for start in range(0, len(points), max(1, workers)):
