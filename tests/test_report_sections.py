@@ -51,3 +51,16 @@ def test_the_uncertainty_sample_is_uniform_over_the_near_plants_and_seeded():
     assert low < 0.5 < high and 0.0 < low and high < 1.0
     assert wilson_interval(0, 24)[0] == pytest.approx(0.0, abs=1e-12) and 0.0 < wilson_interval(0, 24)[1] < 0.2
     assert wilson_interval(24, 24)[1] == pytest.approx(1.0)
+
+
+def test_the_uncertainty_section_says_all_when_every_near_plant_ran_every_claim(tmp_path):
+    rows = [{"trial": i, "misfit": 10.0 + i, **{f"claim_{c}": 1.0 for c in CLAIMS},
+             **{f"{c}_{k}": 1.0 for c in ("tdc", "impc") for k in ("rms_1", "rms_2", "rms_3", "J")}} for i in range(3)]
+    pd.DataFrame(rows).to_csv(tmp_path / "calibration.csv", index=False)
+    pd.DataFrame({f"holds_{claim}": [True, True, False] for claim in CLAIM_TEXT}).to_csv(
+        tmp_path / "uncertainty.csv", index=False)
+    lines: list[str] = []
+    uncertainty_section(lines.append, tmp_path)
+    text = "\n".join(lines)
+    assert "| claim | all 3 plants (Scenario 1) | all 3 (every claim) |" in text
+    assert "Every claim was run on every one of them" in text and "sample" not in text

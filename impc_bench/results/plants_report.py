@@ -174,12 +174,16 @@ def uncertainty_section(add: Callable[[str], None], results: Path) -> None:
     from impc_bench.study.calibration import wilson_interval
 
     add(f"{len(near)} plants lie within 2x the best misfit. The Scenario-1 claims are decided on every one of them "
-        "from the calibration's own episodes (`results/calibration.csv`, its `claim_*` margins). Every claim was "
-        f"run on a uniform random sample of {len(plants)} of them (`impc-bench calibrate --uncertainty-only`, seeded; "
-        "`results/uncertainty.csv`: Scenario 1 with IMPC, TDC, TSMC, Scenarios 2-6 and the Ts sweep with IMPC, the "
-        "calibration's episode length; 17 episodes per plant), whose share estimates the share of all of them (in "
-        "brackets its 95 % Wilson interval). The share of the plants on which each claim holds:\n")
-    add(f"| claim | all {len(near)} plants (Scenario 1) | a sample of {len(plants)} (every claim) |")
+        "from the calibration's own episodes (`results/calibration.csv`, its `claim_*` margins). "
+        + ("Every claim was run on every one of them" if len(plants) >= len(near) else
+           f"Every claim was run on a uniform random sample of {len(plants)} of them")
+        + " (`impc-bench calibrate --uncertainty-only`; `results/uncertainty.csv`: Scenario 1 with IMPC, TDC, TSMC, "
+        "Scenarios 2-6 and the Ts sweep with IMPC, the calibration's episode length; 17 episodes per plant)"
+        + (", in brackets the 95 % Wilson interval of the share" if len(plants) >= len(near) else
+           ", whose share estimates the share of all of them (in brackets its 95 % Wilson interval)")
+        + ". The share of the plants on which each claim holds:\n")
+    every_claim = f"all {len(plants)}" if len(plants) >= len(near) else f"a sample of {len(plants)}"
+    add(f"| claim | all {len(near)} plants (Scenario 1) | {every_claim} (every claim) |")
     add("|---|---|---|")
     for claim, text in CLAIM_TEXT.items():
         column = f"holds_{claim}"
