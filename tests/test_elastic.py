@@ -206,7 +206,7 @@ def test_the_stiff_check_places_starts_evenly_and_stops_on_standard_errors():
 
     def frame(rms1_rigid, rms1_stiff, j=10.0):
         rows = [{"controller": "tdc", "arm": arm, "start": i, "rms_error_deg_1": v, "rms_error_deg_2": 0.05,
-                 "rms_error_deg_3": 0.05, "cost_J": j}
+                 "rms_error_deg_3": 0.05, "cost_J": j, "diverged": False}
                 for arm, values in (("rigid", rms1_rigid), ("stiff_elastic", rms1_stiff)) for i, v in enumerate(values)]
         return pd.DataFrame(rows)
 
@@ -224,3 +224,6 @@ def test_the_stiff_check_places_starts_evenly_and_stops_on_standard_errors():
     assert not small.loc["rms_error_deg_1", "within"]  # (no absolute floor: the line is 5 %)
     costly = stiff_check.verdict(frame([0.15] * 4, [0.15] * 4, j=0.001)).set_index("quantity")
     assert costly.loc["cost_J", "within"]  # J: the relative rule only (here equal)
+    lost = tight.copy()
+    lost.loc[2, "diverged"] = True  # one rigid episode diverged: no quantity of the controller is a number
+    assert not stiff_check.verdict(lost)["within"].any()

@@ -42,14 +42,19 @@ class Setting:
                 f"plant.friction_regularization={self.friction_regularization!r}"]
 
 
-def start_offsets(cfg: Any, starts: int) -> list[list[float]]:
-    """The start poses of one setting's episodes: reference.offset plus i/starts of one encoder count per joint."""
+def encoder_count(cfg: Any) -> np.ndarray:
+    """One encoder count per joint [rad, joint side]: 2 pi / (counts per revolution x gear ratio)."""
     from impc_bench.config import per_joint
 
     n = len(cfg.reference.offset)
     counts = np.array(per_joint("sensor.encoder_counts_per_rev", cfg.sensor.encoder_counts_per_rev, n, integer=True))
     gears = np.array(per_joint("sensor.gear_ratio", cfg.sensor.gear_ratio, n))
-    count = 2.0 * math.pi / (counts * gears)
+    return 2.0 * math.pi / (counts * gears)
+
+
+def start_offsets(cfg: Any, starts: int) -> list[list[float]]:
+    """The start poses of one setting's episodes: reference.offset plus i/starts of one encoder count per joint."""
+    count = encoder_count(cfg)
     base = np.asarray(cfg.reference.offset, float)
     return [(base + count * i / starts).tolist() for i in range(starts)]
 

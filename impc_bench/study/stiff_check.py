@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from impc_bench.study.convergence import QUANTITIES, RELATIVE_TOLERANCE
+from impc_bench.study.convergence import QUANTITIES, RELATIVE_TOLERANCE, encoder_count
 
 CONTROLLERS = ("impc", "tdc", "tsmc", "ctc")
 #: a physics step the x1000 gears' 70 krad/s link resonance allows (RK4: 1.1 rad per step) and near-hard Coulomb
@@ -57,13 +57,7 @@ def start_fraction(i: int) -> float:
 
 def start_offset(cfg: Any, i: int) -> list[float]:
     """The i-th start pose: reference.offset plus ``start_fraction(i)`` of one encoder count on every joint."""
-    from impc_bench.config import per_joint
-
-    n = len(cfg.reference.offset)
-    counts = np.array(per_joint("sensor.encoder_counts_per_rev", cfg.sensor.encoder_counts_per_rev, n, integer=True))
-    gears = np.array(per_joint("sensor.gear_ratio", cfg.sensor.gear_ratio, n))
-    count = 2.0 * math.pi / (counts * gears)
-    return (np.asarray(cfg.reference.offset, float) + count * start_fraction(i)).tolist()
+    return (np.asarray(cfg.reference.offset, float) + encoder_count(cfg) * start_fraction(i)).tolist()
 
 
 def run_start(controller: str, arm: str, i: int, duration: float) -> dict[str, Any]:
@@ -95,20 +89,22 @@ def resolved(frame: pd.DataFrame) -> bool:
 
 def verdict(episodes: pd.DataFrame) -> pd.DataFrame:
     """One row per controller and quantity: both arms' means and standard errors, the relative and absolute
-    difference, and ``within`` (5 % of the rigid mean) and ``resolved`` (the study's stopping rule met)."""
+    difference, ``within`` (5 % of the rigid mean, and no episode of either arm diverged: a diverged episode's
+    errors are not a Table II number), ``diverged`` (those episodes) and ``resolved`` (the stopping rule met)."""
     rows = []
     for controller, frame in episodes.groupby("controller", sort=False):
         done = resolved(frame)
+        diverged = int(frame["diverged"].sum())
         for quantity in QUANTITIES:
             stats = {arm: (float(g[quantity].mean()), float(g[quantity].std(ddof=1) / math.sqrt(len(g))), len(g))
                      for arm, g in frame.groupby("arm")}
             (rigid, se_rigid, starts), (stiff, se_stiff, _) = stats["rigid"], stats["stiff_elastic"]
             difference = abs(stiff - rigid)
-            within = difference <= RELATIVE_TOLERANCE * abs(rigid)
+            within = difference <= RELATIVE_TOLERANCE * abs(rigid) and not diverged
             rows.append({"controller": controller, "quantity": quantity, "rigid": rigid, "stiff_elastic": stiff,
                          "rigid_se": se_rigid, "stiff_elastic_se": se_stiff, "abs_difference": difference,
                          "relative_difference": difference / abs(rigid), "within": bool(within),
-                         "starts": starts, "resolved": done})
+                         "starts": starts, "diverged": diverged, "resolved": done})
     return pd.DataFrame(rows)
 
 
