@@ -187,7 +187,7 @@ def _tests_of(tests_path: Path, name: str) -> bool:
         return False
 
 
-def protocol_floor(name: str, tests_path: Path, threads: int, batch_size: int = 64,
+def protocol_floor(protocol: Any, tests_path: Path, threads: int, batch_size: int = 64,
                    duration: float = 2.0) -> Any:
     """The wall time a protocol's physics alone takes on this machine: per robot its simulated seconds
     (``simulated_seconds``) over the physics-only rollout throughput at the default physics step (``measure``'s
@@ -196,15 +196,14 @@ def protocol_floor(name: str, tests_path: Path, threads: int, batch_size: int = 
     import pandas as pd
 
     from impc_bench.config import PlantConfig
-    from impc_bench.study import protocol as proto
+    from impc_bench.util import interrupts
 
-    protocol = proto.Protocol.load(name)
     tests = pd.read_csv(tests_path) if tests_path.is_file() and _tests_of(tests_path, protocol.name) else None
     rows = []
     for robot in protocol.robots:
         row = measure("tdc", robot, PlantConfig.physics_dt, batch_size, duration, threads)
-        if not row:
-            break
+        if not row:  # stopped by a signal: a floor without all robots is no floor (nothing is written)
+            raise interrupts.Interrupted(interrupts.received())
         rate = row["physics_only_episodes_per_s"] * duration  # simulated seconds per wall second
         train, test, episodes, source = simulated_seconds(protocol, robot, tests)
         rows.append({"protocol": protocol.name, "robot": robot, "physics_dt": PlantConfig.physics_dt,
@@ -246,12 +245,12 @@ def main(argv: list[str] | None = None) -> int:
         from impc_bench.study import protocol as proto
 
         try:
-            proto.Protocol.load(args.protocol_floor)
+            protocol = proto.Protocol.load(args.protocol_floor)
         except ConfigError as exc:
             parser.error(str(exc).replace("--protocol ", "--protocol-floor ", 1))
         parser.writable("--results", args.results, folder=True)
-        table = protocol_floor(args.protocol_floor, args.tests, args.threads)
-        name = proto.Protocol.load(args.protocol_floor).name
+        table = protocol_floor(protocol, args.tests, args.threads)
+        name = protocol.name
         write_csv(args.results / f"protocol_floor_{name}.csv", table)
         total = float(table["physics_floor_s"].sum()) if len(table) else float("nan")
         print(f"{name}: the physics alone takes {total:.0f} s ({total / 60:.1f} min) on {args.threads} threads -> "
