@@ -218,3 +218,51 @@ def test_the_width_study_runs_the_picks_on_more_references_and_reports_the_narro
     widths = pd.read_csv(tmp_path / "r" / "claims_width.csv")
     assert widths["references"].max() == 6
     assert "its picks ran on 6 with benchmark --widths 6" in (tmp_path / "r" / "SUMMARY.md").read_text()
+
+
+def test_a_stopped_test_phase_resumes_from_its_records_with_the_same_tests_csv(tmp_path):
+    """Each finished group of test episodes is recorded (runs-dir/tests.jsonl): a rerun reads the recorded groups
+    back instead of running them (a recorded number changed by hand shows up in tests.csv), runs only the rest,
+    drops a line a stop cut short, and gives the tests.csv of one uninterrupted run (every number but the step
+times, which are measured anew for the groups run again); --fresh anew."""
+    import json
+    import subprocess
+    import sys
+
+    (tmp_path / "p.yaml").write_text(
+        "name: p\nrobots: [default]\ncontrollers: [tdc, ctc]\nbudget: {trials: 3, startup_trials: 2, seed: 0}\n"
+        "max_saturated_fraction: 1.0\ntrain: {duration: 0.05, sensing: {sensor.noise_counts: 0}, references: "
+        "[{family: cosine}]}\ntest: {duration: 0.05, sensing: [{sensor.noise_counts: 0}], references: "
+        "[{family: multisine, seed: 11}, {family: waypoints, seed: 21}]}\n")
+    command = [str(Path(sys.executable).parent / "impc-bench"), "benchmark", "--workers", "1", "--protocol",
+               str(tmp_path / "p.yaml"), "--runs-dir", str(tmp_path / "runs"), "--results", str(tmp_path / "r")]
+    first = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert first.returncode == 0, first.stdout[-2000:] + first.stderr[-2000:]
+    def numbers() -> pd.DataFrame:  # tests.csv but its measured step times
+        table = pd.read_csv(tmp_path / "r" / "tests.csv")
+        return table[[c for c in table.columns if not c.startswith("step_time")]]
+
+    whole, whole_rows = numbers(), pd.read_csv(tmp_path / "r" / "tests.csv")
+    records = tmp_path / "runs" / "tests.jsonl"
+    lines = records.read_text().splitlines()
+    groups = pd.read_csv(tmp_path / "r" / "tests.csv").groupby(["controller", "trial", "reference"]).ngroups
+    assert len(lines) == groups >= 4  # (batch 1: a group per front point, reference and sensing level)
+    # a stop after two groups, the third cut mid-line
+    records.write_text("\n".join(lines[:2]) + "\n" + lines[2][:40])
+    again = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert f"2 of {groups} groups recorded by an earlier run" in again.stdout
+    pd.testing.assert_frame_equal(numbers(), whole, check_exact=True)
+    recorded = [(row["controller"], row["trial"], row["reference"]) for x in lines[:2] for row in json.loads(x)["rows"]]
+    resumed = pd.read_csv(tmp_path / "r" / "tests.csv").set_index(["controller", "trial", "reference"])
+    assert resumed.loc[recorded].equals(whole_rows.set_index(["controller", "trial", "reference"]).loc[recorded])
+    assert [json.loads(x)["key"] for x in records.read_text().splitlines()] == [json.loads(x)["key"] for x in lines]
+    # a recorded group is read, not run again: a number changed in the record is what tests.csv then holds
+    edited = json.loads(lines[0])
+    edited["rows"][0]["rms_error_mean_deg"] = 123.0
+    records.write_text("\n".join([json.dumps(edited), *lines[1:]]) + "\n")
+    assert subprocess.run(command, capture_output=True, text=True, timeout=600).returncode == 0
+    assert 123.0 in pd.read_csv(tmp_path / "r" / "tests.csv")["rms_error_mean_deg"].to_list()
+    fresh = subprocess.run([*command, "--fresh"], capture_output=True, text=True, timeout=600)
+    assert fresh.returncode == 0 and "recorded by an earlier run" not in fresh.stdout
+    pd.testing.assert_frame_equal(numbers(), whole, check_exact=True)

@@ -9,7 +9,9 @@ For every robot and controller of the protocol (impc_bench/study/protocol.py): a
 protocol's budget whose objectives are the means over the training references (the tuning engine,
 study/tuning.py; --workers processes share it; an existing study is continued, --fresh starts anew); the
 pick (lowest J on the feasible front) and every point of the feasible training front re-run on every test
-reference at every sensing level. Writes into --results (results/benchmark/): ``leaderboard.csv``,
+reference at every sensing level; each finished group of test episodes is recorded in --runs-dir's
+``tests.jsonl`` (study/test_records.py), so a stopped run resumes its test phase as it resumes its studies.
+Writes into --results (results/benchmark/): ``leaderboard.csv``,
 ``fronts.csv`` (every trial: training objectives; test means of the evaluated points), ``tests.csv``
 (every test episode), ``fig_benchmark_<robot>.png``, ``timing.csv`` and ``SUMMARY.md`` (the verdicts).
 """
@@ -27,9 +29,11 @@ import optuna
 import pandas as pd
 
 from impc_bench.config import ConfigError
-from impc_bench.study import launch, tuning
+from impc_bench.results.run_files import provenance
+from impc_bench.study import launch, test_records, tuning
 from impc_bench.study import protocol as proto
 from impc_bench.study.storage import check_url
+from impc_bench.study.test_records import TestRecords
 from impc_bench.util.arguments import ArgumentParser, describe
 from impc_bench.util.files import write_csv, write_text
 from impc_bench.util.paths import portable_path, work_dir
@@ -125,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="trials and test episodes run together in the batch engine (default: the protocol's "
                              "budget.batch, 1)")
     parser.add_argument("--storage", default=None, help="Optuna RDB URL (default: journal files under --runs-dir)")
-    parser.add_argument("--fresh", action="store_true", help="start the protocol's studies anew")
+    parser.add_argument("--fresh", action="store_true", help="start the protocol's studies and test records anew")
     parser.add_argument("--runs-dir", type=Path, default=None, help="journals (default outputs/benchmark/<name>)")
     parser.add_argument("--results", type=Path, default=work_dir() / "results" / "benchmark")
     parser.add_argument("--focus", default=None,
@@ -243,11 +247,20 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     episodes = sum(len(task[2]) for task in tasks)
+    records = TestRecords(runs_dir / test_records.FILE_NAME, fresh=args.fresh)
+    context = {"settings": settings.recorded(), "test_duration": protocol.test_duration, "plant": plant_record()}
+    keys = [_task_key(context, task) for task in tasks]
+    todo = [i for i, key in enumerate(keys) if records.get(key) is None]
+    done = len(tasks) - len(todo)
     print(f"test: {episodes} episodes (front points x {len(protocol.test)} references x "
-          f"{len(protocol.test_sensing)} sensing levels; batch {protocol.batch})", flush=True)
+          f"{len(protocol.test_sensing)} sensing levels; batch {protocol.batch})"
+          + (f"; {done} of {len(tasks)} groups recorded by an earlier run ({records.path})" if done else ""),
+          flush=True)
     start = time.time()
-    results = [row for rows in launcher.map(_evaluate, tasks, progress=_progress("test groups", start))
-               for row in rows]
+    commit = provenance().get("git_commit")
+    launcher.map(_evaluate, [tasks[i] for i in todo], progress=_progress("test groups", start),
+                 on_result=lambda j, rows: records.add(keys[todo[j]], rows, commit))
+    results = [row for key in keys for row in records.get(key)]
     timing.append({"phase": "test", "robot": "all", "controller": "all", "trials": episodes, "batch": protocol.batch,
                    "wall_s": round(time.time() - start, 1)})
     tests = pd.DataFrame(results)
@@ -286,6 +299,13 @@ def main(argv: list[str] | None = None) -> int:
     print("\n".join(proto.verdicts(board, tests.groupby(["robot", "controller", "sensing", "trial"], as_index=False)
                                    .mean(numeric_only=True))))
     return 0
+
+
+def _task_key(context: dict, task: tuple) -> str:
+    """A test group's key in the records (study/test_records.py): what decides its numbers."""
+    target, _settings, trials, points, reference, sensing, duration = task
+    return test_records.group_key(context, target.robot, target.label, target.section, trials, points,
+                                  reference.label, sensing, duration)
 
 
 def _progress(what: str, start: float) -> Any:

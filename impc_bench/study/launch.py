@@ -89,18 +89,23 @@ class Launcher:
         return self
 
     def map(self, fn: Callable[[Any], Any], tasks: Sequence[Any], progress: Callable[[int, int], None] | None = None,
-            local_chunksize: int | None = None) -> list[Any]:
-        """``[fn(t) for t in tasks]``, in parallel where the launcher says."""
+            local_chunksize: int | None = None,
+            on_result: Callable[[int, Any], None] | None = None) -> list[Any]:
+        """``[fn(t) for t in tasks]``, in parallel where the launcher says. ``on_result(i, result)`` is called in
+        this process as each task's result arrives (in task order locally, per finished job on Slurm): what
+        is recorded there survives a run stopped before the map returns."""
         if not tasks:
             return []
         if self.kind == "slurm":
-            return self._map_slurm(fn, list(tasks), progress)
+            return self._map_slurm(fn, list(tasks), progress, on_result)
         context = multiprocessing.get_context("fork")
         chunk = local_chunksize or max(1, len(tasks) // (8 * self.workers))
         results = []
         with concurrent.futures.ProcessPoolExecutor(max_workers=self.workers, mp_context=context) as pool:
             for n, result in enumerate(pool.map(fn, tasks, chunksize=chunk), start=1):
                 results.append(result)
+                if on_result is not None:
+                    on_result(n - 1, result)
                 if progress is not None:
                     progress(n, len(tasks))
         return results
@@ -116,11 +121,12 @@ class Launcher:
         executor.update_parameters(**params)
         return executor
 
-    def _map_slurm(self, fn: Callable[[Any], Any], tasks: list[Any],
-                   progress: Callable[[int, int], None] | None) -> list[Any]:
+    def _map_slurm(self, fn: Callable[[Any], Any], tasks: list[Any], progress: Callable[[int, int], None] | None,
+                   on_result: Callable[[int, Any], None] | None = None) -> list[Any]:
         count = max(1, min(len(tasks), self.chunks or 4 * self.workers))
         bounds = [round(i * len(tasks) / count) for i in range(count + 1)]
         pieces = [tasks[a:b] for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+        starts = [a for a, b in zip(bounds[:-1], bounds[1:]) if b > a]  # each piece's first task
         executor = self.executor("impc-bench")
         jobs = executor.map_array(_run_chunk, [fn] * len(pieces), pieces)
         print(f"  slurm: {len(tasks)} tasks in {len(jobs)} array jobs ({jobs[0].job_id.split('_')[0]}), logs in "
@@ -138,6 +144,9 @@ class Launcher:
                         except Exception as exc:  # the job's own traceback is in its log
                             raise RuntimeError(f"slurm job {job.job_id} failed: {' '.join(str(exc).split())[:400]}"
                                                f" (log: {job.paths.stderr})") from None
+                        if on_result is not None:
+                            for j, item in enumerate(results[i], start=starts[i]):
+                                on_result(j, item)
                         done_tasks += len(pieces[i])
                         if progress is not None:
                             progress(done_tasks, len(tasks))
