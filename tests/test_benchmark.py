@@ -243,6 +243,9 @@ times, which are measured anew for the groups run again); --fresh anew."""
         return table[[c for c in table.columns if not c.startswith("step_time")]]
 
     whole, whole_rows = numbers(), pd.read_csv(tmp_path / "r" / "tests.csv")
+    demand = pd.read_csv(tmp_path / "r" / "demand.csv")  # every reference of the protocol, on its robot
+    assert list(demand["reference"]) == ["cosine", "multisine:11", "waypoints:21"]
+    assert "note:" not in first.stdout  # (limit_rule: hardware)
     records = tmp_path / "runs" / "tests.jsonl"
     lines = records.read_text().splitlines()
     groups = pd.read_csv(tmp_path / "r" / "tests.csv").groupby(["controller", "trial", "reference"]).ngroups
@@ -266,3 +269,56 @@ times, which are measured anew for the groups run again); --fresh anew."""
     fresh = subprocess.run([*command, "--fresh"], capture_output=True, text=True, timeout=600)
     assert fresh.returncode == 0 and "recorded by an earlier run" not in fresh.stdout
     pd.testing.assert_frame_equal(numbers(), whole, check_exact=True)
+
+
+def test_the_reference_demand_counts_the_time_beyond_each_limit_by_inverse_dynamics():
+    """demand_beyond: the share of time at which the reference (its |q|, |qdot|, and the torque the nominal arm
+    needs by inverse dynamics) is beyond a limit. Limits at the peaks: nothing beyond; a zero torque limit:
+    almost all the time (the arm's weight needs a torque wherever it is not hanging); Scenario 5 sets its torque
+    limit between the cosine's gravity hold and its peak (Table I), so the cosine is beyond it part of the time,
+    and the benchmark's note says that a controller tracking it without enforcing the limit is infeasible."""
+    from impc_bench.config import JointLimits
+    from impc_bench.sim import scenarios
+    from impc_bench.sim.reference import make_reference
+
+    cfg = make_cfg("scenario='5'", "duration=5")
+    spec = resolve_runs(cfg)[0]
+    reference = make_reference(cfg.reference)
+    series = scenarios.reference_series(spec.robot, reference, 5.0)
+    peaks = scenarios.reference_extremes(spec.robot, reference, until=5.0)
+    for kind in ("position", "velocity", "torque"):
+        np.testing.assert_array_equal(series[kind].max(axis=0), peaks[kind])
+    at_peaks = JointLimits(*(tuple(peaks[k] * (1 + 1e-9)) for k in ("position", "velocity", "torque")))
+    assert set(scenarios.demand_beyond(spec.robot, reference, at_peaks, 5.0).values()) == {0.0}
+    zero = JointLimits(at_peaks.position, at_peaks.velocity, (0.0,) * len(at_peaks.torque))
+    # (all but the start at rest, where the hanging arm needs no torque)
+    assert 0.99 < scenarios.demand_beyond(spec.robot, reference, zero, 5.0)["torque"] < 1.0
+    share = scenarios.demand_beyond(spec.robot, reference, spec.limits, 5.0)
+    assert 0.05 < share["torque"] < 0.95 and min(spec.limits.torque) < max(peaks["torque"])
+    # by hand: the samples whose needed torque exceeds the limit on some joint
+    by_hand = (series["torque"] > np.asarray(spec.limits.torque)).any(axis=1).mean()
+    assert share["torque"] == by_hand
+    demand = pd.DataFrame([{"robot": "default", "set": "train", "scenario": "5", "reference": "s5/cosine",
+                            "input_limit_max": max(spec.limits.torque), "torque_beyond_fraction": share["torque"]},
+                           {"robot": "default", "set": "train", "scenario": "1", "reference": "cosine",
+                            "input_limit_max": 4.0, "torque_beyond_fraction": 0.0}])
+    (note,) = proto.demand_notes(demand, 0.01)
+    assert note.startswith("default, Scenario 5: s5/cosine needs more than the input limit") and "infeasible" in note
+    assert proto.demand_notes(demand, 1.0) == []
+
+
+def test_a_protocol_whose_scenario_5_the_references_exceed_gets_a_note(tmp_path):
+    """Scenarios 1 and 5 under limit_rule: scenario: the cosine needs more than Scenario 5's input limit part of
+    its time, so reference_demand says so for it (and for no Scenario-1 reference) and demand_notes gives the
+    line the benchmark prints and SUMMARY.md holds."""
+    path = _protocol(tmp_path)
+    path.write_text(path.read_text() + "\nscenarios: ['1', '5']\nlimit_rule: scenario\n")
+    protocol = proto.Protocol.load(path)
+    demand = proto.reference_demand(protocol)
+    assert len(demand) == len(protocol.train) + len(protocol.test)
+    s1, s5 = demand[demand["scenario"] == "1"], demand[demand["scenario"] == "5"]
+    assert (s1["torque_beyond_fraction"] == 0).all() and (s5["input_limit_max"] == 2.0).all()  # Table I
+    cosine = s5[s5["reference"] == "s5/cosine"].iloc[0]
+    assert cosine["torque_beyond_fraction"] > protocol.max_saturated_fraction
+    (note,) = proto.demand_notes(demand, protocol.max_saturated_fraction)
+    assert note.startswith("default, Scenario 5: s5/cosine needs more than the input limit (2 N m at most)")

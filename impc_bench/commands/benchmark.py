@@ -189,6 +189,10 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"impc-bench benchmark: error: {exc}", file=sys.stderr)
         return 2
+    demand = proto.reference_demand(protocol, robots)
+    notes = proto.demand_notes(demand, protocol.max_saturated_fraction) if protocol.limit_rule == "scenario" else []
+    for line in notes:  # before hours of tuning: what the failure rule will make of a controller without limits
+        print(f"note: {line}", flush=True)
     t0 = time.time()
     timing, tables = [], []
     for i, (target, problem) in enumerate(problems.items(), start=1):
@@ -273,6 +277,7 @@ def main(argv: list[str] | None = None) -> int:
     write_csv(args.results / "leaderboard.csv", board)
     write_csv(args.results / "fronts.csv", fronts)
     write_csv(args.results / "tests.csv", tests)
+    write_csv(args.results / "demand.csv", demand)
     wall = time.time() - t0
     timing.append({"phase": "total", "robot": "all", "controller": "all", "trials": len(trials),
                    "wall_s": round(wall, 1)})
@@ -292,7 +297,7 @@ def main(argv: list[str] | None = None) -> int:
 
     for robot in robots:
         benchmark_figure(tests, trials, robot, args.results / f"fig_benchmark_{robot}.png")
-    write_text(args.results / "SUMMARY.md", summary_text(protocol, board, tests, wall, args.quick))
+    write_text(args.results / "SUMMARY.md", summary_text(protocol, board, tests, wall, args.quick, notes))
     if write_claims(args.results, args.focus) != 0:  # (and REPORT.md's benchmark section, where there is one)
         return 2
     print(f"done in {wall:.0f} s: {args.results / 'leaderboard.csv'}")

@@ -120,8 +120,10 @@ def claims(board: pd.DataFrame) -> list[str]:
     return out
 
 
-def summary_text(protocol: Any, board: pd.DataFrame, tests: pd.DataFrame, wall_s: float, quick: bool) -> str:
-    """results/benchmark/SUMMARY.md: the protocol, the leaderboard, the claims, the verdict lines."""
+def summary_text(protocol: Any, board: pd.DataFrame, tests: pd.DataFrame, wall_s: float, quick: bool,
+                 demand: list[str] | None = None) -> str:
+    """results/benchmark/SUMMARY.md: the protocol, the leaderboard, the claims, the verdict lines; ``demand``:
+    the lines of protocol.demand_notes (what the references need beyond a scenario's input limit)."""
     fronts = tests.groupby(["robot", "controller", "sensing", "trial"], as_index=False).mean(numeric_only=True)
     train = ", ".join(r.label for r in protocol.train)
     test = ", ".join(r.label for r in protocol.test)
@@ -136,4 +138,8 @@ def summary_text(protocol: Any, board: pd.DataFrame, tests: pd.DataFrame, wall_s
              *leaderboard_lines(board), "",
              "Do the paper's claims survive on held-out trajectories and under noise?", "", *claims(board), "",
              *[f"- {line}" for line in proto.verdicts(board, fronts)], ""]
+    if demand:
+        lines += ["What the references need (`demand.csv`: the share of each reference's time at which it is beyond "
+                  "each limit of its scenario, the torque by the nominal arm's inverse dynamics):", "",
+                  *[f"- {line}" for line in demand], ""]
     return "\n".join(lines)

@@ -115,24 +115,43 @@ def reference_extremes(robot: Robot, reference: Any, samples_per_s: int = 200,
     """Per joint: max |q|, max |qdot| and the peak joint torque the nominal model needs (inverse dynamics,
     rigid body, gravity, viscous and kinetic Coulomb friction) over the reference's start-up and one period, or
     only up to ``until`` [s] when that is shorter (what an episode reads: a 1e6 s rest would be 2e8 samples)."""
-    import mujoco
-
     span = float(reference.periodic_from) + float(reference.period)
     if until is not None:
         span = min(span, float(until))
+    series = reference_series(robot, reference, span, samples_per_s)
+    return {kind: values.max(axis=0) for kind, values in series.items()}
+
+
+def reference_series(robot: Robot, reference: Any, span: float, samples_per_s: int = 200) -> dict[str, np.ndarray]:
+    """|q|, |qdot| and the joint torque the nominal model needs to follow the reference exactly (inverse
+    dynamics: rigid body, gravity, viscous and kinetic Coulomb friction), sampled over [0, span] s: arrays
+    (samples, n) per kind (position, velocity, torque)."""
+    import mujoco
+
     t = np.linspace(0.0, span, max(2, int(span * samples_per_s)) + 1)
     q, qd, qdd = reference.sample(t)
     model = robot.model_copy()
     coulomb = model.dof_frictionloss.copy()
     model.dof_frictionloss[:] = 0.0
     data = mujoco.MjData(model)
-    torque = np.zeros(model.nv)
+    torque = np.zeros((len(t), model.nv))
     for k in range(len(t)):
         data.qpos[:], data.qvel[:], data.qacc[:] = q[k], qd[k], qdd[k]
         mujoco.mj_inverse(model, data)
-        np.maximum(torque, np.abs(data.qfrc_inverse + coulomb * np.sign(qd[k])), out=torque)
+        np.abs(data.qfrc_inverse + coulomb * np.sign(qd[k]), out=torque[k])
     gear = model.actuator_gear[:, 0]
-    return {"position": np.abs(q).max(axis=0), "velocity": np.abs(qd).max(axis=0), "torque": torque / gear}
+    return {"position": np.abs(q), "velocity": np.abs(qd), "torque": torque / gear}
+
+
+def demand_beyond(robot: Robot, reference: Any, limits: JointLimits, span: float,
+                  samples_per_s: int = 200) -> dict[str, float]:
+    """The share of the time [0, span] s at which the reference itself is beyond each of the scenario's
+    limits on some joint: its position and velocity, and the torque the nominal arm needs to follow it
+    (``reference_series``). A controller that tracks the reference closely must exceed a limit about as
+    often; one whose torque stays inside the input limit cannot track it there."""
+    series = reference_series(robot, reference, span, samples_per_s)
+    return {kind: float((values > np.asarray(getattr(limits, kind))).any(axis=1).mean())
+            for kind, values in series.items()}
 
 
 def check_reference(robot: Robot, reference: Any, limits: JointLimits, key: str, until: float | None = None) -> None:

@@ -387,6 +387,51 @@ def test_config(problem: tuning.Problem, reference: ReferenceSpec, sensing: tupl
     return _COMPOSED[base]
 
 
+def reference_demand(protocol: Protocol, robots: tuple[str, ...] | list[str] | None = None) -> pd.DataFrame:
+    """Per robot, scenario and reference of the protocol (training and test): the share of the episode's time
+    at which the reference itself is beyond each of the scenario's limits (sim/scenarios.demand_beyond: its
+    position and velocity, and the torque the nominal arm needs to follow it). Where the torque share exceeds
+    the failure rule's allowance under ``limit_rule: scenario``, a controller that tracks the reference
+    without enforcing the input limit is infeasible by the scenario's design (Scenario 5 sets its torque limit
+    below the reference's peak demand, Table I), whatever its gains; one that stays feasible cannot track it."""
+    from impc_bench.sim import scenarios
+    from impc_bench.sim.reference import make_reference
+    from impc_bench.study.compose import compose_config
+    from impc_bench.study.plan import resolve_runs
+
+    rows = []
+    for robot in robots or protocol.robots:
+        for kind, refs, duration in (("train", protocol.train, protocol.train_duration),
+                                     ("test", protocol.test, protocol.test_duration)):
+            for reference in refs:
+                cfg = compose_config(tuning.with_scenario([f"robot={robot}", f"duration={duration}",
+                                                           "output.plots=false", *reference.overrides]))
+                spec = resolve_runs(cfg)[0]  # (every controller of the scenario has its limits)
+                shares = scenarios.demand_beyond(spec.robot, make_reference(cfg.reference), spec.limits, duration)
+                rows.append({"robot": robot, "set": kind, "scenario": reference.scenario,
+                             "reference": reference.label, "input_limit_max": max(spec.limits.torque),
+                             **{f"{name}_beyond_fraction": shares[name] for name in ("position", "velocity",
+                                                                                      "torque")}})
+    return pd.DataFrame(rows)
+
+
+def demand_notes(demand: pd.DataFrame, allowance: float) -> list[str]:
+    """One line per robot and scenario with a training reference that needs more torque than the input limit
+    for more than ``allowance`` of its time (the failure rule's share, which counts a trial's largest share over
+    its episodes): under ``limit_rule: scenario`` a controller that tracks it without enforcing the limit is
+    then infeasible on that robot, whatever its gains."""
+    notes = []
+    train = demand[demand["set"] == "train"]
+    for (robot, scenario), part in train.groupby(["robot", "scenario"], sort=False):
+        worst = part.loc[part["torque_beyond_fraction"].idxmax()]
+        if worst["torque_beyond_fraction"] > allowance:
+            notes.append(f"{robot}, Scenario {scenario}: {worst['reference']} needs more than the input limit "
+                         f"({worst['input_limit_max']:g} N m at most) for {worst['torque_beyond_fraction']:.1%} of "
+                         f"its time (inverse dynamics of the nominal arm), more than the {allowance:.0%} the failure "
+                         "rule allows: a controller that tracks it without enforcing the limit is infeasible there")
+    return notes
+
+
 def evaluate_point(problem: tuning.Problem, params: dict[str, Any], reference: ReferenceSpec,
                    sensing: tuple[str, ...], duration: float) -> dict[str, float]:
     """One (parameters, test reference, sensing level) episode, through the CLI's path."""
