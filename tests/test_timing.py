@@ -35,6 +35,39 @@ def test_a_late_command_acts_from_its_arrival_and_the_newest_command_wins():
     assert schedule.period(3, np.array([4.0]), 0)[:, 0].tolist() == [4.0, 4.0, 4.0, 4.0]
 
 
+def test_the_schedule_as_runs_holds_what_it_holds_step_by_step_and_the_plant_steps_them_alike():
+    """period_runs is period in runs (same commands at every physics step, over random lateness with misses and
+    superseded commands); advance_runs steps the plant exactly as advance_sequence does, bit for bit, with and
+    without a current loop."""
+    from impc_bench.sim.plant import ArmPlant
+    from impc_bench.sim.robot import Robot
+    from impc_bench.study.compose import make_cfg
+
+    rng = np.random.default_rng(3)
+    steps_a, runs_b = CommandSchedule(8, np.zeros(3)), CommandSchedule(8, np.zeros(3))
+    for k in range(300):
+        command, late = rng.normal(size=3), int(rng.integers(0, 20))
+        expected = steps_a.period(k, command, late).copy()
+        runs = runs_b.period_runs(k, command, late)
+        assert sum(length for length, _ in runs) == 8 and all(length > 0 for length, _ in runs)
+        np.testing.assert_array_equal(np.concatenate([np.tile(c, (n, 1)) for n, c in runs]), expected)
+    assert steps_a.late == runs_b.late > 0
+    for loop in ("0", "2000"):
+        cfg = make_cfg("plant.physics_dt=0.000125", f"plant.current_loop_hz={loop}")
+        plants = [ArmPlant(Robot.from_config(cfg.robot), cfg.robot, cfg.sensor, cfg.plant, 0.001,
+                           np.random.default_rng(0)) for _ in range(2)]
+        for plant in plants:
+            plant.reset(np.array([0.1, -0.2, 0.3]))
+        schedule = CommandSchedule(8, plants[0].holding_torque())
+        for k in range(200):
+            runs = schedule.period_runs(k, rng.normal(size=3), int(rng.integers(0, 12)))
+            plants[0].advance_sequence(np.concatenate([np.tile(c, (n, 1)) for n, c in runs]))
+            plants[1].advance_runs(runs)
+        np.testing.assert_array_equal(plants[0].data.qpos, plants[1].data.qpos)
+        np.testing.assert_array_equal(plants[0].data.qvel, plants[1].data.qvel)
+        np.testing.assert_array_equal(plants[0].motor_torque, plants[1].motor_torque)
+
+
 class SlowTDC(TDC):
     """The paper's TDC, burning ``SPIN_MS`` of its thread's CPU time per step (a slow controller)."""
 

@@ -246,7 +246,7 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
     io_steps = plant.io_latency
     if mode == "measured":  # the CPU time of this thread, not wall time: a descheduled process is not charged
         clock = time.thread_time_ns
-    advance_sequence = plant.advance_sequence
+    advance_runs = plant.advance_runs
     minimum, maximum, isfinite = np.minimum, np.maximum, math.isfinite
     ndarray, float64, shape = np.ndarray, np.float64, (n,)
     wall_start = time.perf_counter()
@@ -303,11 +303,11 @@ def simulate_episode(cfg: Any, spec: RunSpec, plant: ArmPlant, controller: Any,
                 if schedule is not None:  # the command acts late: after the step's compute time (and I/O)
                     issued = delayed[k % delay] if delay else applied
                     late = lateness_steps(step_time[i] if measured else fixed_ns, physics_dt) + io_steps
-                    commands = schedule.period(k, issued, late)
+                    runs = schedule.period_runs(k, issued, late)
                     if delay:
                         delayed[k % delay] = applied
-                    torque_rec[i] = commands[-1]  # what the actuator holds at the period's end
-                    advance_sequence(commands)
+                    torque_rec[i] = runs[-1][1]  # what the actuator holds at the period's end
+                    advance_runs(runs)
                 elif delay:
                     slot = delayed[k % delay]
                     torque_rec[i] = slot  # what the plant gets: the command of `delay` periods ago

@@ -392,6 +392,22 @@ class ArmPlant:
             mujoco.mj_step(model, data)
         self._last_command[:] = commands[-1]
 
+    def advance_runs(self, runs: list[tuple[int, np.ndarray]]) -> None:
+        """``advance_sequence`` for the commands as runs (``CommandSchedule.period_runs``): without a current
+        loop each run is one ``mj_step(..., nstep)`` call, which steps exactly as that many calls of one step."""
+        if self.current_loop:
+            self.advance_sequence(np.concatenate([np.tile(held, (length, 1)) for length, held in runs]))
+            return
+        if self.warmstart_period:
+            self._qacc_warmstart[:] = 0.0
+        model, data, ctrl = self.model, self.data, self._ctrl
+        for length, held in runs:
+            ctrl[:] = held
+            mujoco.mj_step(model, data, nstep=length)
+        last = runs[-1][1]
+        self.motor_torque[:] = last
+        self._last_command[:] = last
+
     def spring_torque(self) -> np.ndarray:
         """An elastic arm's gear torques on the links, k (q_rotor - q_link) + d (qd_rotor - qd_link), N m
         (zeros for a rigid arm)."""

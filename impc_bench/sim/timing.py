@@ -59,16 +59,31 @@ class CommandSchedule:
         self.late = 0  # commands that arrived after the next control instant (deadline misses)
 
     def period(self, k: int, command: np.ndarray, late_steps: int) -> np.ndarray:
-        s0 = k * self.substeps
-        if late_steps > self.substeps:  # (exactly one period: it acts from the next instant on, in time)
+        out = self.out
+        step = 0
+        for length, held in self.period_runs(k, command, late_steps):
+            out[step:step + length] = held
+            step += length
+        return out
+
+    def period_runs(self, k: int, command: np.ndarray, late_steps: int) -> list[tuple[int, np.ndarray]]:
+        """``period`` as runs: [(physics steps, the command held over them), ...] in order, their lengths summing
+        to ``substeps`` (the plant steps each run in one ``mj_step(..., nstep)`` call). A run ends where a
+        pending command arrives (it may be superseded and change nothing: the next run then holds the same)."""
+        substeps = self.substeps
+        s0 = k * substeps
+        if late_steps > substeps:  # (exactly one period: it acts from the next instant on, in time)
             self.late += 1
         self.pending.append((s0 + late_steps, k, command.copy()))
         self.pending.sort(key=lambda item: item[0])
-        out = self.out
-        for step in range(self.substeps):
+        runs = []
+        step = 0
+        while step < substeps:
             while self.pending and self.pending[0][0] <= s0 + step:
                 _, issued, arrived = self.pending.pop(0)
                 if issued > self.current_issued:  # a late command never undoes a newer one
                     self.current, self.current_issued = arrived, issued
-            out[step] = self.current
-        return out
+            end = min(substeps, self.pending[0][0] - s0) if self.pending else substeps
+            runs.append((end - step, self.current))
+            step = end
+        return runs
