@@ -174,7 +174,7 @@ def test_batched_tdc_episodes_with_other_gains_seeds_and_sensing_are_their_singl
     runs[2] += ["sensor.noise_counts=0.3", "sensor.velocity_filter_hz=150"]
     runs[3] += ["reference.amplitude=[0.3,0.1,0.4]"]
     batched = _assert_batch_equals_single(runs, threads=2)
-    assert all(r.summary["engine"] == {"batch": 4, "vectorised_controller": True} for r in batched)
+    assert all(r.summary["engine"] == {"batch": 4, "vectorised_controller": True, "threads": 2} for r in batched)
 
 
 def test_batched_episodes_with_actuator_dynamics_and_disturbances_are_their_single_runs():
@@ -419,3 +419,38 @@ def test_a_protocols_simulated_time_counts_every_training_trial_and_test_episode
     tests = pd.DataFrame({"robot": ["planar2"] * 7 + ["panda7"] * 3})
     assert simulated_seconds(default, "planar2", tests)[2:] == (7, "tests.csv")
     assert simulated_seconds(default, "default", tests)[3] == "picks only"
+
+
+def test_a_signal_stops_every_thread_of_a_batch_with_what_each_recorded(tmp_path):
+    """SIGTERM to a process running a two-thread batch (the CLI's handler installed): both groups stop at their
+    next period, every episode comes back completed: false with the steps it recorded, at once (not after the
+    60 s episodes), and the process knows the signal."""
+    import subprocess
+    import sys
+
+    script = tmp_path / "stop.py"
+    script.write_text(
+        "import os, signal, threading, time\n"
+        "from impc_bench.util import interrupts\n"
+        "interrupts.install()\n"
+        "from impc_bench.study.compose import make_cfg\n"
+        "from impc_bench.study.episode import run_batch\n"
+        "from impc_bench.study.plan import resolve_runs\n"
+        "items = []\n"
+        "for b in range(4):\n"
+        "    cfg = make_cfg('controller=tdc', 'duration=60', f'seed={b}', 'plant.physics_dt=0.001')\n"
+        "    items.append((cfg, resolve_runs(cfg)[0]))\n"
+        "threading.Timer(1.5, lambda: os.kill(os.getpid(), signal.SIGTERM)).start()\n"
+        "t0 = time.time()\n"
+        "results = run_batch(items, threads=2, lockstep_from=1)\n"
+        "print(time.time() - t0, interrupts.received(), results[0].summary['engine']['threads'])\n"
+        "for r in results:\n"
+        "    print(r.summary['completed'], len(r.signals['torque']))\n")
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    first, *rows = proc.stdout.split("\n")[:5]
+    seconds, signum, threads = first.split()
+    assert float(seconds) < 20 and int(signum) == 15 and threads == "2"
+    for row in rows:
+        completed, steps = row.split()
+        assert completed == "False" and 0 < int(steps) < 60_000

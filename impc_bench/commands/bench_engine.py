@@ -1,8 +1,9 @@
 """Throughput of the batch engine (sim/batch.py): episodes per second and real-time factor for batches of B
 episodes, per controller and robot, at physics steps 1 ms and 0.25 ms, beside the physics-only floor
 measured in the same run (one ``mujoco.rollout`` call stepping the same B plants through the whole episode
-with the torque held, on the same thread pool), the engine's bound (the same motion in one call per control
-period, nothing between the calls) and the single-episode loop (``run_episode`` one after the other).
+with the torque held, on a pool of the same number of threads), the engine's bound (the same motion stepped as
+the engine steps it: a Python thread per group of plants, one in-thread call per control period, nothing between
+the calls) and the single-episode loop (``run_episode`` one after the other).
 
     impc-bench bench-engine                               # results/bench_engine.csv (~6 min), docs/speed.md
     impc-bench bench-engine --controllers tdc --batches 1,64 --physics-dts 0.001 --duration 1
@@ -101,22 +102,38 @@ def physics_only_seconds(plants: list[Any], starts: list[Any], torques: list[Any
 def per_period_seconds(plants: list[Any], starts: list[Any], torques: list[Any], steps: int,
                        threads: int) -> float:
     """Wall time of the same open-loop motion as ``physics_only_seconds`` stepped the way the lockstep engine
-    must: one ``mujoco.rollout`` call per control period (the state handed back, the warm start zero, as
-    ``plant.warmstart=period``), with nothing between the calls. The engine's bound: what it would take with no
-    controller, sensing, recording or checks at all."""
+    does (sim/batch.py): the plants split into one group per thread, each group stepped by its own Python
+    thread with one in-thread ``mujoco.rollout`` call per control period (the state handed back, the warm start
+    zero, as ``plant.warmstart=period``), with nothing between the calls. The engine's bound: what it would take
+    with no controller, sensing, recording or checks at all."""
+    import concurrent.futures
+
+    import mujoco
     import numpy as np
 
-    state, held, pool, datas, chunk = _open_loop(plants, starts, torques, steps, threads)
+    from impc_bench.sim import batch
+
+    state, held, _pool, _datas, _chunk = _open_loop(plants, starts, torques, steps, 1)
     substeps = plants[0].substeps
     control = np.ascontiguousarray(np.repeat(held[:, :, None, :], substeps, axis=2))  # (B, steps, sub, n)
-    models = [p.model for p in plants]
-    out = np.zeros((len(plants), substeps, state.shape[1]))
-    period = np.zeros((len(plants), substeps, control.shape[3]))
+    count = batch.usable_threads(max(1, min(threads, len(plants))))
+    groups = [list(g) for g in np.array_split(np.arange(len(plants)), count) if len(g)]
+
+    def run(members: list[int]) -> None:
+        roll, datas = batch._in_thread_rollout(), [mujoco.MjData(plants[0].model)]
+        models = [plants[i].model for i in members]
+        own, moves = state[members].copy(), control[members]
+        out = np.zeros((len(members), substeps, state.shape[1]))
+        period = np.zeros((len(members), substeps, control.shape[3]))
+        for k in range(steps):
+            period[:] = moves[:, k]
+            roll.rollout(models, datas, own, period, nstep=substeps, state=out, skip_checks=True,
+                         chunk_size=len(members))
+            own[:] = out[:, -1]
+
     t0 = time.perf_counter()
-    for k in range(steps):
-        period[:] = control[:, k]
-        pool.rollout(models, datas, state, period, nstep=substeps, state=out, skip_checks=True, chunk_size=chunk)
-        state[:] = out[:, -1]
+    with concurrent.futures.ThreadPoolExecutor(max_workers=len(groups)) as executor:
+        list(executor.map(run, groups))
     return time.perf_counter() - t0
 
 

@@ -22,7 +22,10 @@ Kalman estimator, and episodes that differ in control period, length, physics st
 
 from __future__ import annotations
 
+import concurrent.futures
 import os
+import signal
+import threading
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -53,6 +56,7 @@ from impc_bench.util import interrupts
 
 FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
 _POOLS: dict[tuple[int, int], Any] = {}
+_LOCAL = threading.local()  # each Python thread's own in-thread rollout
 
 
 def threads_default() -> int:
@@ -116,10 +120,71 @@ def simulate_batch(cfgs: Sequence[Any], specs: Sequence[RunSpec], plants: Sequen
                    controllers: Sequence[Any], threads: int | None = None,
                    progress: Callable[[int], None] | None = None) -> list[EpisodeResult]:
     """Simulate B episodes (``refusal`` must be None) in lockstep; one EpisodeResult per episode, each what
-    ``sim.episode.simulate_episode`` gives for it alone. ``progress(k)``: every 1000 steps of the batch."""
+    ``sim.episode.simulate_episode`` gives for it alone. ``progress(k)``: every 1000 steps of the batch.
+
+    With T > 1 threads the B episodes are split into T groups of consecutive episodes, each run in lockstep by
+    its own Python thread with a rollout on that thread (``mujoco.rollout`` with ``nthread=0`` releases the
+    GIL while it steps): one group's numpy work runs while the other's physics does. A pool of T rollout
+    threads per call costs a hand-off per control period (measured: 775 us per period for 64 plants at 1 ms
+    against 350 us for two threads stepping 32 each), which capped the engine below 78 % of the physics."""
     why = refusal(cfgs, specs, plants)
     if why is not None:
         raise ValueError(f"these episodes cannot be batched: {why}")
+    b_count = len(plants)
+    count = usable_threads(max(1, min(threads or threads_default(), b_count)))
+    if count == 1:
+        return _simulate_lockstep(cfgs, specs, plants, controllers, progress, None)
+    if not _POOL_OWNER:  # (a process forked from this one runs its batches on one thread: usable_threads)
+        _POOL_OWNER.append(os.getpid())
+    groups = [list(g) for g in np.array_split(np.arange(b_count), count) if len(g)]
+    stop: list[int | None] = [None]  # a signum: the groups stop at their next period, as on a signal
+    wall_start = time.perf_counter()
+
+    def run(g: int, members: list[int]) -> list[EpisodeResult]:
+        return _simulate_lockstep([cfgs[i] for i in members], [specs[i] for i in members],
+                                  [plants[i] for i in members], [controllers[i] for i in members],
+                                  progress if g == 0 else None, stop)
+
+    with concurrent.futures.ThreadPoolExecutor(max_workers=len(groups)) as executor:
+        futures = [executor.submit(run, g, members) for g, members in enumerate(groups)]
+        try:
+            parts = [future.result() for future in futures]
+        except KeyboardInterrupt as exc:  # Ctrl-C / SIGTERM reach this (the main) thread: the groups stop too
+            stop[0] = getattr(exc, "signum", signal.SIGINT)
+            concurrent.futures.wait(futures)
+            if not interrupts.by_signal(exc):
+                raise
+            parts = [future.result() for future in futures]
+        except BaseException:  # one group failed: the others stop, the failure is the batch's
+            stop[0] = signal.SIGINT
+            concurrent.futures.wait(futures)
+            raise
+    wall = (time.perf_counter() - wall_start) / b_count  # each episode's share of the batch's wall time
+    results: list[EpisodeResult] = [None] * b_count  # type: ignore[list-item]
+    for members, part in zip(groups, parts):
+        for i, result in zip(members, part):
+            summary = result.summary
+            if summary.get("real_time_factor") is not None and summary["wall_time_s"] > 0:
+                summary["real_time_factor"] *= summary["wall_time_s"] / wall
+            summary["wall_time_s"] = wall
+            summary["engine"] = {**summary["engine"], "batch": b_count, "threads": len(groups)}
+            results[i] = result
+    return results
+
+
+def _in_thread_rollout() -> Any:
+    """A rollout that steps on the calling thread (``nthread=0``: no pool, no hand-off), one per Python thread."""
+    held = getattr(_LOCAL, "rollout", None)
+    if held is None:
+        held = _LOCAL.rollout = rollout.Rollout(nthread=0)
+    return held
+
+
+def _simulate_lockstep(cfgs: Sequence[Any], specs: Sequence[RunSpec], plants: Sequence[ArmPlant],
+                       controllers: Sequence[Any], progress: Callable[[int], None] | None,
+                       stop: list[int | None] | None) -> list[EpisodeResult]:
+    """``simulate_batch``'s episodes in lockstep on the calling thread; ``stop[0]``, once a signum, stops them at
+    the next period as that signal would."""
     b_count = len(plants)
     ts = specs[0].ts
     n_steps = int(round(cfgs[0].duration / ts))
@@ -151,9 +216,9 @@ def simulate_batch(cfgs: Sequence[Any], specs: Sequence[RunSpec], plants: Sequen
         mujoco.mj_getState(plant.model, plant.data, state[b], FULL)
     qpos_at, qvel_at = 1, 1 + nq
     models = [p.model for p in plants]
-    count = usable_threads(max(1, min(threads or threads_default(), b_count)))
-    pool = _pool(count)
-    datas = [mujoco.MjData(first.model) for _ in range(count)]
+    pool = _in_thread_rollout()
+    datas = [mujoco.MjData(first.model)]
+    watch, received = stop is not None, interrupts.received
     carry = not first.warmstart_period  # B = 1 only (refusal)
     disturbed = any(disturbance_events(c.disturbance, ts, n) for c in cfgs)
     control_spec = int(mujoco.mjtState.mjSTATE_CTRL) | (int(mujoco.mjtState.mjSTATE_QFRC_APPLIED) if disturbed else 0)
@@ -263,6 +328,8 @@ def simulate_batch(cfgs: Sequence[Any], specs: Sequence[RunSpec], plants: Sequen
             try:
                 sel: slice | np.ndarray = whole if len(active) == b_count else active
                 for i, k in enumerate(range(start, start + length)):
+                    if watch and (stop[0] is not None or received() is not None):  # (a thread of simulate_batch)
+                        raise interrupts.Interrupted(stop[0] or received())
                     measure(active, sel)
                     rec["q_true"][sel, i] = state[sel, qpos_at:qpos_at + n]
                     rec["qd_true"][sel, i] = state[sel, qvel_at:qvel_at + n]
@@ -378,7 +445,7 @@ def simulate_batch(cfgs: Sequence[Any], specs: Sequence[RunSpec], plants: Sequen
         result.summary["timing"] = "ideal"  # (refusal: the lockstep engine runs timing=ideal only)
         if plants[b].randomized is not None:
             result.summary["randomized"] = plants[b].randomized
-        result.summary["engine"] = {"batch": b_count, "vectorised_controller": stepper is not None}
+        result.summary["engine"] = {"batch": b_count, "vectorised_controller": stepper is not None, "threads": 1}
         results.append(result)
     return results
 

@@ -266,6 +266,15 @@ def held() -> Iterator[Held]:
     import threading
 
     caught = Held()
+    if threading.current_thread() is not threading.main_thread():
+        # signals reach the main thread only, so nothing here can be cut by one; a signal the process received
+        # (the batch engine's threads, sim/batch.py) is reported so that the caller stops as the main thread does
+        # (and _state["holding"], the main thread's, is not touched from two threads at once)
+        try:
+            yield caught
+        finally:
+            caught.signum = received()
+        return
     if installed():
         outer = bool(_state.get("holding"))
         _state["holding"] = True
@@ -275,9 +284,6 @@ def held() -> Iterator[Held]:
             _state["holding"] = outer
             if not outer and _state.get("held") is not None:
                 caught.signum, _state["held"] = _state["held"], None  # type: ignore[assignment]
-        return
-    if threading.current_thread() is not threading.main_thread():
-        yield caught
         return
     mask = {signal.SIGINT, signal.SIGTERM}
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, mask)
