@@ -322,3 +322,27 @@ def test_a_protocol_whose_scenario_5_the_references_exceed_gets_a_note(tmp_path)
     assert cosine["torque_beyond_fraction"] > protocol.max_saturated_fraction
     (note,) = proto.demand_notes(demand, protocol.max_saturated_fraction)
     assert note.startswith("default, Scenario 5: s5/cosine needs more than the input limit (2 N m at most)")
+
+
+def test_a_controller_without_a_feasible_trial_is_listed_with_its_closest_trial_and_a_lone_one_has_no_claims(
+        tmp_path):
+    """SUMMARY.md names each controller the failure rule left untested, with the reason of its trial closest to
+    the rule (the smallest share at the hardware limit or beyond the input limit); a focus controller with nobody
+    beside it gets a sentence, not an empty claims table."""
+    from impc_bench.commands import benchmark
+    from impc_bench.study import tuning
+
+    reasons = ["torque at the hardware limit on 80.0 % of steps",
+               "torque beyond the scenario's input limit on 12.8% of steps", "run error: boom"]
+    trials = pd.DataFrame({"trial": [0, 1, 2], "rejected": reasons, "hardware_limit_fraction": [0.8, 0.0, None],
+                           "input_excess_fraction": [0.0, 0.128, None]})
+    line = benchmark._untested_line(tuning.Target("default", "tdc"), trials)
+    assert line == ("default/tdc: none of its 3 trials is feasible; the closest (trial 1): torque beyond the "
+                    "scenario's input limit on 12.8% of steps")
+    tests = pd.DataFrame([{"robot": "default", "controller": "impc", "trial": 3, "reference": f"multisine:{s}",
+                           "family": "multisine", "sensing": "sensor.noise_counts=0", "rms_error_mean_deg": 0.1 * s,
+                           "rms_delta_u_mean": 0.2, "cost_J": 0.3 * s, "pick": True} for s in (11, 12, 13)])
+    tests.to_csv(tmp_path / "tests.csv", index=False)
+    (tmp_path / "SUMMARY.md").write_text("# Benchmark\n")
+    assert benchmark.write_claims(tmp_path, None) == 0
+    assert "**impc**: no other controller was tested beside it" in (tmp_path / "SUMMARY.md").read_text()

@@ -77,8 +77,10 @@ def write_claims(results: Path, focus: str | None) -> int:
     section = [CLAIMS_MARK, "", "Paired over the test references (every controller ran the same ones): the mean log "
                "ratio with a bootstrap 95 % interval, Holm-corrected per focus controller (results/claims.py, "
                "docs/benchmark.md).", ""]
-    for table in tables:
-        section += [*claims.claims_markdown(table), ""]
+    for name, table in zip(names, tables):
+        section += [*claims.claims_markdown(table), ""] if not table.empty else [
+            f"**{name}**: no other controller was tested beside it (the others had no feasible trial, or there are "
+            "none), so there is nothing to compare it with.", ""]
     # how the interval narrows with the number of test references: subsets of the references there are (the
     # first focus controller's J against the second controller's; 12 or 24 need a protocol testing on more)
     protocol_references = int(tests["reference"].nunique())
@@ -240,11 +242,13 @@ def main(argv: list[str] | None = None) -> int:
                     group = points[first:first + size]
                     tasks.append((target, settings, [t for t, _ in group], [p for _, p in group], reference, sensing,
                                   protocol.test_duration))
+    untested = []
     for target in problems:  # a result, not a crash: the controller is reported and left out of the test
         mine = trials[(trials["robot"] == target.robot) & (trials["controller"] == target.label)]
         if not mine["pareto"].astype(bool).any():
             print(f"impc-bench benchmark: {target.robot}/{target.label}: no feasible trial among {len(mine)} "
                   f"(max_saturated_fraction={settings.max_saturated_fraction}); not tested", file=sys.stderr)
+            untested.append(_untested_line(target, mine))
     if not tasks:
         print(f"impc-bench benchmark: error: protocol {protocol.name}: no controller has a feasible trial, so nothing "
               "can be tested; expected a larger budget or max_saturated_fraction (the studies are kept)",
@@ -297,13 +301,24 @@ def main(argv: list[str] | None = None) -> int:
 
     for robot in robots:
         benchmark_figure(tests, trials, robot, args.results / f"fig_benchmark_{robot}.png")
-    write_text(args.results / "SUMMARY.md", summary_text(protocol, board, tests, wall, args.quick, notes))
+    write_text(args.results / "SUMMARY.md", summary_text(protocol, board, tests, wall, args.quick, notes, untested))
     if write_claims(args.results, args.focus) != 0:  # (and REPORT.md's benchmark section, where there is one)
         return 2
     print(f"done in {wall:.0f} s: {args.results / 'leaderboard.csv'}")
     print("\n".join(proto.verdicts(board, tests.groupby(["robot", "controller", "sensing", "trial"], as_index=False)
                                    .mean(numeric_only=True))))
     return 0
+
+
+def _untested_line(target: Any, mine: pd.DataFrame) -> str:
+    """SUMMARY.md's line for a controller with no feasible trial: how many, and the reason of the trial closest to
+    the failure rule (the smallest share of steps at the hardware limit or beyond the scenario's input limit)."""
+    if mine.empty:
+        return f"{target.robot}/{target.label}: no trial"
+    shares = mine[["hardware_limit_fraction", "input_excess_fraction"]].astype(float).fillna(1.0).max(axis=1)
+    closest = mine.loc[shares.idxmin()]
+    return (f"{target.robot}/{target.label}: none of its {len(mine)} trials is feasible; the closest (trial "
+            f"{int(closest['trial'])}): {closest['rejected'] or 'rejected'}")
 
 
 def _task_key(context: dict, task: tuple) -> str:

@@ -121,9 +121,10 @@ def claims(board: pd.DataFrame) -> list[str]:
 
 
 def summary_text(protocol: Any, board: pd.DataFrame, tests: pd.DataFrame, wall_s: float, quick: bool,
-                 demand: list[str] | None = None) -> str:
+                 demand: list[str] | None = None, untested: list[str] | None = None) -> str:
     """results/benchmark/SUMMARY.md: the protocol, the leaderboard, the claims, the verdict lines; ``demand``:
-    the lines of protocol.demand_notes (what the references need beyond a scenario's input limit)."""
+    the lines of protocol.demand_notes (what the references need beyond a scenario's input limit); ``untested``:
+    a line per controller with no feasible trial (not in the leaderboard)."""
     fronts = tests.groupby(["robot", "controller", "sensing", "trial"], as_index=False).mean(numeric_only=True)
     train = ", ".join(r.label for r in protocol.train)
     test = ", ".join(r.label for r in protocol.test)
@@ -136,6 +137,8 @@ def summary_text(protocol: Any, board: pd.DataFrame, tests: pd.DataFrame, wall_s
              "references (positive quantities: the bootstrap interval of the mean; the others: t); (#k) the rank; "
              f"train->test J the pick's test J over its training J. Wall time {wall_s:.0f} s.", "",
              *leaderboard_lines(board), "",
+             *(["Not ranked (no feasible trial under the failure rule, so not tested):", "",
+                *[f"- {line}" for line in untested], ""] if untested else []),
              "Do the paper's claims survive on held-out trajectories and under noise?", "", *claims(board), "",
              *[f"- {line}" for line in proto.verdicts(board, fronts)], ""]
     if demand:
