@@ -190,20 +190,27 @@ def test_the_benchmark_re_renders_only_the_report_s_benchmark_section(tmp_path):
     assert not refresh_benchmark_section(tmp_path) and (tmp_path / "REPORT.md").read_text() == before
 
 
-def test_the_width_study_runs_the_picks_on_more_references_and_reports_the_narrowing(tmp_path):
-    """benchmark --widths N: refused before the studies are complete; then each pick on the references beyond the
-    protocol's (further seeds of its families, disjoint from training), and SUMMARY's width line at up to N."""
-    import subprocess
+def _tiny_protocol(tmp_path: Path, train: str, test: str) -> list[str]:
+    """A protocol of TDC and CTC on the paper's arm, 3 trials of 0.05 s episodes (every trial feasible), and the
+    benchmark command that runs it into tmp_path (runs/, r/)."""
     import sys
 
     (tmp_path / "p.yaml").write_text(
         "name: p\nrobots: [default]\ncontrollers: [tdc, ctc]\nbudget: {trials: 3, startup_trials: 2, seed: 0}\n"
-        "max_saturated_fraction: 1.0\ntrain: {duration: 0.05, sensing: {sensor.noise_counts: 0}, references: "
-        "[{family: cosine}, {family: multisine, seed: 12}]}\ntest: {duration: 0.05, sensing: [{sensor.noise_counts: "
-        "0}], references: [{family: multisine, seed: 11}, {family: waypoints, seed: 21}, "
-        "{family: waypoints, seed: 22}]}\n")
-    command = [str(Path(sys.executable).parent / "impc-bench"), "benchmark", "--workers", "1", "--protocol",
-               str(tmp_path / "p.yaml"), "--runs-dir", str(tmp_path / "runs"), "--results", str(tmp_path / "r")]
+        f"max_saturated_fraction: 1.0\ntrain: {{duration: 0.05, sensing: {{sensor.noise_counts: 0}}, references: "
+        f"[{train}]}}\ntest: {{duration: 0.05, sensing: [{{sensor.noise_counts: 0}}], references: [{test}]}}\n")
+    return [str(Path(sys.executable).parent / "impc-bench"), "benchmark", "--workers", "1", "--protocol",
+            str(tmp_path / "p.yaml"), "--runs-dir", str(tmp_path / "runs"), "--results", str(tmp_path / "r")]
+
+
+def test_the_width_study_runs_the_picks_on_more_references_and_reports_the_narrowing(tmp_path):
+    """benchmark --widths N: refused before the studies are complete; then each pick on the references beyond the
+    protocol's (further seeds of its families, disjoint from training), and SUMMARY's width line at up to N."""
+    import subprocess
+
+    command = _tiny_protocol(tmp_path, "{family: cosine}, {family: multisine, seed: 12}",
+                             "{family: multisine, seed: 11}, {family: waypoints, seed: 21}, "
+                             "{family: waypoints, seed: 22}")
     huge = subprocess.run([*command, "--widths", "1000000000"], capture_output=True, text=True, timeout=300)
     assert huge.returncode == 2 and "expected 3 (the protocol's test references) to 96" in huge.stderr, huge.stderr
     early = subprocess.run([*command, "--widths", "6"], capture_output=True, text=True, timeout=300)
@@ -227,15 +234,9 @@ def test_a_stopped_test_phase_resumes_from_its_records_with_the_same_tests_csv(t
 times, which are measured anew for the groups run again); --fresh anew."""
     import json
     import subprocess
-    import sys
 
-    (tmp_path / "p.yaml").write_text(
-        "name: p\nrobots: [default]\ncontrollers: [tdc, ctc]\nbudget: {trials: 3, startup_trials: 2, seed: 0}\n"
-        "max_saturated_fraction: 1.0\ntrain: {duration: 0.05, sensing: {sensor.noise_counts: 0}, references: "
-        "[{family: cosine}]}\ntest: {duration: 0.05, sensing: [{sensor.noise_counts: 0}], references: "
-        "[{family: multisine, seed: 11}, {family: waypoints, seed: 21}]}\n")
-    command = [str(Path(sys.executable).parent / "impc-bench"), "benchmark", "--workers", "1", "--protocol",
-               str(tmp_path / "p.yaml"), "--runs-dir", str(tmp_path / "runs"), "--results", str(tmp_path / "r")]
+    command = _tiny_protocol(tmp_path, "{family: cosine}",
+                             "{family: multisine, seed: 11}, {family: waypoints, seed: 21}")
     first = subprocess.run(command, capture_output=True, text=True, timeout=600)
     assert first.returncode == 0, first.stdout[-2000:] + first.stderr[-2000:]
     def numbers() -> pd.DataFrame:  # tests.csv but its measured step times
