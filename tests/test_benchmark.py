@@ -146,7 +146,8 @@ def test_leaderboard_intervals_and_ranks():
 
 def test_report_labels_protocol_results_of_an_earlier_plant(tmp_path):
     """REPORT never shows the benchmark's ranking as the current plant's when protocol.yaml records another plant
-    (or none: results from before it recorded one); results of the current plant carry no such label."""
+    (or none: results from before it recorded one); results of the current plant carry no such label. A
+    controller without a feasible trial is listed as not ranked."""
     import shutil
 
     import yaml
@@ -170,6 +171,12 @@ def test_report_labels_protocol_results_of_an_earlier_plant(tmp_path):
     assert "earlier plant" in section({**plant_record(), "physics_dt": 0.001})
     assert "physics_dt=0.001" in section({**plant_record(), "physics_dt": 0.001})
     assert "earlier plant" not in section(plant_record())
+    # a controller the failure rule left untested (untested.csv) is named below the leaderboard
+    assert "Not ranked" not in section(plant_record())
+    pd.DataFrame({"line": ["default/tdc: none of its 250 trials is feasible; the closest (trial 7): x"]}).to_csv(
+        folder / "untested.csv", index=False)
+    assert "Not ranked" in section(plant_record()) and "- default/tdc: none of its 250 trials" in section(
+        plant_record())
 
 
 def test_the_benchmark_re_renders_only_the_report_s_benchmark_section(tmp_path):

@@ -282,6 +282,7 @@ def main(argv: list[str] | None = None) -> int:
     write_csv(args.results / "fronts.csv", fronts)
     write_csv(args.results / "tests.csv", tests)
     write_csv(args.results / "demand.csv", demand)
+    write_csv(args.results / "untested.csv", pd.DataFrame({"line": untested}, columns=["line"]))
     wall = time.time() - t0
     timing.append({"phase": "total", "robot": "all", "controller": "all", "trials": len(trials),
                    "wall_s": round(wall, 1)})

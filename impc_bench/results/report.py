@@ -480,6 +480,13 @@ def benchmark_section(add, results: Path) -> None:
            if timing is not None and (timing["phase"] == "total").any() else "") + "\n")
     for line in leaderboard_lines(board):
         add(line)
+    untested = folder / "untested.csv"  # controllers the failure rule left without a feasible trial
+    if untested.is_file() and untested.stat().st_size:
+        rows = pd.read_csv(untested)
+        if len(rows):
+            add("\nNot ranked (no feasible trial under the failure rule, so not tested):\n")
+            for row in rows.itertuples():
+                add(f"- {row.line}")
     add("\nDo the paper's claims survive on held-out trajectories and under noise?\n")
     for line in claims(board):
         add(line)
