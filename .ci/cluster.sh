@@ -155,9 +155,12 @@ print("  stopped: " + ", ".join(f"{s['controller']} kept {s['simulated_s']:.1f} 
 EOF
 
 step "4/4 benchmark --quick: local, then --launcher slurm on the same studies"
-"$BENCH" benchmark --quick --robots default --controllers impc,tdc --runs-dir runs --results local > bench_local.log 2>&1 \
-    || { cat bench_local.log; exit 1; }
-"$BENCH" benchmark --quick --robots default --controllers impc,tdc --runs-dir runs --results slurm --launcher slurm \
+# (scenario1: ideal timing, so that both runs give the same numbers; the default's measured timing acts on each
+# machine's CPU time)
+"$BENCH" benchmark --quick --protocol scenario1 --robots default --controllers impc,tdc --runs-dir runs \
+    --results local > bench_local.log 2>&1 || { cat bench_local.log; exit 1; }
+"$BENCH" benchmark --quick --protocol scenario1 --robots default --controllers impc,tdc --runs-dir runs \
+    --results slurm --launcher slurm \
     --slurm-partition $PARTITION > bench_slurm.log 2>&1 || { cat bench_slurm.log; exit 1; }
 grep "slurm:" bench_slurm.log || true
 "$PY" - <<'EOF'

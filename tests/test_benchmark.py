@@ -78,7 +78,10 @@ def test_protocol_mistakes_of_the_fifteenth_pass_are_one_line(tmp_path, change, 
 def test_a_protocol_states_its_timing_and_every_episode_runs_with_it(tmp_path):
     """timing: measured in a protocol reaches the trials' and the test episodes' configurations; a timing that
     does not exist is refused in one line; without the key the studies are what they were (ideal, unrecorded)."""
-    assert proto.Protocol.load("default").settings().recorded().get("timing") is None  # (earlier studies continue)
+    # (a protocol without the key, scenario1: its studies record no timing, so the earlier ones continue)
+    assert proto.Protocol.load("scenario1").settings().recorded().get("timing") is None
+    default = proto.Protocol.load("default")  # since issue 28: measured timing, the scenario's limits, Scenarios 1, 3-5
+    assert (default.timing, default.limit_rule, default.scenarios) == ("measured", "scenario", ("1", "3", "4", "5"))
     path = _protocol(tmp_path)
     path.write_text(path.read_text() + "\ntiming: measured\n")
     protocol = proto.Protocol.load(path)
@@ -171,6 +174,15 @@ def test_report_labels_protocol_results_of_an_earlier_plant(tmp_path):
     assert "earlier plant" in section({**plant_record(), "physics_dt": 0.001})
     assert "physics_dt=0.001" in section({**plant_record(), "physics_dt": 0.001})
     assert "earlier plant" not in section(plant_record())
+    # made with other settings than the protocol file holds now (default.yaml before issue 28): labelled, with the
+    # file that holds them; made with its current settings: no label
+    assert "other settings than `conf/protocol/default.yaml` now holds" in section(plant_record())
+    assert "they are the settings of `conf/protocol/scenario1.yaml`" in section(plant_record())
+    current = {**meta, **proto.recorded_settings(proto.Protocol.load("default")), "plant": plant_record()}
+    (folder / "protocol.yaml").write_text(yaml.safe_dump(current))
+    lines: list[str] = []
+    benchmark_section(lines.append, tmp_path)
+    assert "other settings" not in "\n".join(lines)
     # a controller the failure rule left untested (untested.csv) is named below the leaderboard
     assert "Not ranked" not in section(plant_record())
     pd.DataFrame({"line": ["default/tdc: none of its 250 trials is feasible; the closest (trial 7): x"]}).to_csv(

@@ -410,15 +410,23 @@ def test_a_protocols_simulated_time_counts_every_training_trial_and_test_episode
     from impc_bench.commands.bench_engine import simulated_seconds
     from impc_bench.study.protocol import Protocol
 
-    default, constrained = Protocol.load("default"), Protocol.load("constrained")
-    train, test, episodes, source = simulated_seconds(default, "planar2", None)
+    scenario1, default = Protocol.load("scenario1"), Protocol.load("default")
+    train, test, episodes, source = simulated_seconds(scenario1, "planar2", None)
     assert train == 250 * 4 * 2 * 1 * 5.0 and (episodes, source) == (4 * 6 * 2, "picks only")
     assert test == episodes * 10.0
-    train4, _, episodes4, _ = simulated_seconds(constrained, "planar2", None)
+    train4, _, episodes4, _ = simulated_seconds(default, "planar2", None)
     assert train4 == 4 * train and episodes4 == 4 * episodes  # four scenarios
     tests = pd.DataFrame({"robot": ["planar2"] * 7 + ["panda7"] * 3})
-    assert simulated_seconds(default, "planar2", tests)[2:] == (7, "tests.csv")
-    assert simulated_seconds(default, "default", tests)[3] == "picks only"
+    assert simulated_seconds(scenario1, "planar2", tests)[2:] == (7, "tests.csv")
+    assert simulated_seconds(scenario1, "default", tests)[3] == "picks only"
+    # the committed tests.csv was made as `default` with what is now scenario1.yaml: its episodes count for
+    # scenario1 (the settings match, the name enters only the studies' names), not for today's default
+    from pathlib import Path
+
+    from impc_bench.commands.bench_engine import _tests_of
+
+    committed = Path(__file__).resolve().parents[1] / "results" / "benchmark" / "tests.csv"
+    assert _tests_of(committed, scenario1) and not _tests_of(committed, default)
 
 
 def test_a_signal_stops_every_thread_of_a_batch_with_what_each_recorded(tmp_path):

@@ -75,9 +75,11 @@ def test_the_wheel_runs_run_tune_benchmark_and_reproduce_in_an_empty_folder(tmp_
     assert (work / "presets" / "tuned_default.yaml").is_file() and (work / "outputs" / "tuning" / "journal").is_dir()
     assert "presets in" in proc.stdout
 
-    # the quick protocol on one of its robots and two controllers (in full: `impc-bench benchmark --quick`, ~2 min),
-    # its test episodes in the batch engine
-    _run(venv_bin, work, "benchmark", "--quick", "--robots", "planar2", "--controllers", "impc,tdc", "--batch", "4")
+    # a quick protocol on one of its robots and two controllers, its test episodes in the batch engine (scenario1:
+    # the default's four scenarios and measured timing cost four times as much, and the lockstep engine runs
+    # ideal timing only)
+    _run(venv_bin, work, "benchmark", "--quick", "--protocol", "scenario1", "--robots", "planar2", "--controllers",
+         "impc,tdc", "--batch", "4")
     bench = work / "results" / "benchmark"
     board = pd.read_csv(bench / "leaderboard.csv")
     assert set(board["robot"]) == {"planar2"} and "impc" in set(board["controller"])

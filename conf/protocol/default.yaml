@@ -1,28 +1,37 @@
-# The benchmark protocol (impc-bench benchmark, impc_bench/study/protocol.py, docs/benchmark.md):
-# tune every controller on every robot on the training references, rank the picks on held-out ones.
+# The benchmark protocol (impc-bench benchmark, impc_bench/study/protocol.py, docs/benchmark.md): tune every
+# controller on every robot on the training references, rank the picks on held-out ones. Since issue 28: with
+# computation time that costs (timing: measured, the controller's CPU time per step), the scenario's input limit
+# counted by the failure rule (limit_rule: scenario, infeasible above 1 % of steps) and the constrained
+# Scenarios 3-5 beside Scenario 1 (every reference tracked in each; limits from Table I on the paper's arm,
+# derived from a robot's own limits elsewhere), so an MPC's constraint handling enters the ranking. Scenario 5's
+# torque limit lies below what the cosine needs (Table I's design), so a controller that does not enforce it is
+# infeasible here (the benchmark's note: lines, demand.csv); conf/protocol/scenario1.yaml ranks tracking alone.
+# About four times the cost of scenario1.yaml (docs/speed.md).
 name: default
 robots: [default, planar2, panda7]
-controllers: [impc, tdc, tsmc, ctc]   # ctc: computed torque with the nominal model (not the paper's)
+controllers: [impc, tdc, tsmc, ctc]
 budget:
-  trials: 250            # per robot and controller, the same for all
+  trials: 250
   startup_trials: 30
   seed: 0
-objectives: [rms_error_mean_deg, rms_delta_u_mean]   # the mean over the training references
-max_saturated_fraction: 0.01                          # the constraint (with no divergence, no run error)
-pick: min_cost_J                                      # on the feasible training front: the lowest J (eq. 39)
+objectives: [rms_error_mean_deg, rms_delta_u_mean]
+max_saturated_fraction: 0.01
+pick: min_cost_J
+timing: measured
+limit_rule: scenario
+scenarios: ['1', '3', '4', '5']
 train:
-  duration: 5.0          # s per training reference (2 references: 10 s of simulated time per trial)
+  duration: 5.0
   sensing: {sensor.noise_counts: 0}
   references:
-    - {family: cosine}                 # the paper's
+    - {family: cosine}
     - {family: multisine, seed: 1}
 test:
   duration: 10.0
-  # every pick and front point is scored under each sensing level (encoder noise in counts)
   sensing:
     - {sensor.noise_counts: 0}
     - {sensor.noise_counts: 1}
-  references:                          # disjoint from the training set; waypoints never seen in training
+  references:
     - {family: multisine, seed: 11}
     - {family: multisine, seed: 12}
     - {family: multisine, seed: 13}

@@ -191,17 +191,20 @@ def simulated_seconds(protocol: Any, robot: str, tests: Any | None) -> tuple[flo
     return train, episodes * protocol.test_duration, episodes, source
 
 
-def _tests_of(tests_path: Path, name: str) -> bool:
-    """Whether a tests.csv is the named protocol's full run: the protocol.yaml the benchmark wrote beside it says
-    so (its name, not --quick)."""
+def _tests_of(tests_path: Path, protocol: Any) -> bool:
+    """Whether a tests.csv is the protocol's full run: the protocol.yaml the benchmark wrote beside it says so (not
+    --quick, and the settings the protocol file holds now; the name aside, which enters only the studies' names:
+    results of an earlier version of the file are not its, those of a renamed file are)."""
     import yaml
+
+    from impc_bench.study.protocol import record_differences
 
     record = tests_path.parent / "protocol.yaml"
     try:
         data = yaml.safe_load(record.read_text()) if record.is_file() else None
-        return isinstance(data, dict) and data.get("name") == name and data.get("quick") is False
     except yaml.YAMLError:
         return False
+    return isinstance(data, dict) and data.get("quick") is False and not record_differences(protocol, data)
 
 
 def protocol_floor(protocol: Any, tests_path: Path, threads: int, batch_size: int = 64,
@@ -215,7 +218,7 @@ def protocol_floor(protocol: Any, tests_path: Path, threads: int, batch_size: in
     from impc_bench.config import PlantConfig
     from impc_bench.util import interrupts
 
-    tests = pd.read_csv(tests_path) if tests_path.is_file() and _tests_of(tests_path, protocol.name) else None
+    tests = pd.read_csv(tests_path) if tests_path.is_file() and _tests_of(tests_path, protocol) else None
     rows = []
     for robot in protocol.robots:
         row = measure("tdc", robot, PlantConfig.physics_dt, batch_size, duration, threads)

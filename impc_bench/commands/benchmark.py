@@ -291,12 +291,7 @@ def main(argv: list[str] | None = None) -> int:
 
     write_text(args.results / "protocol.yaml", yaml.safe_dump({  # what these results were made with
         "name": protocol.name, "quick": args.quick, "file": portable_path(protocol.path),
-        "robots": robots, "controllers": controllers,
-        "trials": protocol.trials, "batch": protocol.batch,
-        "train": [r.label for r in protocol.train], "test": [r.label for r in protocol.test],
-        "train_duration": protocol.train_duration, "test_duration": protocol.test_duration,
-        "test_sensing": [proto.sensing_label(x) for x in protocol.test_sensing], "timing": protocol.timing,
-        "scenarios": list(protocol.scenarios), "limit_rule": protocol.limit_rule,
+        "robots": robots, "controllers": controllers, **proto.recorded_settings(protocol),
         "plant": plant_record()}, sort_keys=False))
     from impc_bench.results.benchmark_figures import benchmark_figure, summary_text
 

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from impc_bench.config import ConfigError
 from impc_bench.results.figures import PAPER_TABLE2, Run
 from impc_bench.results.run_files import provenance
 from impc_bench.study.aggregate import joint_columns
@@ -456,6 +457,18 @@ def benchmark_section(add, results: Path) -> None:
         data = yaml.safe_load(meta.read_text()) or {}
         name, recorded = data.get("name", name), data.get("plant")
     add(f"{BENCHMARK_HEADING} (`{name}`)\n")
+    if meta.is_file():
+        try:  # results of an earlier version of the protocol file are labelled, never shown as its current ones
+            differences = proto.record_differences(proto.Protocol.load(name), data)
+        except ConfigError:
+            differences = []
+        if differences:
+            same = proto.protocol_with(data)
+            add(f"**These results were made with other settings than `conf/protocol/{name}.yaml` now holds** ("
+                + "; ".join(differences) + ")"
+                + (f": they are the settings of `conf/protocol/{same}.yaml`, which gives the same numbers (the name "
+                   "enters only the studies' names)" if same else "")
+                + f". `impc-bench benchmark --protocol {name}` makes the current protocol's results.\n")
     from dataclasses import asdict
 
     from impc_bench.config.schema import PlantConfig

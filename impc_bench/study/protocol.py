@@ -337,6 +337,45 @@ def sensing_label(sensing: tuple[str, ...]) -> str:
     return ",".join(sensing) if sensing else "nominal"
 
 
+#: what results/benchmark/protocol.yaml records of the protocol's settings (beside its name, robots and plant)
+RECORDED_SETTINGS = ("trials", "batch", "train", "test", "train_duration", "test_duration", "test_sensing",
+                     "timing", "scenarios", "limit_rule")
+
+
+def recorded_settings(protocol: Protocol) -> dict[str, Any]:
+    """The settings a benchmark's protocol.yaml records (``RECORDED_SETTINGS``), as it writes them."""
+    return {"trials": protocol.trials, "batch": protocol.batch, "train": [r.label for r in protocol.train],
+            "test": [r.label for r in protocol.test], "train_duration": protocol.train_duration,
+            "test_duration": protocol.test_duration,
+            "test_sensing": [sensing_label(x) for x in protocol.test_sensing], "timing": protocol.timing,
+            "scenarios": list(protocol.scenarios), "limit_rule": protocol.limit_rule}
+
+
+def record_differences(protocol: Protocol, record: Mapping[str, Any]) -> list[str]:
+    """Where a protocol.yaml's recorded settings differ from the protocol file's now, as ``key=recorded (now
+    ...)``; empty when the results are this protocol's (the robots and controllers may be a subset)."""
+    now = recorded_settings(protocol)
+
+    def shown(value: Any) -> str:  # (a long list of references by its length)
+        return f"{len(value)} references" if isinstance(value, list) and len(value) > 4 else repr(value)
+
+    return [f"{key}={shown(record.get(key))} (now {shown(now[key])})" for key in RECORDED_SETTINGS
+            if record.get(key) != now[key]]
+
+
+def protocol_with(record: Mapping[str, Any]) -> str | None:
+    """The conf/protocol/ name whose settings, robots and controllers are the recorded ones, if one is."""
+    for path in sorted(PROTOCOL_DIR.glob("*.yaml")):
+        try:
+            protocol = Protocol.load(path)
+            if (not record_differences(protocol, record) and list(protocol.robots) == record.get("robots")
+                    and list(protocol.controllers) == record.get("controllers")):
+                return path.stem
+        except ConfigError:
+            continue
+    return None
+
+
 # --- evaluation on the test set -----------------------------------------------------------------------
 
 
