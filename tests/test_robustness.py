@@ -69,9 +69,10 @@ def test_interrupted_run_is_marked_incomplete(tmp_path):
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     log = tmp_path / "run" / "app.log"
     started = time.time()
-    # interrupt 1 s after the run has started (its log line), or 8 s after launch if the line is not
-    # seen by then: either way well inside the ~14 s run and after the CLI's start-up
-    while time.time() < started + 8 and not (log.is_file() and "running tdc" in log.read_text()):
+    # interrupt 1 s after the run has started (its log line), or 30 s after launch if the line is not
+    # seen by then: well inside the ~14 s run either way (its start-up took over 8 s on a loaded machine, and
+    # an interrupt there is the start-up's, which records no run)
+    while time.time() < started + 30 and not (log.is_file() and "running tdc" in log.read_text()):
         time.sleep(0.1)
     time.sleep(1.0)
     assert proc.poll() is None, "the run ended before it could be interrupted"
