@@ -1,7 +1,9 @@
 """The batch engine (issue 30): B episodes of one controller class in lockstep.
 
-Per control step one ``mujoco.rollout`` call steps all B plants through the physics steps of the period on
-a persistent thread pool (one thread per core); the encoders, the velocity estimate, the hardware limit,
+The B episodes are split into one group per thread (core), each stepped by its own Python thread: per control
+step one in-thread ``mujoco.rollout`` call (``nthread=0``, the GIL released while it steps) steps the group's
+plants through the physics steps of the period, so one group's numpy work overlaps the other's physics; the
+encoders, the velocity estimate, the hardware limit,
 the actuation delay, the current loop and the I/O latency are numpy over B; a controller class with a
 ``batch_stepper`` (TDC, TSMC, CTC) is stepped over B at once, any other (IMPC, plugins) is called episode by
 episode (plugins need no change). Recording is chunked per episode exactly as in ``sim/episode.py``, and each
@@ -63,8 +65,9 @@ def threads_default() -> int:
     return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1))
 
 
-#: the process that started mujoco.rollout's persistent thread pool (a C++ static of the module): a process forked
-#: after that inherits the pool without its threads, and a threaded call there would wait for them forever
+#: the process that started mujoco.rollout's persistent thread pool (a C++ static of the module; bench-engine's floor)
+#: or the engine's group threads: a process forked after that inherits the pool without its threads, where a
+#: threaded call would wait for them forever, and tune's and benchmark's forked workers share the cores already
 _POOL_OWNER: list[int] = []
 
 
