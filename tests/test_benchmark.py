@@ -341,7 +341,7 @@ def test_a_protocol_whose_scenario_5_the_references_exceed_gets_a_note(tmp_path)
     cosine = s5[s5["reference"] == "s5/cosine"].iloc[0]
     assert cosine["torque_beyond_fraction"] > protocol.max_saturated_fraction
     (note,) = proto.demand_notes(demand, protocol.max_saturated_fraction)
-    assert note.startswith("default, Scenario 5: s5/cosine needs more than the input limit (2 N m at most)")
+    assert note.startswith("default, Scenario 5: s5/cosine needs more than the input limit (joint 2's 2 N m)")
 
 
 def test_a_controller_without_a_feasible_trial_is_listed_with_its_closest_trial_and_a_lone_one_has_no_claims(

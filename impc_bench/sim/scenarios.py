@@ -154,6 +154,14 @@ def demand_beyond(robot: Robot, reference: Any, limits: JointLimits, span: float
             for kind, values in series.items()}
 
 
+def torque_beyond_by_joint(robot: Robot, reference: Any, limits: JointLimits, span: float,
+                           samples_per_s: int = 200) -> np.ndarray:
+    """Per joint, the share of the time [0, span] s at which the torque the nominal arm needs to follow the
+    reference exceeds that joint's input limit (``demand_beyond``'s torque share is that of any joint)."""
+    torque = reference_series(robot, reference, span, samples_per_s)["torque"]
+    return (torque > np.asarray(limits.torque)).mean(axis=0)
+
+
 def check_reference(robot: Robot, reference: Any, limits: JointLimits, key: str, until: float | None = None) -> None:
     """A drawn reference inside the robot's Scenario-1 limits with a margin (``REFERENCE_MARGIN``) and
     within its torque capability over what an episode of ``until`` seconds reads (None: a whole period); else a

@@ -446,11 +446,15 @@ def reference_demand(protocol: Protocol, robots: tuple[str, ...] | list[str] | N
                 cfg = compose_config(tuning.with_scenario([f"robot={robot}", f"duration={duration}",
                                                            "output.plots=false", *reference.overrides]))
                 spec = resolve_runs(cfg)[0]  # (every controller of the scenario has its limits)
-                shares = scenarios.demand_beyond(spec.robot, make_reference(cfg.reference), spec.limits, duration)
+                path = make_reference(cfg.reference)
+                shares = scenarios.demand_beyond(spec.robot, path, spec.limits, duration)
+                by_joint = scenarios.torque_beyond_by_joint(spec.robot, path, spec.limits, duration)
+                joint = int(np.argmax(by_joint))  # the joint whose limit the reference exceeds most often
                 rows.append({"robot": robot, "set": kind, "scenario": reference.scenario,
                              "reference": reference.label, "input_limit_max": max(spec.limits.torque),
                              **{f"{name}_beyond_fraction": shares[name] for name in ("position", "velocity",
-                                                                                      "torque")}})
+                                                                                      "torque")},
+                             "torque_beyond_joint": joint + 1, "torque_limit_there": spec.limits.torque[joint]})
     return pd.DataFrame(rows)
 
 
@@ -464,10 +468,12 @@ def demand_notes(demand: pd.DataFrame, allowance: float) -> list[str]:
     for (robot, scenario), part in train.groupby(["robot", "scenario"], sort=False):
         worst = part.loc[part["torque_beyond_fraction"].idxmax()]
         if worst["torque_beyond_fraction"] > allowance:
+            where = (f"joint {int(worst['torque_beyond_joint'])}'s {worst['torque_limit_there']:.3g} N m" if
+                     "torque_beyond_joint" in worst else f"{worst['input_limit_max']:g} N m at most")
             notes.append(f"{robot}, Scenario {scenario}: {worst['reference']} needs more than the input limit "
-                         f"({worst['input_limit_max']:g} N m at most) for {worst['torque_beyond_fraction']:.1%} of "
-                         f"its time (inverse dynamics of the nominal arm), more than the {allowance:.0%} the failure "
-                         "rule allows: a controller that tracks it without enforcing the limit is infeasible there")
+                         f"({where}) for {worst['torque_beyond_fraction']:.1%} of its time (inverse dynamics of the "
+                         f"nominal arm), more than the {allowance:.0%} the failure rule allows: a controller that "
+                         "tracks it without enforcing the limit is infeasible there")
     return notes
 
 
