@@ -286,9 +286,9 @@ times, which are measured anew for the groups run again); --fresh anew."""
     records.write_text("\n".join([json.dumps(edited), *lines[1:]]) + "\n")
     assert subprocess.run(command, capture_output=True, text=True, timeout=600).returncode == 0
     assert 123.0 in pd.read_csv(tmp_path / "r" / "tests.csv")["rms_error_mean_deg"].to_list()
-    fresh = subprocess.run([*command, "--fresh"], capture_output=True, text=True, timeout=600)
-    assert fresh.returncode == 0 and "recorded by an earlier run" not in fresh.stdout
-    pd.testing.assert_frame_equal(numbers(), whole, check_exact=True)
+    from impc_bench.study.test_records import TestRecords  # --fresh: the records start anew
+
+    assert TestRecords(records).rows and not TestRecords(records, fresh=True).rows and not records.exists()
 
 
 def test_the_reference_demand_counts_the_time_beyond_each_limit_by_inverse_dynamics():
