@@ -462,3 +462,25 @@ def test_a_signal_stops_every_thread_of_a_batch_with_what_each_recorded(tmp_path
     for row in rows:
         completed, steps = row.split()
         assert completed == "False" and 0 < int(steps) < 60_000
+
+
+def test_a_group_that_raises_stops_the_batch_at_once():
+    """One episode's controller raises in a two-thread batch: the batch raises that error at once, and the other
+    group stops at its next period instead of running its 600 s episodes to their end."""
+    from impc_bench.commands import bench_engine
+    from impc_bench.controllers.tdc import TDC
+    from impc_bench.sim.batch import simulate_batch
+
+    class Raising(TDC):
+        def step(self, k, q, qd, u_prev):
+            if k == 100:
+                raise RuntimeError("boom at step 100")
+            return super().step(k, q, qd, u_prev)
+
+    items = bench_engine._episodes("tdc", "default", 0.001, 600.0, 4)
+    cfgs, specs, plants, controllers = bench_engine._built(items)
+    controllers[3].__class__ = Raising  # (the last group's last episode; the batch then steps each in turn)
+    t0 = time.perf_counter()
+    with pytest.raises(RuntimeError, match="boom at step 100"):
+        simulate_batch(cfgs, specs, plants, controllers, threads=2)
+    assert time.perf_counter() - t0 < 5.0  # (the other group's episodes alone take over 10 s)

@@ -151,6 +151,11 @@ def simulate_batch(cfgs: Sequence[Any], specs: Sequence[RunSpec], plants: Sequen
     with concurrent.futures.ThreadPoolExecutor(max_workers=len(groups)) as executor:
         futures = [executor.submit(run, g, members) for g, members in enumerate(groups)]
         try:
+            # (the first failure at once: a group that raised stops the others now, not when they are done)
+            done, _ = concurrent.futures.wait(futures, return_when=concurrent.futures.FIRST_EXCEPTION)
+            failed = [future for future in futures if future in done and future.exception() is not None]
+            if failed:
+                failed[0].result()  # (raises it: the handler below stops the other groups)
             parts = [future.result() for future in futures]
         except KeyboardInterrupt as exc:  # Ctrl-C / SIGTERM reach this (the main) thread: the groups stop too
             stop[0] = getattr(exc, "signum", signal.SIGINT)
