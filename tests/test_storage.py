@@ -225,3 +225,17 @@ def test_sigterm_to_a_worker_fails_its_trial_at_once_and_another_run_completes_t
     study = optuna.load_study(study_name="default-tdc", storage=storage.open_storage(None, journal))
     complete = study.get_trials(states=(TrialState.COMPLETE,))
     assert len(complete) == 3 and [t.user_attrs.get(storage.REPLACES_ATTR) for t in complete].count(failed.number) == 1
+
+
+def test_a_study_reports_its_count_the_time_taken_and_left_at_the_interval_asked(tmp_path, capsys):
+    """run_study(progress=seconds): a line per interval with the complete trials, the minutes this run took and,
+    once trials ran, the minutes left at its pace (the benchmark asks for one a minute)."""
+    import re
+
+    target, settings = tuning.Target("default", "tdc"), tuning.Settings(trials=6, duration=0.3, startup_trials=6)
+    study = tuning.run_study(tuning.Problem.build(target, settings), tmp_path / "j.log", workers=2, progress=0.01)
+    assert len(study.get_trials(states=(TrialState.COMPLETE,))) == 6
+    lines = [x for x in capsys.readouterr().out.splitlines() if "trials (" in x]
+    assert lines and all(re.fullmatch(r"  default-tdc: [0-6]/6 trials \(\d+ min(; about \d+ min left)?\)", x)
+                         for x in lines), lines
+    assert any("left" in x for x in lines)

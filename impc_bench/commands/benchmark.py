@@ -213,7 +213,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{i}/{len(problems)} tune {target.robot}/{target.label}: {settings.trials} trials on "
               f"{len(protocol.train)} training references", flush=True)
         try:
-            study = tuning.run_study(problem, journal, args.workers, args.storage, args.fresh)
+            # (a line a minute: a study of the default protocol takes 10-45 min)
+            study = tuning.run_study(problem, journal, args.workers, args.storage, args.fresh, progress=60.0)
         except tuning.WorkerFailed as exc:
             print(f"impc-bench benchmark: error: {exc}", file=sys.stderr)
             return 1

@@ -641,11 +641,12 @@ WORKER_STOP_S = 60.0  # how long an interrupted run waits for its workers to fai
 
 
 def run_study(problem: Problem, journal: Path, workers: int = 2, storage_url: str | None = None,
-              fresh: bool = False, progress: bool = False) -> optuna.Study:
+              fresh: bool = False, progress: bool | float = False) -> optuna.Study:
     """Run (or continue) ``problem``'s study to its budget with ``workers`` forked processes sharing its storage
     (each samples with seed + its index; trials a killed run left RUNNING are failed and replaced first, as no
     worker is live when a local run starts); returns the study. ``progress``: a line with the study's trial
-    count every 5 s."""
+    count every 5 s (True) or every ``progress`` seconds (a number), with the time this run has taken and, once
+    trials ran, an estimate of the time left at this run's pace."""
     import multiprocessing
 
     if workers < 1:
@@ -684,6 +685,8 @@ def run_study(problem: Problem, journal: Path, workers: int = 2, storage_url: st
                 raise SystemExit(143) from None
             raise
 
+    every = 5.0 if progress is True else float(progress or 0.0)
+    started, first_count, last_line = time.monotonic(), counted(study), time.monotonic()
     context = multiprocessing.get_context("fork")
     current = context.Array("q", [-1] * workers, lock=False)  # each worker's running trial id, or -1
     processes = [context.Process(target=work, args=(i,)) for i in range(workers)]
@@ -692,9 +695,14 @@ def run_study(problem: Problem, journal: Path, workers: int = 2, storage_url: st
     try:
         while any(p.is_alive() for p in processes):
             for process in processes:
-                process.join(timeout=5.0 / len(processes))
-            if progress and any(p.is_alive() for p in processes):
-                print(f"  {problem.target.study_name}: {counted(study)}/{problem.settings.trials} trials", flush=True)
+                process.join(timeout=min(5.0, every or 5.0) / len(processes))
+            if every and time.monotonic() - last_line >= every and any(p.is_alive() for p in processes):
+                last_line = time.monotonic()
+                done, spent = counted(study), time.monotonic() - started
+                pace = (done - first_count) / spent if done > first_count else 0.0
+                left = f"; about {(problem.settings.trials - done) / pace / 60:.0f} min left" if pace else ""
+                print(f"  {problem.target.study_name}: {done}/{problem.settings.trials} trials ({spent / 60:.0f} min"
+                      f"{left})", flush=True)
     except BaseException:  # interrupted: stop the workers (each fails and replaces its trial; the study is kept)
         for process in processes:
             if process.is_alive():
