@@ -37,8 +37,8 @@ def test_a_late_command_acts_from_its_arrival_and_the_newest_command_wins():
 
 def test_the_schedule_as_runs_holds_what_it_holds_step_by_step_and_the_plant_steps_them_alike():
     """period_runs is period in runs (same commands at every physics step, over random lateness with misses and
-    superseded commands); advance_runs steps the plant exactly as advance_sequence does, bit for bit, with and
-    without a current loop."""
+    superseded commands); advance_runs steps the plant through merged runs exactly as through the same commands
+    one physics step at a time, bit for bit, with and without a current loop."""
     from impc_bench.sim.plant import ArmPlant
     from impc_bench.sim.robot import Robot
     from impc_bench.study.compose import make_cfg
@@ -61,7 +61,7 @@ def test_the_schedule_as_runs_holds_what_it_holds_step_by_step_and_the_plant_ste
         schedule = CommandSchedule(8, plants[0].holding_torque())
         for k in range(200):
             runs = schedule.period_runs(k, rng.normal(size=3), int(rng.integers(0, 12)))
-            plants[0].advance_sequence(np.concatenate([np.tile(c, (n, 1)) for n, c in runs]))
+            plants[0].advance_runs([(1, c) for n, c in runs for _ in range(n)])
             plants[1].advance_runs(runs)
         np.testing.assert_array_equal(plants[0].data.qpos, plants[1].data.qpos)
         np.testing.assert_array_equal(plants[0].data.qvel, plants[1].data.qvel)

@@ -375,38 +375,27 @@ class ArmPlant:
             mujoco.mj_step(model, data)
         self._last_command[:] = torque
 
-    def advance_sequence(self, commands: np.ndarray) -> None:
-        """One control period with the actuator's command given per physics step, ``commands`` (substeps, n),
-        each within the hardware limit (timing=measured / fixed, sim/timing.py, which has already added
-        plant.io_latency_steps to each command's arrival), each through the current loop if there is one."""
-        if self.warmstart_period:
-            self._qacc_warmstart[:] = 0.0
-        model, data, motor = self.model, self.data, self.motor_torque
-        for command in commands:
-            if self.current_loop:
-                self._ctrl[:] = command + (motor - command) * self._loop_mean
-                motor[:] = command + (motor - command) * self._loop_pole
-            else:
-                self._ctrl[:] = command
-                motor[:] = command
-            mujoco.mj_step(model, data)
-        self._last_command[:] = commands[-1]
-
     def advance_runs(self, runs: list[tuple[int, np.ndarray]]) -> None:
-        """``advance_sequence`` for the commands as runs (``CommandSchedule.period_runs``): without a current
-        loop each run is one ``mj_step(..., nstep)`` call, which steps exactly as that many calls of one step."""
-        if self.current_loop:
-            self.advance_sequence(np.concatenate([np.tile(held, (length, 1)) for length, held in runs]))
-            return
+        """One control period with the actuator's command given as runs, ``[(physics steps, command), ...]``
+        (``CommandSchedule.period_runs``, timing=measured / fixed: plant.io_latency_steps already added to each
+        command's arrival), each command within the hardware limit. Through the current loop if there is one, step
+        by step; without one each run is one ``mj_step(..., nstep)`` call, which steps exactly as that many calls
+        of one step."""
         if self.warmstart_period:
             self._qacc_warmstart[:] = 0.0
-        model, data, ctrl = self.model, self.data, self._ctrl
-        for length, held in runs:
-            ctrl[:] = held
-            mujoco.mj_step(model, data, nstep=length)
-        last = runs[-1][1]
-        self.motor_torque[:] = last
-        self._last_command[:] = last
+        model, data, ctrl, motor = self.model, self.data, self._ctrl, self.motor_torque
+        if self.current_loop:
+            for length, held in runs:
+                for _ in range(length):
+                    ctrl[:] = held + (motor - held) * self._loop_mean  # the step's mean motor torque
+                    motor[:] = held + (motor - held) * self._loop_pole
+                    mujoco.mj_step(model, data)
+        else:
+            for length, held in runs:
+                ctrl[:] = held
+                mujoco.mj_step(model, data, nstep=length)
+            motor[:] = runs[-1][1]
+        self._last_command[:] = runs[-1][1]
 
     def spring_torque(self) -> np.ndarray:
         """An elastic arm's gear torques on the links, k (q_rotor - q_link) + d (qd_rotor - qd_link), N m
