@@ -309,19 +309,23 @@ def test_the_reference_demand_counts_the_time_beyond_each_limit_by_inverse_dynam
     for kind in ("position", "velocity", "torque"):
         np.testing.assert_array_equal(series[kind].max(axis=0), peaks[kind])
     at_peaks = JointLimits(*(tuple(peaks[k] * (1 + 1e-9)) for k in ("position", "velocity", "torque")))
-    assert set(scenarios.demand_beyond(spec.robot, reference, at_peaks, 5.0).values()) == {0.0}
+    assert set(scenarios.demand_beyond(series, at_peaks).values()) == {0.0}
     zero = JointLimits(at_peaks.position, at_peaks.velocity, (0.0,) * len(at_peaks.torque))
     # (all but the start at rest, where the hanging arm needs no torque)
-    assert 0.99 < scenarios.demand_beyond(spec.robot, reference, zero, 5.0)["torque"] < 1.0
-    share = scenarios.demand_beyond(spec.robot, reference, spec.limits, 5.0)
+    assert 0.99 < scenarios.demand_beyond(series, zero)["torque"] < 1.0
+    share = scenarios.demand_beyond(series, spec.limits)
     assert 0.05 < share["torque"] < 0.95 and min(spec.limits.torque) < max(peaks["torque"])
     # by hand: the samples whose needed torque exceeds the limit on some joint
     by_hand = (series["torque"] > np.asarray(spec.limits.torque)).any(axis=1).mean()
     assert share["torque"] == by_hand
+    by_joint = scenarios.torque_beyond_by_joint(series, spec.limits)  # each joint's own share, none above any's
+    np.testing.assert_array_equal(by_joint, (series["torque"] > np.asarray(spec.limits.torque)).mean(axis=0))
+    assert by_joint.max() <= share["torque"] <= by_joint.sum()
     demand = pd.DataFrame([{"robot": "default", "set": "train", "scenario": "5", "reference": "s5/cosine",
-                            "input_limit_max": max(spec.limits.torque), "torque_beyond_fraction": share["torque"]},
+                            "torque_beyond_fraction": share["torque"], "torque_beyond_joint": 2,
+                            "torque_limit_there": 2.0},
                            {"robot": "default", "set": "train", "scenario": "1", "reference": "cosine",
-                            "input_limit_max": 4.0, "torque_beyond_fraction": 0.0}])
+                            "torque_beyond_fraction": 0.0, "torque_beyond_joint": 1, "torque_limit_there": 4.0}])
     (note,) = proto.demand_notes(demand, 0.01)
     assert note.startswith("default, Scenario 5: s5/cosine needs more than the input limit") and "infeasible" in note
     assert proto.demand_notes(demand, 1.0) == []
@@ -337,7 +341,7 @@ def test_a_protocol_whose_scenario_5_the_references_exceed_gets_a_note(tmp_path)
     demand = proto.reference_demand(protocol)
     assert len(demand) == len(protocol.train) + len(protocol.test)
     s1, s5 = demand[demand["scenario"] == "1"], demand[demand["scenario"] == "5"]
-    assert (s1["torque_beyond_fraction"] == 0).all() and (s5["input_limit_max"] == 2.0).all()  # Table I
+    assert (s1["torque_beyond_fraction"] == 0).all() and (s5["torque_limit_there"] == 2.0).all()  # Table I
     cosine = s5[s5["reference"] == "s5/cosine"].iloc[0]
     assert cosine["torque_beyond_fraction"] > protocol.max_saturated_fraction
     (note,) = proto.demand_notes(demand, protocol.max_saturated_fraction)

@@ -143,23 +143,19 @@ def reference_series(robot: Robot, reference: Any, span: float, samples_per_s: i
     return {"position": np.abs(q), "velocity": np.abs(qd), "torque": torque / gear}
 
 
-def demand_beyond(robot: Robot, reference: Any, limits: JointLimits, span: float,
-                  samples_per_s: int = 200) -> dict[str, float]:
-    """The share of the time [0, span] s at which the reference itself is beyond each of the scenario's
-    limits on some joint: its position and velocity, and the torque the nominal arm needs to follow it
-    (``reference_series``). A controller that tracks the reference closely must exceed a limit about as
-    often; one whose torque stays inside the input limit cannot track it there."""
-    series = reference_series(robot, reference, span, samples_per_s)
+def demand_beyond(series: dict[str, np.ndarray], limits: JointLimits) -> dict[str, float]:
+    """The share of the samples of ``reference_series`` at which the reference itself is beyond each of the
+    scenario's limits on some joint: its position and velocity, and the torque the nominal arm needs to follow
+    it. A controller that tracks the reference closely must exceed a limit about as often; one whose torque
+    stays inside the input limit cannot track it there."""
     return {kind: float((values > np.asarray(getattr(limits, kind))).any(axis=1).mean())
             for kind, values in series.items()}
 
 
-def torque_beyond_by_joint(robot: Robot, reference: Any, limits: JointLimits, span: float,
-                           samples_per_s: int = 200) -> np.ndarray:
-    """Per joint, the share of the time [0, span] s at which the torque the nominal arm needs to follow the
-    reference exceeds that joint's input limit (``demand_beyond``'s torque share is that of any joint)."""
-    torque = reference_series(robot, reference, span, samples_per_s)["torque"]
-    return (torque > np.asarray(limits.torque)).mean(axis=0)
+def torque_beyond_by_joint(series: dict[str, np.ndarray], limits: JointLimits) -> np.ndarray:
+    """Per joint, the share of the samples of ``reference_series`` at which the torque the nominal arm needs
+    exceeds that joint's input limit (``demand_beyond``'s torque share is that of any joint)."""
+    return (series["torque"] > np.asarray(limits.torque)).mean(axis=0)
 
 
 def check_reference(robot: Robot, reference: Any, limits: JointLimits, key: str, until: float | None = None) -> None:

@@ -428,8 +428,9 @@ def test_config(problem: tuning.Problem, reference: ReferenceSpec, sensing: tupl
 
 def reference_demand(protocol: Protocol, robots: tuple[str, ...] | list[str] | None = None) -> pd.DataFrame:
     """Per robot, scenario and reference of the protocol (training and test): the share of the episode's time
-    at which the reference itself is beyond each of the scenario's limits (sim/scenarios.demand_beyond: its
-    position and velocity, and the torque the nominal arm needs to follow it). Where the torque share exceeds
+    at which the reference itself is beyond each of the scenario's limits (sim/scenarios.demand_beyond of its
+    reference_series: its position and velocity, and the torque the nominal arm needs to follow it), and the
+    joint whose input limit it exceeds most often, with that limit. Where the torque share exceeds
     the failure rule's allowance under ``limit_rule: scenario``, a controller that tracks the reference
     without enforcing the input limit is infeasible by the scenario's design (Scenario 5 sets its torque limit
     below the reference's peak demand, Table I), whatever its gains; one that stays feasible cannot track it."""
@@ -446,12 +447,12 @@ def reference_demand(protocol: Protocol, robots: tuple[str, ...] | list[str] | N
                 cfg = compose_config(tuning.with_scenario([f"robot={robot}", f"duration={duration}",
                                                            "output.plots=false", *reference.overrides]))
                 spec = resolve_runs(cfg)[0]  # (every controller of the scenario has its limits)
-                path = make_reference(cfg.reference)
-                shares = scenarios.demand_beyond(spec.robot, path, spec.limits, duration)
-                by_joint = scenarios.torque_beyond_by_joint(spec.robot, path, spec.limits, duration)
-                joint = int(np.argmax(by_joint))  # the joint whose limit the reference exceeds most often
+                series = scenarios.reference_series(spec.robot, make_reference(cfg.reference), duration)
+                shares = scenarios.demand_beyond(series, spec.limits)
+                # the joint whose limit the reference exceeds most often
+                joint = int(np.argmax(scenarios.torque_beyond_by_joint(series, spec.limits)))
                 rows.append({"robot": robot, "set": kind, "scenario": reference.scenario,
-                             "reference": reference.label, "input_limit_max": max(spec.limits.torque),
+                             "reference": reference.label,
                              **{f"{name}_beyond_fraction": shares[name] for name in ("position", "velocity",
                                                                                       "torque")},
                              "torque_beyond_joint": joint + 1, "torque_limit_there": spec.limits.torque[joint]})
@@ -468,11 +469,10 @@ def demand_notes(demand: pd.DataFrame, allowance: float) -> list[str]:
     for (robot, scenario), part in train.groupby(["robot", "scenario"], sort=False):
         worst = part.loc[part["torque_beyond_fraction"].idxmax()]
         if worst["torque_beyond_fraction"] > allowance:
-            where = (f"joint {int(worst['torque_beyond_joint'])}'s {worst['torque_limit_there']:.3g} N m" if
-                     "torque_beyond_joint" in worst else f"{worst['input_limit_max']:g} N m at most")
             notes.append(f"{robot}, Scenario {scenario}: {worst['reference']} needs more than the input limit "
-                         f"({where}) for {worst['torque_beyond_fraction']:.1%} of its time (inverse dynamics of the "
-                         f"nominal arm), more than the {allowance:.0%} the failure rule allows: a controller that "
+                         f"(joint {int(worst['torque_beyond_joint'])}'s {worst['torque_limit_there']:.3g} N m) for "
+                         f"{worst['torque_beyond_fraction']:.1%} of its time (inverse dynamics of the nominal arm), "
+                         f"more than the {allowance:.0%} the failure rule allows: a controller that "
                          "tracks it without enforcing the limit is infeasible there")
     return notes
 
