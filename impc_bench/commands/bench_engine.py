@@ -62,13 +62,12 @@ def _built(items: list[tuple[Any, Any]]) -> tuple[list, list, list, list]:
     return cfgs, specs, plants, controllers
 
 
-def _open_loop(plants: list[Any], starts: list[Any], torques: list[Any], steps: int, threads: int) -> tuple:
-    """The plants reset to their starts and their state rows, each episode's applied torques held to ``steps``
-    periods (B, steps, n), the rollout pool and its MjData: what both timings below step."""
+def _open_loop(plants: list[Any], starts: list[Any], torques: list[Any], steps: int) -> tuple:
+    """The plants reset to their starts and their state rows, and each episode's applied torques held to ``steps``
+    periods (B, steps, n): what both timings below step."""
     import mujoco
     import numpy as np
 
-    from impc_bench.sim import batch
 
     full = mujoco.mjtState.mjSTATE_FULLPHYSICS
     first = plants[0]
@@ -78,9 +77,7 @@ def _open_loop(plants: list[Any], starts: list[Any], torques: list[Any], steps: 
     for b, plant in enumerate(plants):
         mujoco.mj_getState(plant.model, plant.data, state[b], full)
     held = np.stack([np.vstack([t, np.repeat(t[-1:], steps - len(t), axis=0)]) for t in torques])
-    count = batch.usable_threads(max(1, min(threads, len(plants))))
-    datas = [mujoco.MjData(first.model) for _ in range(count)]
-    return state, held, batch._pool(count), datas, max(1, -(-len(plants) // len(datas)))
+    return state, held
 
 
 def physics_only_seconds(plants: list[Any], starts: list[Any], torques: list[Any], steps: int,
@@ -88,14 +85,19 @@ def physics_only_seconds(plants: list[Any], starts: list[Any], torques: list[Any
     """Wall time of one mujoco.rollout call stepping every plant through ``steps`` control periods open loop, with
     the torques its closed-loop episode applied (the floor: the same motion's physics, no controller, no Python
     between the physics steps; a plant at rest under a constant torque would be cheaper than any real run)."""
+    import mujoco
     import numpy as np
 
-    state, held, pool, datas, chunk = _open_loop(plants, starts, torques, steps, threads)
+    from impc_bench.sim import batch
+
+    state, held = _open_loop(plants, starts, torques, steps)
+    count = batch.usable_threads(max(1, min(threads, len(plants))))
+    pool, datas = batch._pool(count), [mujoco.MjData(plants[0].model) for _ in range(count)]
     substeps = plants[0].substeps
     control = np.ascontiguousarray(np.repeat(held, substeps, axis=1))
     t0 = time.perf_counter()
     pool.rollout([p.model for p in plants], datas, state, control, nstep=steps * substeps, skip_checks=True,
-                 chunk_size=chunk)
+                 chunk_size=max(1, -(-len(plants) // count)))
     return time.perf_counter() - t0
 
 
@@ -113,7 +115,7 @@ def per_period_seconds(plants: list[Any], starts: list[Any], torques: list[Any],
 
     from impc_bench.sim import batch
 
-    state, held, _pool, _datas, _chunk = _open_loop(plants, starts, torques, steps, 1)
+    state, held = _open_loop(plants, starts, torques, steps)
     substeps = plants[0].substeps
     control = np.ascontiguousarray(np.repeat(held[:, :, None, :], substeps, axis=2))  # (B, steps, sub, n)
     count = batch.usable_threads(max(1, min(threads, len(plants))))

@@ -33,7 +33,6 @@ from impc_bench.results.run_files import provenance
 from impc_bench.study import launch, test_records, tuning
 from impc_bench.study import protocol as proto
 from impc_bench.study.storage import check_url
-from impc_bench.study.test_records import TestRecords
 from impc_bench.util.arguments import ArgumentParser, describe
 from impc_bench.util.files import write_csv, write_text
 from impc_bench.util.paths import portable_path, work_dir
@@ -256,7 +255,7 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     episodes = sum(len(task[2]) for task in tasks)
-    records = TestRecords(runs_dir / test_records.FILE_NAME, fresh=args.fresh)
+    records = test_records.TestRecords(runs_dir / test_records.FILE_NAME, fresh=args.fresh)
     context = {"settings": settings.recorded(), "test_duration": protocol.test_duration, "plant": plant_record()}
     keys = [_task_key(context, task) for task in tasks]
     todo = [i for i, key in enumerate(keys) if records.get(key) is None]
