@@ -75,13 +75,15 @@ def test_one_worker_with_a_seed_reproduces_a_study(tmp_path):
 
 
 def test_two_workers_on_one_journal_finish_the_exact_budget_and_a_rerun_adds_none(tmp_path):
-    args = [sys.executable, "scripts/tune.py", "--robots", "default", "--controllers", "tdc", "--trials", "9",
+    # IMPC: every trial of its space is feasible at 0.2 s, so a preset is written whichever worker draws which
+    # trial (TDC's space gave one feasible trial in nine, and with two workers not always)
+    args = [sys.executable, "scripts/tune.py", "--robots", "default", "--controllers", "impc", "--trials", "9",
             "--duration", "0.2", "--workers", "2", "--runs-dir", str(tmp_path / "runs"), "--results", str(tmp_path),
             "--preset-dir", str(tmp_path)]
     proc = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    journal = tmp_path / "runs" / "journal" / "default-tdc.log"
-    study = tuning.read_study(tuning.Target("default", "tdc"), TINY, tuning.storage_for(None, journal))
+    journal = tmp_path / "runs" / "journal" / "default-impc.log"
+    study = tuning.read_study(tuning.Target("default", "impc"), TINY, tuning.storage_for(None, journal))
     trials = study.get_trials()
     assert len(trials) == 9 and sorted(t.number for t in trials) == list(range(9))
     assert all(t.state == optuna.trial.TrialState.COMPLETE for t in trials)
