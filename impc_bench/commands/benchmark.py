@@ -176,6 +176,11 @@ def main(argv: list[str] | None = None) -> int:
         if unknown:  # before the protocol runs, not after it
             raise ConfigError(f"--focus {unknown[0]} is not allowed: expected one of {', '.join(names)} (the "
                               "controllers this benchmark runs, as its tables name them)")
+        # the flags' own checks first: composing every target's episodes below takes tens of seconds
+        runs_dir = args.runs_dir or work_dir() / "outputs" / "benchmark" / (protocol.name + ("-quick" * args.quick))
+        launcher = launch.from_arguments(args, args.workers, runs_dir / "slurm")
+        if args.storage:
+            args.storage = check_url(args.storage)
         settings = protocol.settings()
         widths = proto.more_references(protocol, args.widths) if args.widths is not None else ()
         problems = {t: tuning.Problem.build(t, settings) for t in targets}  # every target refused up front
@@ -183,10 +188,6 @@ def main(argv: list[str] | None = None) -> int:
             for reference in dict.fromkeys((*protocol.test, *widths)):
                 for sensing in protocol.test_sensing:
                     proto.test_config(problem, reference, sensing, protocol.test_duration)
-        runs_dir = args.runs_dir or work_dir() / "outputs" / "benchmark" / (protocol.name + ("-quick" * args.quick))
-        launcher = launch.from_arguments(args, args.workers, runs_dir / "slurm")
-        if args.storage:
-            args.storage = check_url(args.storage)
     except ConfigError as exc:
         print(f"impc-bench benchmark: error: {exc}", file=sys.stderr)
         return 2
