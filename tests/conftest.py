@@ -80,3 +80,14 @@ def pytest_collection_modifyitems(session, config, items):
     """Move LONGEST_FIRST to the front (the same order on every worker: xdist requires one collection)."""
     rank = {node: i for i, node in enumerate(LONGEST_FIRST)}
     items.sort(key=lambda item: rank.get(item.nodeid.split("[")[0], len(rank)))
+
+
+@pytest.fixture
+def own_signal_handlers():
+    """cli.main installs the CLI's handlers: give pytest its own back."""
+    import signal
+
+    saved = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    yield
+    signal.signal(signal.SIGINT, saved[0])
+    signal.signal(signal.SIGTERM, saved[1])

@@ -158,7 +158,7 @@ def test_report_labels_protocol_results_of_an_earlier_plant(tmp_path):
     from impc_bench.commands.benchmark import plant_record
     from impc_bench.results.report import benchmark_section
 
-    source = Path(__file__).resolve().parents[1] / "results" / "benchmark"
+    source = Path(__file__).resolve().parents[1] / "results" / "benchmark_scenario1"
     folder = tmp_path / "benchmark"
     shutil.copytree(source, folder)
     meta = yaml.safe_load((folder / "protocol.yaml").read_text())
@@ -191,6 +191,42 @@ def test_report_labels_protocol_results_of_an_earlier_plant(tmp_path):
         plant_record())
 
 
+def test_each_protocol_has_its_own_results_folder_and_the_report_a_subsection_for_each(tmp_path, monkeypatch,
+                                                                                        capsys, own_signal_handlers):
+    """The default protocol writes results/benchmark/, another results/benchmark_<name>/ (a quick run of scenario1
+    never overwrites the default's); REPORT shows every protocol folder under its protocol, says where the default
+    protocol has no results yet, and shows results made under another name as the protocol whose settings they
+    are."""
+    import shutil
+
+    from impc_bench import cli
+    from impc_bench.results.report import benchmark_folders, benchmark_section
+
+    assert proto.results_folder("default") == "benchmark" and proto.results_folder("mine") == "benchmark_mine"
+    monkeypatch.chdir(tmp_path)
+    for name, folder in (("scenario1", "benchmark_scenario1"), ("default", "benchmark")):
+        assert cli.main(["benchmark", "--protocol", name, "--claims-only"]) == 2  # nothing recorded there yet
+        assert f"--results {tmp_path / 'results' / folder} holds no tests.csv" in capsys.readouterr().err
+    committed = Path(__file__).resolve().parents[1] / "results" / "benchmark_scenario1"
+    shutil.copytree(committed, tmp_path / "benchmark_scenario1")
+
+    def section() -> str:
+        lines: list[str] = []
+        benchmark_section(lines.append, tmp_path)
+        return "\n".join(lines)
+
+    text = section()
+    assert "### Protocol `default` (`results/benchmark/`)" in text and "No results of the current default" in text
+    assert "### Protocol `scenario1` (`results/benchmark_scenario1/`)" in text
+    assert "Made under the protocol name `default`" in text and "other settings" not in text
+    shutil.copytree(committed, tmp_path / "benchmark")  # (scenario1's numbers, as if default's folder held them)
+    assert [f.name for f in benchmark_folders(tmp_path)] == ["benchmark", "benchmark_scenario1"]
+    text = section()
+    assert "No results of the current default" not in text
+    assert text.index("(`results/benchmark/`)") < text.index("(`results/benchmark_scenario1/`)")
+    assert "other settings than `conf/protocol/default.yaml` now holds" in text  # labelled in default's folder
+
+
 def test_the_benchmark_re_renders_only_the_report_s_benchmark_section(tmp_path):
     """After a benchmark, REPORT.md's benchmark section is rendered again from results/benchmark/ and says so; the
     sections before and after it stay byte for byte."""
@@ -198,7 +234,7 @@ def test_the_benchmark_re_renders_only_the_report_s_benchmark_section(tmp_path):
 
     from impc_bench.results.report import BENCHMARK_HEADING, refresh_benchmark_section
 
-    shutil.copytree(Path(__file__).resolve().parents[1] / "results" / "benchmark", tmp_path / "benchmark")
+    shutil.copytree(Path(__file__).resolve().parents[1] / "results" / "benchmark_scenario1", tmp_path / "benchmark")
     before, after = "# Report\n\n## Table II\n\nkept 1\n\n", "## Why our numbers differ\n\nkept 2\n"
     (tmp_path / "REPORT.md").write_text(f"{before}{BENCHMARK_HEADING} (`default`)\n\nstale numbers\n\n{after}")
     assert refresh_benchmark_section(tmp_path)

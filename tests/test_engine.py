@@ -425,7 +425,7 @@ def test_a_protocols_simulated_time_counts_every_training_trial_and_test_episode
 
     from impc_bench.commands.bench_engine import _tests_of
 
-    committed = Path(__file__).resolve().parents[1] / "results" / "benchmark" / "tests.csv"
+    committed = Path(__file__).resolve().parents[1] / "results" / "benchmark_scenario1" / "tests.csv"
     assert _tests_of(committed, scenario1) and not _tests_of(committed, default)
 
 

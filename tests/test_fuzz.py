@@ -324,15 +324,6 @@ SUBCOMMAND_CASES = [
 ]
 
 
-@pytest.fixture
-def own_signal_handlers():
-    """cli.main installs the CLI's handlers: give pytest its own back."""
-    saved = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
-    yield
-    signal.signal(signal.SIGINT, saved[0])
-    signal.signal(signal.SIGTERM, saved[1])
-
-
 @pytest.mark.parametrize("argv", SUBCOMMAND_CASES, ids=[" ".join(c[:3]) for c in SUBCOMMAND_CASES])
 def test_each_subcommand_refuses_bad_flags_in_one_line_with_exit_2(argv, own_signal_handlers, tmp_path,
                                                                   monkeypatch):

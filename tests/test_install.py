@@ -80,7 +80,7 @@ def test_the_wheel_runs_run_tune_benchmark_and_reproduce_in_an_empty_folder(tmp_
     # ideal timing only)
     _run(venv_bin, work, "benchmark", "--quick", "--protocol", "scenario1", "--robots", "planar2", "--controllers",
          "impc,tdc", "--batch", "4")
-    bench = work / "results" / "benchmark"
+    bench = work / "results" / "benchmark_scenario1"  # a protocol other than default: its own folder
     board = pd.read_csv(bench / "leaderboard.csv")
     assert set(board["robot"]) == {"planar2"} and "impc" in set(board["controller"])
     assert {"cost_J_mean", "cost_J_lo", "cost_J_hi", "cost_J_rank", "cost_J_ratio", "feasible_trials"} <= set(

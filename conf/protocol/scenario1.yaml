@@ -1,7 +1,7 @@
 # The tracking protocol: Scenario 1 only, the paper's simulation timing (timing: ideal, the command acts at
 # once) and failure rule (limit_rule: hardware: the torque at the 5 N m hardware limit on more than 1 % of
 # steps), the same robots, controllers, budget and references as default.yaml. It was default.yaml until issue
-# 28 moved that to the constrained scenarios and measured timing; results/benchmark/ holds its results, made
+# 28 moved that to the constrained scenarios and measured timing; results/benchmark_scenario1/ holds its results, made
 # under the name default (the name enters only the studies' names, so `impc-bench benchmark --protocol
 # scenario1` gives the same numbers).
 name: scenario1

@@ -259,8 +259,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--protocol-floor", default=None, metavar="PROTOCOL",
                         help="instead: the physics-only wall time of this protocol's episodes (a conf/protocol/ name "
                              "or file; test episodes counted from --tests) -> results/protocol_floor_<name>.csv")
-    parser.add_argument("--tests", type=Path, default=work_dir() / "results" / "benchmark" / "tests.csv",
-                        help="a tests.csv of that protocol, for its number of test episodes per robot")
+    parser.add_argument("--tests", type=Path, default=None,
+                        help="a tests.csv of that protocol, for its number of test episodes per robot (default: the "
+                             "protocol's results folder's, results/benchmark[_<name>]/tests.csv)")
     args = parser.parse_args(argv)
     if args.protocol_floor is not None:
         from impc_bench.config import ConfigError
@@ -271,7 +272,8 @@ def main(argv: list[str] | None = None) -> int:
         except ConfigError as exc:
             parser.error(str(exc).replace("--protocol ", "--protocol-floor ", 1))
         parser.writable("--results", args.results, folder=True)
-        table = protocol_floor(protocol, args.tests, args.threads)
+        tests = args.tests or work_dir() / "results" / proto.results_folder(protocol.name) / "tests.csv"
+        table = protocol_floor(protocol, tests, args.threads)
         name = protocol.name
         write_csv(args.results / f"protocol_floor_{name}.csv", table)
         total = float(table["physics_floor_s"].sum()) if len(table) else float("nan")

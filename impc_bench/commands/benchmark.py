@@ -11,7 +11,8 @@ study/tuning.py; --workers processes share it; an existing study is continued, -
 pick (lowest J on the feasible front) and every point of the feasible training front re-run on every test
 reference at every sensing level; each finished group of test episodes is recorded in --runs-dir's
 ``tests.jsonl`` (study/test_records.py), so a stopped run resumes its test phase as it resumes its studies.
-Writes into --results (results/benchmark/): ``leaderboard.csv``,
+Writes into --results (results/benchmark/ for the default protocol, results/benchmark_<name>/ for another):
+``leaderboard.csv``,
 ``fronts.csv`` (every trial: training objectives; test means of the evaluated points), ``tests.csv``
 (every test episode), ``fig_benchmark_<robot>.png``, ``timing.csv`` and ``SUMMARY.md`` (the verdicts).
 """
@@ -104,7 +105,7 @@ def write_claims(results: Path, focus: str | None) -> int:
     print(f"claims of {', '.join(names)}: {results / 'claims.csv'}, {summary}")
     from impc_bench.results.report import refresh_benchmark_section
 
-    if refresh_benchmark_section(results.parent):  # results/REPORT.md beside results/benchmark/
+    if refresh_benchmark_section(results.parent):  # results/REPORT.md beside the protocol's folder
         print(f"REPORT.md's benchmark section re-rendered: {results.parent / 'REPORT.md'}")
     return 0
 
@@ -132,7 +133,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--storage", default=None, help="Optuna RDB URL (default: journal files under --runs-dir)")
     parser.add_argument("--fresh", action="store_true", help="start the protocol's studies and test records anew")
     parser.add_argument("--runs-dir", type=Path, default=None, help="journals (default outputs/benchmark/<name>)")
-    parser.add_argument("--results", type=Path, default=work_dir() / "results" / "benchmark")
+    parser.add_argument("--results", type=Path, default=None,
+                        help="the results folder (default: results/benchmark/ for the default protocol, "
+                             "results/benchmark_<name>/ for another, so that one protocol's never overwrite another's)")
     parser.add_argument("--focus", default=None,
                         help="the controller(s) whose claims table SUMMARY.md and claims.csv get, comma-separated "
                              "(default: every controller in turn)")
@@ -148,6 +151,12 @@ def main(argv: list[str] | None = None) -> int:
         print("impc-bench benchmark: error: --widths is not allowed with --claims-only or --fresh: it reads the "
               "protocol's complete studies", file=sys.stderr)
         return 2
+    if args.results is None:
+        try:
+            args.results = work_dir() / "results" / proto.results_folder(proto.Protocol.load(args.protocol).name)
+        except ConfigError as exc:
+            print(f"impc-bench benchmark: error: {exc}", file=sys.stderr)
+            return 2
     if args.claims_only:
         return write_claims(args.results, args.focus)
     try:

@@ -415,9 +415,10 @@ BENCHMARK_HEADING = "## The benchmark protocol: tuned on training trajectories, 
 
 
 def refresh_benchmark_section(results: Path) -> bool:
-    """Re-render REPORT.md's benchmark section in place from ``results/benchmark/`` (what ``impc-bench benchmark``
-    just wrote), leaving every other section as ``impc-bench reproduce`` wrote it; False where there is no
-    REPORT.md with that section. The section says when and at which commit it was rendered."""
+    """Re-render REPORT.md's benchmark section in place from the protocols' folders in ``results`` (what
+    ``impc-bench benchmark`` just wrote into one of them), leaving every other section as ``impc-bench reproduce``
+    wrote it; False where there is no REPORT.md with that section. The section says when and at which commit it
+    was rendered."""
     path = results / "REPORT.md"
     if not path.is_file() or BENCHMARK_HEADING not in path.read_text():
         return False
@@ -426,24 +427,57 @@ def refresh_benchmark_section(results: Path) -> bool:
     following = text.find("\n## ", start + len(BENCHMARK_HEADING))
     lines: list[str] = []
     benchmark_section(lines.append, results)
-    if not lines:
-        return False
     commit = (provenance()["git_commit"] or "unknown")[:10]
     lines.insert(1, f"*This section: re-rendered by `impc-bench benchmark` on {dt.date.today().isoformat()} (commit "
-                    f"`{commit}`) from `results/benchmark/`; the rest of this report is `impc-bench reproduce`'s.*\n")
+                    f"`{commit}`) from the protocols' folders in `results/`; the rest of this report is "
+                    "`impc-bench reproduce`'s.*\n")
     rest = text[following + 1:] if following >= 0 else ""
     write_text(path, text[:start] + "\n".join(lines) + ("\n" + rest if rest else "\n"))
     return True
 
 
+def benchmark_folders(results: Path) -> list[Path]:
+    """The benchmark results in ``results``: every folder holding a protocol run's leaderboard.csv and tests.csv,
+    the default protocol's (``benchmark/``, study/protocol.py's ``results_folder``) first, then by name."""
+    from impc_bench.study.protocol import results_folder
+
+    found = [p.parent for p in results.glob("*/leaderboard.csv") if (p.parent / "tests.csv").is_file()]
+    return sorted(found, key=lambda folder: (folder.name != results_folder("default"), folder.name))
+
+
 def benchmark_section(add, results: Path) -> None:
-    """The benchmark protocol's verdicts (results/benchmark/, impc-bench benchmark), per robot: whether IMPC's
-    advantage in J and smoothness survives on held-out trajectories and under noise, with intervals."""
+    """The benchmark protocols' verdicts (impc-bench benchmark; one subsection per protocol folder in
+    ``results``), per robot: whether IMPC's advantage in J and smoothness survives on held-out trajectories and
+    under noise, with intervals. Where the default protocol has no results yet, the section says so."""
+    from impc_bench.study import protocol as proto
+
+    add(f"{BENCHMARK_HEADING}\n")
+    add("Every controller tuned on every robot with the same budget on the protocol's training references (the "
+        "objectives' mean over them), then its pick and whole feasible training front re-run on held-out "
+        "references, one family (waypoints) never seen in training, with and without encoder noise "
+        "(`conf/protocol/`, `impc-bench benchmark`; each protocol's results in its own folder: `results/benchmark/` "
+        "for `default`, `results/benchmark_<name>/` for another). Means with 95 % intervals over the test "
+        "references (a positive quantity: the percentile bootstrap of the mean, which stays positive; others: t); "
+        "significant where the intervals are disjoint (the paired claims per controller: each folder's "
+        "SUMMARY.md).\n")
+    folders = benchmark_folders(results)
+    if not folders or folders[0].name != proto.results_folder("default"):
+        default = proto.Protocol.load("default")
+        add(f"### Protocol `default` (`results/{proto.results_folder('default')}/`)\n")
+        add("**No results of the current default protocol are recorded yet.** `conf/protocol/default.yaml` trains "
+            f"and tests on Scenarios {', '.join(default.scenarios)} with `{default.timing}` timing and the "
+            f"`{default.limit_rule}` limit rule, on {', '.join(default.robots)}; `impc-bench benchmark` makes its "
+            "results (several hours on two cores at the converged plant: docs/speed.md). The protocol results "
+            "below are another protocol's.\n")
+    for folder in folders:
+        _protocol_results(add, folder)
+
+
+def _protocol_results(add, folder: Path) -> None:
+    """One protocol folder's subsection: its labels (other settings, an earlier plant), leaderboard, untested
+    controllers, the paper's claims and the verdicts."""
     import yaml
 
-    folder = results / "benchmark"
-    if not (folder / "leaderboard.csv").is_file() or not (folder / "tests.csv").is_file():
-        return
     from impc_bench.results.benchmark_figures import claims, leaderboard_lines
     from impc_bench.study import protocol as proto
 
@@ -451,24 +485,28 @@ def benchmark_section(add, results: Path) -> None:
     tests = pd.read_csv(folder / "tests.csv")
     fronts = tests.groupby(["robot", "controller", "sensing", "trial"], as_index=False).mean(numeric_only=True)
     timing = pd.read_csv(folder / "timing.csv") if (folder / "timing.csv").is_file() else None
-    name, recorded = "default", None
     meta = folder / "protocol.yaml"
-    if meta.is_file():
-        data = yaml.safe_load(meta.read_text()) or {}
-        name, recorded = data.get("name", name), data.get("plant")
-    add(f"{BENCHMARK_HEADING} (`{name}`)\n")
-    if meta.is_file():
+    data = (yaml.safe_load(meta.read_text()) or {}) if meta.is_file() else {}
+    name, recorded = data.get("name", "default"), data.get("plant")
+    same = proto.protocol_with(data) if data else None
+    # the folder a protocol writes into names it; results made under another name (default.yaml's settings before
+    # issue 28 moved them to scenario1.yaml) are shown under the protocol whose settings they are
+    shown = same if same and proto.results_folder(same) == folder.name else name
+    add(f"### Protocol `{shown}` (`results/{folder.name}/`)\n")
+    if shown != name:
+        add(f"Made under the protocol name `{name}`, with the settings `conf/protocol/{shown}.yaml` holds now (the "
+            "name enters only the studies' names, not the numbers).\n")
+    if data:
         try:  # results of an earlier version of the protocol file are labelled, never shown as its current ones
-            differences = proto.record_differences(proto.Protocol.load(name), data)
+            differences = proto.record_differences(proto.Protocol.load(shown), data)
         except ConfigError:
             differences = []
         if differences:
-            same = proto.protocol_with(data)
-            add(f"**These results were made with other settings than `conf/protocol/{name}.yaml` now holds** ("
+            add(f"**These results were made with other settings than `conf/protocol/{shown}.yaml` now holds** ("
                 + "; ".join(differences) + ")"
                 + (f": they are the settings of `conf/protocol/{same}.yaml`, which gives the same numbers (the name "
                    "enters only the studies' names)" if same else "")
-                + f". `impc-bench benchmark --protocol {name}` makes the current protocol's results.\n")
+                + f". `impc-bench benchmark --protocol {shown}` makes the current protocol's results.\n")
     from dataclasses import asdict
 
     from impc_bench.config.schema import PlantConfig
@@ -476,21 +514,15 @@ def benchmark_section(add, results: Path) -> None:
     now = {k: v for k, v in asdict(PlantConfig()).items() if isinstance(v, (int, float, str, bool))}
     if recorded != now:  # never shown as if they were the current plant's
         add("**These protocol results were made on an earlier plant** "
-            + ("(before results/benchmark/protocol.yaml recorded it: a 1 ms physics step with MuJoCo's 20 ms friction "
+            + ("(before protocol.yaml recorded it: a 1 ms physics step with MuJoCo's 20 ms friction "
                "time constant, 2026-12-15)" if recorded is None else
                f"({', '.join(f'{k}={v}' for k, v in recorded.items() if now.get(k) != v)}; now "
                f"{', '.join(f'{k}={now[k]}' for k in recorded if now.get(k) != recorded[k] and k in now)})")
-            + ", not the converged default of the sections above; `impc-bench benchmark` reruns them (about two "
-            "hours on two cores at the converged plant, docs/speed.md). Read them as the ranking on that plant.\n")
-    add("Every controller tuned on every robot with the same budget on the protocol's training references (the "
-        "objectives' mean over them), then its pick and whole feasible training front re-run on held-out "
-        "references, one family (waypoints) never seen in training, with and without encoder noise "
-        "(`conf/protocol/`, `impc-bench benchmark`, `results/benchmark/`). Means with 95 % intervals over the "
-        "test references (a positive quantity: the percentile bootstrap of the mean, which stays positive; others: "
-        "t); significant where the intervals are disjoint (the paired claims per controller: SUMMARY.md)."
-        + (f" This invocation's wall time: {float(timing[timing['phase'] == 'total']['wall_s'].iloc[0]):.0f} s on "
-           "this machine (`timing.csv`; a study continued from an earlier invocation costs it no tuning time)."
-           if timing is not None and (timing["phase"] == "total").any() else "") + "\n")
+            + f", not the converged default of the sections above; `impc-bench benchmark --protocol {shown}` reruns "
+            "them (docs/speed.md). Read them as the ranking on that plant.\n")
+    if timing is not None and (timing["phase"] == "total").any():
+        add(f"This invocation's wall time: {float(timing[timing['phase'] == 'total']['wall_s'].iloc[0]):.0f} s on "
+            "this machine (`timing.csv`; a study continued from an earlier invocation costs it no tuning time).\n")
     for line in leaderboard_lines(board):
         add(line)
     untested = folder / "untested.csv"  # controllers the failure rule left without a feasible trial

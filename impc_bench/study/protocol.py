@@ -342,6 +342,12 @@ RECORDED_SETTINGS = ("trials", "batch", "train", "test", "train_duration", "test
                      "timing", "scenarios", "limit_rule")
 
 
+def results_folder(name: str) -> str:
+    """The folder of ``results/`` a protocol's benchmark writes into by default: ``benchmark`` for the default
+    protocol, ``benchmark_<name>`` for another, so that one protocol's results never overwrite another's."""
+    return "benchmark" if name == "default" else f"benchmark_{name}"
+
+
 def recorded_settings(protocol: Protocol) -> dict[str, Any]:
     """The settings a benchmark's protocol.yaml records (``RECORDED_SETTINGS``), as it writes them."""
     return {"trials": protocol.trials, "batch": protocol.batch, "train": [r.label for r in protocol.train],
