@@ -104,10 +104,10 @@ def test_both_are_tuned_and_benchmarked_from_their_folder_under_their_names(tmp_
     bench = subprocess.run([command, "benchmark", "--protocol", "p.yaml", "--workers", "1"], cwd=work, env=env,
                            capture_output=True, text=True, timeout=900)
     assert bench.returncode == 0, bench.stdout[-2000:] + bench.stderr[-2000:]
-    board = pd.read_csv(work / "results" / "benchmark" / "leaderboard.csv")
+    board = pd.read_csv(work / "results" / "benchmark_mine" / "leaderboard.csv")
     assert set(board["controller"]) == {"tde_linear_mpc", "tde_lqr", "tdc"}
     assert set(board["robot"]) == set(ROBOTS)
-    summary = (work / "results" / "benchmark" / "SUMMARY.md").read_text()
+    summary = (work / "results" / "benchmark_mine" / "SUMMARY.md").read_text()
     assert "tde_linear_mpc" in summary and "tde_lqr" in summary and "plugin" not in summary
 
 
