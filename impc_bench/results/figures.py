@@ -64,6 +64,11 @@ class Panel:
     #: limit lines of one series (its run's own limits, from its summary.json), drawn where it is drawn
     limits: dict[str, list[float]] = field(default_factory=dict)
 
+    @property
+    def column(self) -> str:
+        """The label on one line, as the figure's CSV names the panel's columns."""
+        return self.ylabel.replace("\n", ", ")
+
 
 def _downsample(t: np.ndarray, y: np.ndarray, reduce: str) -> tuple[np.ndarray, np.ndarray]:
     stride = max(1, int(np.ceil(len(t) / MAX_POINTS)))
@@ -103,7 +108,7 @@ def save_figure(path_png: Path, title: str, panels: list[Panel], ncols: int = 1)
                 ax.plot(td, yd, lw=0.7, ls="-.", color="k", label=label)
             else:
                 ax.plot(td, yd, lw=0.8, label=label, color=colors[label])
-            rows.append(pd.Series(yd, index=np.round(td, 9), name=f"{panel.ylabel} | {label}"))
+            rows.append(pd.Series(yd, index=np.round(td, 9), name=f"{panel.column} | {label}"))
         for h in panel.hlines:
             ax.axhline(h, color="k", ls="--", lw=0.8)
         for label, values in panel.limits.items():
@@ -133,7 +138,7 @@ def save_split_figure(path_png: Path, title: str, panels: list[Panel]) -> None:
     for r, panel in enumerate(panels):
         for label, t, y in panel.lines:
             td, yd = _downsample(t, y, panel.reduce)
-            rows.append(pd.Series(yd, index=np.round(td, 9), name=f"{panel.ylabel} | {label}"))
+            rows.append(pd.Series(yd, index=np.round(td, 9), name=f"{panel.column} | {label}"))
             targets = range(len(series)) if label == "reference" else [series.index(label)]
             for c in targets:
                 ax = axes[r, c]
@@ -205,9 +210,10 @@ def build_figures(root: Path, out: Path) -> dict[str, Run]:
         save_split_figure(out / "fig04t_s1_tuned_torques.png", "Fig. 4 at the tuned presets — Scenario 1: torques",
                           _torques(tuned))
     clock = r.get("timing", r["s1_impc"])
-    timing = [Panel("step time [us], max of each window",
+    # (two-line labels: one line of each is as tall as its panel and ran into the other's)
+    timing = [Panel("step time [us]\nmax of each window",
                     [("IMPC", clock.t, clock.col("controller_time_us"))], [1000.0, 200.0], "max"),
-              Panel("step time [us], evenly sampled steps",
+              Panel("step time [us]\nevenly sampled steps",
                     [("IMPC", clock.t, clock.col("controller_time_us"))], [200.0])]
     save_figure(out / "fig05_s1_computing_time.png", "Fig. 5 — Scenario 1: IMPC computing time per step "
                 "(lines: 1 ms period, 0.2 ms)", timing)
