@@ -81,7 +81,7 @@ def _select(runs: pd.DataFrame, scenario: str, variant: str, controller: str,
     # the thresholds hold for the configured parameters (tuning=paper); tuned runs are not that
     plain = plain[plain.get("preset", pd.Series("paper", index=plain.index)).astype(object).fillna("paper") == "paper"]
     # runs recorded before summaries named their robot are the paper arm's
-    robots = plain.get("robot", pd.Series(PAPER_ROBOT, index=plain.index)).fillna(PAPER_ROBOT)
+    robots = plain.get("robot", pd.Series(PAPER_ROBOT, index=plain.index)).astype(object).fillna(PAPER_ROBOT)
     chosen = plain[(plain["scenario"] == str(scenario)) & (plain["variant"] == variant)
                    & (plain["controller"] == controller) & (robots == robot)]
     # one run is one piece of evidence: a copy of its folder (or its row twice) has its configuration hash, seed
