@@ -189,6 +189,10 @@ def test_report_labels_protocol_results_of_an_earlier_plant(tmp_path):
         folder / "untested.csv", index=False)
     assert "Not ranked" in section(plant_record()) and "- default/tdc: none of its 250 trials" in section(
         plant_record())
+    assert "no feasible trial)" not in section(plant_record())  # (an untested.csv of before it named them)
+    pd.DataFrame({"robot": ["default"], "controller": ["tdc"], "line": ["default/tdc: none of its 250 trials"]}).to_csv(
+        folder / "untested.csv", index=False)
+    assert "(TDC: no feasible trial)" in section(plant_record())  # the claims cells name it
 
 
 def test_each_protocol_has_its_own_results_folder_and_the_report_a_subsection_for_each(tmp_path, monkeypatch,
@@ -406,3 +410,22 @@ def test_a_controller_without_a_feasible_trial_is_listed_with_its_closest_trial_
     (tmp_path / "SUMMARY.md").write_text("# Benchmark\n")
     assert benchmark.write_claims(tmp_path, None) == 0
     assert "**impc**: no other controller was tested beside it" in (tmp_path / "SUMMARY.md").read_text()
+
+
+def test_the_claims_name_the_baselines_the_failure_rule_left_untested_and_never_count_them_as_beaten():
+    """Where the failure rule left TDC and TSMC without a feasible trial, IMPC's claims cells say it is the only
+    feasible one (not 'yes': it wins by feasibility, not by the metric); where one of them is on the board, the
+    verdict is against it and the other is named; with nobody compared and nobody infeasible, a dash."""
+    from impc_bench.results.benchmark_figures import claims
+
+    board = pd.read_csv(Path(__file__).resolve().parents[1] / "results" / "benchmark_scenario1" / "leaderboard.csv")
+    default = board[board["robot"] == "default"]
+    alone = claims(default[default["controller"] == "impc"], [("default", "tdc"), ("default", "tsmc"),
+                                                             ("planar2", "ctc")])
+    row = alone[2].split(" | ")
+    assert row[2] == row[3] == "IMPC alone is feasible (TDC, TSMC: no feasible trial)"
+    assert row[4] == "IMPC alone is feasible (TDC: no feasible trial)" and row[5] == "– / – |"  # CTC: not untested
+    with_tdc = claims(default[default["controller"].isin(["impc", "tdc"])], [("default", "tsmc")])[2].split(" | ")
+    plain = claims(default[default["controller"].isin(["impc", "tdc"])])[2].split(" | ")
+    assert with_tdc[2] == f"{plain[2]} (TSMC: no feasible trial)" and with_tdc[4] == plain[4]
+    assert "yes" in plain[2] or "**no**" in plain[2]

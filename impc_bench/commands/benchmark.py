@@ -258,7 +258,7 @@ def main(argv: list[str] | None = None) -> int:
         if not mine["pareto"].astype(bool).any():
             print(f"impc-bench benchmark: {target.robot}/{target.label}: no feasible trial among {len(mine)} "
                   f"(max_saturated_fraction={settings.max_saturated_fraction}); not tested", file=sys.stderr)
-            untested.append(_untested_line(target, mine))
+            untested.append({"robot": target.robot, "controller": target.label, "line": _untested_line(target, mine)})
     if not tasks:
         print(f"impc-bench benchmark: error: protocol {protocol.name}: no controller has a feasible trial, so nothing "
               "can be tested; expected a larger budget or max_saturated_fraction (the studies are kept)",
@@ -292,7 +292,8 @@ def main(argv: list[str] | None = None) -> int:
     write_csv(args.results / "fronts.csv", fronts)
     write_csv(args.results / "tests.csv", tests)
     write_csv(args.results / "demand.csv", demand)
-    write_csv(args.results / "untested.csv", pd.DataFrame({"line": untested}, columns=["line"]))
+    untested_table = pd.DataFrame(untested, columns=["robot", "controller", "line"])
+    write_csv(args.results / "untested.csv", untested_table)
     wall = time.time() - t0
     timing.append({"phase": "total", "robot": "all", "controller": "all", "trials": len(trials),
                    "wall_s": round(wall, 1)})
@@ -307,7 +308,8 @@ def main(argv: list[str] | None = None) -> int:
 
     for robot in robots:
         benchmark_figure(tests, trials, robot, args.results / f"fig_benchmark_{robot}.png")
-    write_text(args.results / "SUMMARY.md", summary_text(protocol, board, tests, wall, args.quick, notes, untested))
+    write_text(args.results / "SUMMARY.md", summary_text(protocol, board, tests, wall, args.quick, notes,
+                                                                untested_table))
     if write_claims(args.results, args.focus) != 0:  # (and REPORT.md's benchmark section, where there is one)
         return 2
     print(f"done in {wall:.0f} s: {args.results / 'leaderboard.csv'}")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -90,20 +91,26 @@ def _cell(row: pd.Series, metric: str) -> str:
     return text + (f" (#{int(rank)})" if np.isfinite(rank) else "")
 
 
-def _verdict(imp: pd.Series, metric: str, against: pd.DataFrame) -> str:
+def _verdict(imp: pd.Series, metric: str, against: pd.DataFrame, infeasible: list[str] = ()) -> str:
+    """Whether IMPC's pick beats every one of ``against`` on ``metric``; ``infeasible``: the compared controllers
+    that are not on the board because the failure rule left them no feasible trial (named, never counted as
+    beaten: IMPC then wins by feasibility, not by the metric)."""
+    absent = f"{', '.join(name.upper() for name in infeasible)}: no feasible trial"
     if against.empty:
-        return "–"
+        return f"IMPC alone is feasible ({absent})" if infeasible else "–"
     best = all(imp[f"{metric}_mean"] < o[f"{metric}_mean"] for _, o in against.iterrows())
     separate = all(np.isfinite([imp[f"{metric}_hi"], o[f"{metric}_lo"]]).all()
                    and imp[f"{metric}_hi"] < o[f"{metric}_lo"] for _, o in against.iterrows())
-    if best:
-        return "yes, significantly" if separate else "yes, intervals overlap"
-    return "**no**"
+    verdict = ("yes, significantly" if separate else "yes, intervals overlap") if best else "**no**"
+    return f"{verdict} ({absent})" if infeasible else verdict
 
 
-def claims(board: pd.DataFrame) -> list[str]:
+def claims(board: pd.DataFrame, infeasible: Iterable[tuple[str, str]] = ()) -> list[str]:
     """Per robot and sensing level: do the paper's claims (IMPC: lowest J, smoothest torques, smaller error
-    than TDC) survive on the held-out references? Significant where the 95 % intervals are disjoint."""
+    than TDC) survive on the held-out references? Significant where the 95 % intervals are disjoint.
+    ``infeasible``: (robot, controller) pairs with no feasible trial (untested.csv), named in the cells whose
+    comparison they would be part of."""
+    untested = set(infeasible)
     out = ["| robot | sensing | IMPC has the lowest J (vs TDC, TSMC) | IMPC is the smoothest (RMS du; vs TDC, TSMC) | "
            "IMPC tracks better than TDC | and against CTC (model-based, not the paper's): lower J / smoother |",
            "|---|---|---|---|---|---|"]
@@ -113,18 +120,23 @@ def claims(board: pd.DataFrame) -> list[str]:
         imp = group[group["controller"] == "impc"].iloc[0]
         paper = group[group["controller"].isin(["tdc", "tsmc"])]  # the paper's claims are against its baselines
         ctc = group[group["controller"] == "ctc"]
-        out.append(f"| {robot} | {sensing} | {_verdict(imp, 'cost_J', paper)} | "
-                   f"{_verdict(imp, 'rms_delta_u_mean', paper)} | "
-                   f"{_verdict(imp, 'rms_error_mean_deg', paper[paper['controller'] == 'tdc'])} | "
-                   f"{_verdict(imp, 'cost_J', ctc)} / {_verdict(imp, 'rms_delta_u_mean', ctc)} |")
+
+        baselines = [name for name in ("tdc", "tsmc") if (robot, name) in untested]
+        no_tdc = [name for name in ("tdc",) if (robot, name) in untested]
+        no_ctc = [name for name in ("ctc",) if (robot, name) in untested]
+        out.append(f"| {robot} | {sensing} | {_verdict(imp, 'cost_J', paper, baselines)} | "
+                   f"{_verdict(imp, 'rms_delta_u_mean', paper, baselines)} | "
+                   f"{_verdict(imp, 'rms_error_mean_deg', paper[paper['controller'] == 'tdc'], no_tdc)} | "
+                   f"{_verdict(imp, 'cost_J', ctc, no_ctc)} / {_verdict(imp, 'rms_delta_u_mean', ctc, no_ctc)} |")
     return out
 
 
 def summary_text(protocol: Any, board: pd.DataFrame, tests: pd.DataFrame, wall_s: float, quick: bool,
-                 demand: list[str] | None = None, untested: list[str] | None = None) -> str:
+                 demand: list[str] | None = None, untested: pd.DataFrame | None = None) -> str:
     """results/benchmark/SUMMARY.md: the protocol, the leaderboard, the claims, the verdict lines; ``demand``:
     the lines of protocol.demand_notes (what the references need beyond a scenario's input limit); ``untested``:
-    a line per controller with no feasible trial (not in the leaderboard)."""
+    untested.csv's rows (robot, controller, line): the controllers with no feasible trial (not in the leaderboard)."""
+    untested = untested if untested is not None else pd.DataFrame(columns=["robot", "controller", "line"])
     fronts = tests.groupby(["robot", "controller", "sensing", "trial"], as_index=False).mean(numeric_only=True)
     train = ", ".join(r.label for r in protocol.train)
     test = ", ".join(r.label for r in protocol.test)
@@ -138,8 +150,9 @@ def summary_text(protocol: Any, board: pd.DataFrame, tests: pd.DataFrame, wall_s
              f"train->test J the pick's test J over its training J. Wall time {wall_s:.0f} s.", "",
              *leaderboard_lines(board), "",
              *(["Not ranked (no feasible trial under the failure rule, so not tested):", "",
-                *[f"- {line}" for line in untested], ""] if untested else []),
-             "Do the paper's claims survive on held-out trajectories and under noise?", "", *claims(board), "",
+                *[f"- {line}" for line in untested["line"]], ""] if len(untested) else []),
+             "Do the paper's claims survive on held-out trajectories and under noise?", "",
+             *claims(board, zip(untested["robot"], untested["controller"])), "",
              *[f"- {line}" for line in proto.verdicts(board, fronts)], ""]
     if demand:
         lines += ["What the references need (`demand.csv`: the share of each reference's time at which it is beyond "

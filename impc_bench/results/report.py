@@ -526,14 +526,15 @@ def _protocol_results(add, folder: Path) -> None:
     for line in leaderboard_lines(board):
         add(line)
     untested = folder / "untested.csv"  # controllers the failure rule left without a feasible trial
-    if untested.is_file() and untested.stat().st_size:
-        rows = pd.read_csv(untested)
-        if len(rows):
-            add("\nNot ranked (no feasible trial under the failure rule, so not tested):\n")
-            for row in rows.itertuples():
-                add(f"- {row.line}")
+    rows = pd.read_csv(untested) if untested.is_file() and untested.stat().st_size else pd.DataFrame()
+    if len(rows):
+        add("\nNot ranked (no feasible trial under the failure rule, so not tested):\n")
+        for row in rows.itertuples():
+            add(f"- {row.line}")
+    # (an untested.csv of before it named robot and controller: its lines only)
+    infeasible = zip(rows["robot"], rows["controller"]) if {"robot", "controller"} <= set(rows) else ()
     add("\nDo the paper's claims survive on held-out trajectories and under noise?\n")
-    for line in claims(board):
+    for line in claims(board, infeasible):
         add(line)
     add("")
     for line in proto.verdicts(board, fronts):
