@@ -71,4 +71,5 @@ def _follow(proc: subprocess.Popen, sweep_dir: Path, before: dict, seen: set, ex
                       f"({time.time() - start:.0f} s)", flush=True)
         if done:
             break
-        time.sleep(1.0)
+        with contextlib.suppress(subprocess.TimeoutExpired):  # (back at once when the sweep exits, not a second on)
+            proc.wait(timeout=1.0)
