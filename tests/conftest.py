@@ -91,3 +91,18 @@ def own_signal_handlers():
     yield
     signal.signal(signal.SIGINT, saved[0])
     signal.signal(signal.SIGTERM, saved[1])
+
+
+def study_in_journal(journal, name: str = "default-tdc"):
+    """The study ``name`` of a journal another process is writing, or None until that process has created it
+    (the file exists a moment before the study's record is in it: optuna's KeyError then)."""
+    import optuna
+
+    from impc_bench.study import storage
+
+    if not journal.is_file():
+        return None
+    try:
+        return optuna.load_study(study_name=name, storage=storage.open_storage(None, journal))
+    except KeyError:
+        return None

@@ -96,7 +96,7 @@ def test_a_run_refuses_a_folder_holding_another_runs_record(tmp_path):
 # settings mean what they say ------------------------------------------------------------------------------
 
 import numpy as np  # noqa: E402
-from conftest import make_cfg  # noqa: E402
+from conftest import make_cfg, study_in_journal  # noqa: E402
 
 from impc_bench import Controller, ReferenceTable, simulate  # noqa: E402
 from impc_bench.config import ConfigError  # noqa: E402
@@ -293,8 +293,8 @@ def test_sigterm_to_tune_fails_and_replaces_each_workers_trial(tmp_path):
     running_at_signal: list[int] = []
     deadline = time.time() + 180
     while time.time() < deadline:
-        if journal.is_file():
-            study = optuna.load_study(study_name="default-tdc", storage=storage.open_storage(None, journal))
+        study = study_in_journal(journal)
+        if study is not None:
             running_at_signal = [t.number for t in study.get_trials(states=(optuna.trial.TrialState.RUNNING,))]
             if len(running_at_signal) == 2 and len(study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))):
                 break

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import optuna
 import pytest
+from conftest import study_in_journal
 from optuna.trial import TrialState
 
 from impc_bench.config import ConfigError
@@ -117,10 +118,9 @@ def test_a_killed_worker_process_is_replaced_by_another_worker(tmp_path):
     deadline = time.time() + 120
     study = None
     while time.time() < deadline:  # until A runs a trial
-        if journal.is_file():
-            study = optuna.load_study(study_name="default-tdc", storage=storage.open_storage(None, journal))
-            if storage.running(study):
-                break
+        study = study_in_journal(journal)
+        if study is not None and storage.running(study):
+            break
         time.sleep(0.1)
     assert study is not None and storage.running(study) == 1
     first.send_signal(signal.SIGKILL)
@@ -208,10 +208,9 @@ def test_sigterm_to_a_worker_fails_its_trial_at_once_and_another_run_completes_t
     worker = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
     while time.time() < deadline:
-        if journal.is_file():
-            study = optuna.load_study(study_name="default-tdc", storage=storage.open_storage(None, journal))
-            if storage.running(study):
-                break
+        study = study_in_journal(journal)
+        if study is not None and storage.running(study):
+            break
         time.sleep(0.05)
     time.sleep(0.3)  # inside the episode
     worker.send_signal(signal.SIGTERM)
