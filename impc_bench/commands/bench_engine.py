@@ -68,7 +68,6 @@ def _open_loop(plants: list[Any], starts: list[Any], torques: list[Any], steps: 
     import mujoco
     import numpy as np
 
-
     full = mujoco.mjtState.mjSTATE_FULLPHYSICS
     first = plants[0]
     for plant, q0 in zip(plants, starts):

@@ -151,16 +151,15 @@ def main(argv: list[str] | None = None) -> int:
         print("impc-bench benchmark: error: --widths is not allowed with --claims-only or --fresh: it reads the "
               "protocol's complete studies", file=sys.stderr)
         return 2
-    if args.results is None:
-        try:
-            args.results = work_dir() / "results" / proto.results_folder(proto.Protocol.load(args.protocol).name)
-        except ConfigError as exc:
-            print(f"impc-bench benchmark: error: {exc}", file=sys.stderr)
-            return 2
+    try:
+        protocol = proto.Protocol.load(args.protocol)
+    except ConfigError as exc:
+        print(f"impc-bench benchmark: error: {exc}", file=sys.stderr)
+        return 2
+    args.results = args.results or work_dir() / "results" / proto.results_folder(protocol.name)
     if args.claims_only:
         return write_claims(args.results, args.focus)
     try:
-        protocol = proto.Protocol.load(args.protocol)
         if args.quick:
             protocol = protocol.quick()
         if args.batch is not None:

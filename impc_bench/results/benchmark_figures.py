@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -91,7 +91,7 @@ def _cell(row: pd.Series, metric: str) -> str:
     return text + (f" (#{int(rank)})" if np.isfinite(rank) else "")
 
 
-def _verdict(imp: pd.Series, metric: str, against: pd.DataFrame, infeasible: list[str] = ()) -> str:
+def _verdict(imp: pd.Series, metric: str, against: pd.DataFrame, infeasible: Sequence[str] = ()) -> str:
     """Whether IMPC's pick beats every one of ``against`` on ``metric``; ``infeasible``: the compared controllers
     that are not on the board because the failure rule left them no feasible trial (named, never counted as
     beaten: IMPC then wins by feasibility, not by the metric)."""
@@ -103,6 +103,11 @@ def _verdict(imp: pd.Series, metric: str, against: pd.DataFrame, infeasible: lis
                    and imp[f"{metric}_hi"] < o[f"{metric}_lo"] for _, o in against.iterrows())
     verdict = ("yes, significantly" if separate else "yes, intervals overlap") if best else "**no**"
     return f"{verdict} ({absent})" if infeasible else verdict
+
+
+def _untested(robot: str, names: tuple[str, ...], untested: set[tuple[str, str]]) -> list[str]:
+    """Those of ``names`` that the failure rule left untested on ``robot``."""
+    return [name for name in names if (robot, name) in untested]
 
 
 def claims(board: pd.DataFrame, infeasible: Iterable[tuple[str, str]] = ()) -> list[str]:
@@ -120,10 +125,8 @@ def claims(board: pd.DataFrame, infeasible: Iterable[tuple[str, str]] = ()) -> l
         imp = group[group["controller"] == "impc"].iloc[0]
         paper = group[group["controller"].isin(["tdc", "tsmc"])]  # the paper's claims are against its baselines
         ctc = group[group["controller"] == "ctc"]
-
-        baselines = [name for name in ("tdc", "tsmc") if (robot, name) in untested]
-        no_tdc = [name for name in ("tdc",) if (robot, name) in untested]
-        no_ctc = [name for name in ("ctc",) if (robot, name) in untested]
+        baselines, no_tdc, no_ctc = (_untested(robot, names, untested) for names in (("tdc", "tsmc"), ("tdc",),
+                                                                                       ("ctc",)))
         out.append(f"| {robot} | {sensing} | {_verdict(imp, 'cost_J', paper, baselines)} | "
                    f"{_verdict(imp, 'rms_delta_u_mean', paper, baselines)} | "
                    f"{_verdict(imp, 'rms_error_mean_deg', paper[paper['controller'] == 'tdc'], no_tdc)} | "
