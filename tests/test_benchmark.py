@@ -429,3 +429,49 @@ def test_the_claims_name_the_baselines_the_failure_rule_left_untested_and_never_
     plain = claims(default[default["controller"].isin(["impc", "tdc"])])[2].split(" | ")
     assert with_tdc[2] == f"{plain[2]} (TSMC: no feasible trial)" and with_tdc[4] == plain[4]
     assert "yes" in plain[2] or "**no**" in plain[2]
+
+
+@pytest.mark.parametrize("whom", ["group", "parent"])
+def test_sigterm_in_the_test_phase_stops_it_at_once_and_keeps_the_recorded_groups(tmp_path, whom):
+    """SIGTERM while the test phase runs in two workers (to the process group, as Ctrl-C and a scheduler send it,
+    or to the parent alone): the command stops within seconds with 143, nothing of it keeps running, and
+    tests.jsonl holds only whole groups of whole episodes (a cut-short episode is never recorded as a test
+    result). Before, the pool's exit waited for every queued group: the workers ran on for minutes."""
+    import json
+    import os
+    import signal
+    import subprocess
+    import time
+
+    command = _tiny_protocol(tmp_path, "{family: cosine}", ", ".join(
+        f"{{family: multisine, seed: {11 + i}}}" for i in range(8)))
+    (tmp_path / "p.yaml").write_text((tmp_path / "p.yaml").read_text().replace(
+        "test: {duration: 0.05", "test: {duration: 2.0").replace("[tdc, ctc]", "[tdc]"))
+    command[command.index("--workers") + 1] = "2"
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    records = tmp_path / "runs" / "tests.jsonl"
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None:
+        if records.is_file() and records.read_text().endswith("\n"):
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, proc.communicate()[1][-2000:]
+    signalled = time.time()
+    if whom == "group":
+        os.killpg(proc.pid, signal.SIGTERM)
+    else:
+        proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    took = time.time() - signalled
+    assert proc.returncode == 143 and "interrupted (SIGTERM)" in err, err[-2000:]
+    # (an episode ends at its next chunk of steps; the 16 groups still queued, ~1 s each, are not run)
+    assert took < 8.0, f"{took:.1f} s from SIGTERM to exit"
+    time.sleep(0.5)
+    with pytest.raises(ProcessLookupError):  # no worker outlived the command
+        os.killpg(proc.pid, 0)
+    lines = records.read_text().splitlines()
+    assert 1 <= len(lines) < 16
+    for line in lines:
+        for row in json.loads(line)["rows"]:
+            assert not row.get("error") and np.isfinite(row["rms_error_mean_deg"]), row

@@ -415,3 +415,65 @@ def test_a_pool_job_stopped_while_its_folder_was_made_gets_a_record(tmp_path):
     assert "SIGTERM before the job's run began" in record["interrupted"] and record["config_hash"]
     assert record["overrides"] == ["seed=0"] and not (job / interrupts.RUNNING_MARKER).exists()
     assert json.loads((done / "summary.json").read_text()) == {"kept": True}  # a record is never replaced
+
+
+_MAP_SCRIPT = '''
+import sys, time
+from impc_bench.study.launch import Launcher
+from impc_bench.util import interrupts
+
+def task(i):
+    end = time.time() + 0.4  # busy, as an episode is; and like the episode loop it returns on a signal
+    try:
+        while time.time() < end:
+            pass
+    except KeyboardInterrupt:
+        pass
+    return i
+
+if __name__ == "__main__":
+    interrupts.install()
+    interrupts.started()
+    with open(sys.argv[1], "a") as out:
+        def record(i, result):
+            out.write(f"{result}\\n")
+            out.flush()
+        try:
+            Launcher(kind="local", workers=2).map(task, list(range(64)), local_chunksize=16, on_result=record)
+        except interrupts.Interrupted:
+            sys.exit(143)
+    sys.exit(0)
+'''
+
+
+@pytest.mark.parametrize("whom", ["group", "parent"])
+def test_sigterm_to_a_local_map_kills_its_workers_at_once_and_keeps_what_was_recorded(tmp_path, whom):
+    """Launcher.map (a benchmark's test phase) stopped by SIGTERM, to its process group or to the parent alone,
+    while each worker is inside a chunk of 16 tasks of 0.4 s: the map raises within a second or two and no
+    worker outlives it. A task returns on the signal, as an episode does (its loop keeps what it recorded), so
+    a worker went on to the next task of its chunk: the pool's own exit waited for the running chunks (~6 s
+    here; minutes for the benchmark's chunks of 183 test episodes)."""
+    import signal
+    import time
+
+    script, out = tmp_path / "map.py", tmp_path / "out.txt"
+    script.write_text(_MAP_SCRIPT)
+    proc = subprocess.Popen([sys.executable, str(script), str(out)], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and not (out.is_file() and out.read_text().count("\n") >= 1):
+        time.sleep(0.02)  # the first chunk returned: each worker is inside its next one
+    assert proc.poll() is None, proc.communicate()[1][-2000:]
+    signalled = time.time()
+    if whom == "group":
+        os.killpg(proc.pid, signal.SIGTERM)
+    else:
+        proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    took = time.time() - signalled
+    assert proc.returncode == 143, err[-2000:]
+    assert took < 2.5, f"{took:.1f} s from SIGTERM to the map's end"
+    time.sleep(0.3)
+    with pytest.raises(ProcessLookupError):  # no worker outlived it
+        os.killpg(proc.pid, 0)
+    assert out.read_text().splitlines() == [str(i) for i in range(len(out.read_text().splitlines()))]

@@ -275,7 +275,8 @@ def main(argv: list[str] | None = None) -> int:
           flush=True)
     start = time.time()
     commit = provenance().get("git_commit")
-    launcher.map(_evaluate, [tasks[i] for i in todo], progress=_progress("test groups", start),
+    # one group per task (local): each is recorded as it ends, so a stopped run loses at most the groups running
+    launcher.map(_evaluate, [tasks[i] for i in todo], progress=_progress("test groups", start), local_chunksize=1,
                  on_result=lambda j, rows: records.add(keys[todo[j]], rows, commit))
     results = [row for key in keys for row in records.get(key)]
     timing.append({"phase": "test", "robot": "all", "controller": "all", "trials": episodes, "batch": protocol.batch,

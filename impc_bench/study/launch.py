@@ -15,6 +15,7 @@ jobs run the same Python on a shared file system (the submitit folder, the resul
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import multiprocessing
 import shutil
 import subprocess
@@ -101,13 +102,31 @@ class Launcher:
         context = multiprocessing.get_context("fork")
         chunk = local_chunksize or max(1, len(tasks) // (8 * self.workers))
         results = []
-        with concurrent.futures.ProcessPoolExecutor(max_workers=self.workers, mp_context=context) as pool:
+        pool = concurrent.futures.ProcessPoolExecutor(max_workers=self.workers, mp_context=context)
+        try:
             for n, result in enumerate(pool.map(fn, tasks, chunksize=chunk), start=1):
                 results.append(result)
                 if on_result is not None:
                     on_result(n - 1, result)
                 if progress is not None:
                     progress(n, len(tasks))
+        except BaseException:
+            # interrupted (or a task failed): what on_result recorded is kept, and nothing the workers still run can
+            # be (their results come only to this process). The pool's exit would wait for the running chunks and
+            # the queued calls (a benchmark's test phase ran on for minutes after SIGTERM: a worker's handler
+            # stops its episode, and it goes on to the next one of its chunk), so the workers are killed: a
+            # worker's SIGTERM handler turns the signal into an exception, not an exit. (Python < 3.14 has no
+            # public call for it: ProcessPoolExecutor.kill_workers.)
+            processes = list((getattr(pool, "_processes", None) or {}).values())  # (shutdown forgets them)
+            pool.shutdown(wait=False, cancel_futures=True)
+            for process in processes:
+                with contextlib.suppress(Exception):
+                    process.kill()
+            for process in processes:
+                with contextlib.suppress(Exception):
+                    process.join(timeout=5.0)
+            raise
+        pool.shutdown(wait=True)
         return results
 
     def executor(self, name: str) -> Any:

@@ -14,6 +14,7 @@ t), ranks and train -> test ratios.
 from __future__ import annotations
 
 import math
+import signal
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -494,11 +495,23 @@ def evaluate_point(problem: tuning.Problem, params: dict[str, Any], reference: R
     (cfg,) = test_problem.configured(params)
     try:
         (spec,) = resolve_runs(cfg)
-        return test_metrics(run_episode(cfg, spec).summary)
+        summary = run_episode(cfg, spec).summary
     except ConfigError:  # a bad setting is the protocol's error, never a controller's divergence
         raise
     except Exception as exc:  # a failed test episode is a result: no numbers, counted as diverged
         return {**{m: math.nan for m in TEST_METRICS}, "diverged": True, "error": f"{type(exc).__name__}: {exc}"}
+    return test_metrics(_completed(summary))
+
+
+def _completed(summary: dict[str, Any]) -> dict[str, Any]:
+    """``summary``, unless its episode stopped on SIGINT / SIGTERM (the loop keeps what it recorded and returns,
+    completed: false): then ``Interrupted``, so that a cut-short test episode is never recorded as a result
+    and the test phase stops instead of going on to its next episode."""
+    if not summary.get("completed", True):
+        from impc_bench.util import interrupts
+
+        raise interrupts.Interrupted(interrupts.received() or signal.SIGINT)
+    return summary
 
 
 def evaluate_points(problem: tuning.Problem, points: list[dict[str, Any]], reference: ReferenceSpec,
@@ -514,11 +527,12 @@ def evaluate_points(problem: tuning.Problem, points: list[dict[str, Any]], refer
                                   [test_config(problem, reference, sensing, duration)], problem.space)
     try:
         items = [(cfg, resolve_runs(cfg)[0]) for params in points for cfg in test_problem.configured(params)]
-        return [test_metrics(result.summary) for result in run_batch(items)]
+        results = run_batch(items)
     except ConfigError:
         raise
     except Exception:  # one of them fails: each alone, so that only its own episode is the failure
         return [evaluate_point(problem, params, reference, sensing, duration) for params in points]
+    return [test_metrics(_completed(result.summary)) for result in results]
 
 
 def interval(values: np.ndarray) -> tuple[float, float, float]:
