@@ -337,10 +337,13 @@ def _task_key(context: dict, task: tuple) -> str:
 
 
 def _progress(what: str, start: float) -> Any:
-    """A launcher's progress callback: a line every tenth of the tasks, with the time since ``start``."""
+    """A launcher's progress callback: a line every tenth of the tasks, with the time since ``start`` and, before
+    the end, the time left at the rate so far."""
     def report(n: int, total: int) -> None:
         if n % max(1, total // 10) == 0 or n == total:
-            print(f"  {n}/{total} {what} ({time.time() - start:.0f} s)", flush=True)
+            spent = time.time() - start
+            left = f"; about {spent / n * (total - n) / 60:.0f} min left" if n < total else ""
+            print(f"  {n}/{total} {what} ({spent:.0f} s{left})", flush=True)
 
     return report
 
