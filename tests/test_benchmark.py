@@ -431,10 +431,10 @@ def test_the_claims_name_the_baselines_the_failure_rule_left_untested_and_never_
     assert "yes" in plain[2] or "**no**" in plain[2]
 
 
-@pytest.mark.parametrize("whom", ["group", "parent"])
-def test_sigterm_in_the_test_phase_stops_it_at_once_and_keeps_the_recorded_groups(tmp_path, whom):
-    """SIGTERM while the test phase runs in two workers (to the process group, as Ctrl-C and a scheduler send it,
-    or to the parent alone): the command stops within seconds with 143, nothing of it keeps running, and
+def test_sigterm_in_the_test_phase_stops_it_at_once_and_keeps_the_recorded_groups(tmp_path):
+    """SIGTERM to the process group (as Ctrl-C and a scheduler send it) while the test phase runs in two workers
+    (the parent alone: tests/test_nothing_lost.py, Launcher.map): the command stops within seconds with 143,
+    nothing of it keeps running, and
     tests.jsonl holds only whole groups of whole episodes (a cut-short episode is never recorded as a test
     result). Before, the pool's exit waited for every queued group: the workers ran on for minutes."""
     import json
@@ -458,10 +458,7 @@ def test_sigterm_in_the_test_phase_stops_it_at_once_and_keeps_the_recorded_group
         time.sleep(0.05)
     assert proc.poll() is None, proc.communicate()[1][-2000:]
     signalled = time.time()
-    if whom == "group":
-        os.killpg(proc.pid, signal.SIGTERM)
-    else:
-        proc.send_signal(signal.SIGTERM)
+    os.killpg(proc.pid, signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     took = time.time() - signalled
     assert proc.returncode == 143 and "interrupted (SIGTERM)" in err, err[-2000:]
