@@ -262,3 +262,39 @@ def test_several_ad_hoc_plugins_keep_their_presets_on_one_robot(tmp_path):
     assert controller_params(cfg, "plugin")["kp"] == presets["two_pids:First"]["kp"]
     OmegaConf.update(cfg, "plugin.params", {"kp": [9.0, 9.0, 9.0]}, merge=False)
     assert controller_params(cfg, "plugin")["kp"] == [9.0, 9.0, 9.0]  # what the user gives wins
+
+
+def test_tuning_one_plugin_beside_a_preset_file_of_the_one_header_format_keeps_every_builtins_provenance(
+        tmp_path, monkeypatch):
+    """conf/presets/ files written before provenance per section have one header for all their sections. Tuning one
+    plugin beside such a file (the committed tuned_default.yaml, as a user tuning from the checkout) gives each
+    built-in section its own line made of that header's words, loses none of them, and keeps their parameters;
+    Fig. 13 is drawn from every study of the robot in pareto.csv (the built-ins' committed trials too), not only
+    from this run's."""
+    import pandas as pd
+
+    from impc_bench.commands import tune
+    from impc_bench.results import figures
+
+    committed = Path(__file__).resolve().parent.parent / "conf" / "presets" / "tuned_default.yaml"
+    (tmp_path / "tuned_default.yaml").write_text(committed.read_text())
+    assert not any(line.startswith("# [") for line in committed.read_text().splitlines())  # the old format
+    builtin = pd.read_csv(Path(__file__).resolve().parent.parent / "results" / "pareto.csv")
+    builtin = builtin[builtin["robot"] == "default"]
+    builtin.to_csv(tmp_path / "pareto.csv", index=False)
+    drawn: list[pd.DataFrame] = []
+    monkeypatch.setattr(figures, "pareto_figure", lambda table, path, robot=None: drawn.append(table))
+    code = tune.main(["--robots", "default", "--controllers", PLUGIN, "--trials", "3", "--duration", "0.2",
+                      "--workers", "1", "--runs-dir", str(tmp_path / "r"), "--results", str(tmp_path),
+                      "--preset-dir", str(tmp_path)])
+    assert code == 0
+    text = (tmp_path / "tuned_default.yaml").read_text()
+    for section in ("tdc", "tsmc", "impc", "ctc"):
+        (line,) = [x for x in text.splitlines() if x.startswith(f"# [{section}] ")]
+        # its pick line and the old header's common words (when, at which commit, the budget)
+        assert f"{section}: trial " in line and "at commit 16782b3e5f" in line and "250 trials" in line, line
+        assert tuning.load_preset(tmp_path / "tuned_default.yaml", section) == tuning.load_preset(committed, section)
+    (table,) = drawn
+    assert set(builtin["controller"]) | {"pid_gravity"} <= set(table["controller"]) or \
+        set(builtin["controller"]) < set(table["controller"])
+    assert len(table[table["controller"].isin(set(builtin["controller"]))]) == len(builtin)

@@ -222,7 +222,8 @@ def _run(args: argparse.Namespace, settings: tuning.Settings, targets: list, pro
     all_trials["sampler"] = f"TPE multivariate, constraints, {settings.startup_trials} startup"
     all_trials["sampler_seed"] = settings.seed
     all_trials["optuna"] = metadata.version("optuna")
-    write_csv(args.results / "pareto.csv", merged_trials(args.results / "pareto.csv", all_trials))
+    merged = merged_trials(args.results / "pareto.csv", all_trials)
+    write_csv(args.results / "pareto.csv", merged)
     if not args.collect_only:  # what this run cost, beside the rows of studies run before (kept)
         cost_path = args.results / "tuning_cost.csv"
         old = pd.read_csv(cost_path) if cost_path.is_file() else pd.DataFrame(columns=["robot", "controller"])
@@ -232,8 +233,8 @@ def _run(args: argparse.Namespace, settings: tuning.Settings, targets: list, pro
     write_presets(args, settings, picks, all_trials, prov)
     from impc_bench.results.figures import pareto_figure
 
-    for robot in dict.fromkeys(t.robot for t in targets):
-        pareto_figure(all_trials[all_trials["robot"] == robot], args.results / f"fig13_pareto_{robot}.png", robot)
+    for robot in dict.fromkeys(t.robot for t in targets):  # every study of the robot in pareto.csv, not only this run's
+        pareto_figure(merged[merged["robot"] == robot], args.results / f"fig13_pareto_{robot}.png", robot)
     for name, reason in failed.items():  # a broken controller: exit 1 however many other studies were fine
         print(f"impc-bench tune: error: every trial of {name} failed; the commonest reason: {reason}",
               file=sys.stderr)

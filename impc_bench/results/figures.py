@@ -279,12 +279,13 @@ def pareto_figure(table: pd.DataFrame, path_png: Path, robot: str | None = None)
     infeasible trials as crosses, feasible ones as dots, the feasible Pareto front as a line, the
     configured (paper) preset on the trials' episode as a star and the tuned pick (lowest J on the front)
     as a diamond."""
-    from impc_bench.study.tuning import pick
 
     fig, ax = plt.subplots(figsize=(8.0, 5.6))
     x_col, y_col = "rms_error_mean_deg", "rms_delta_u_mean"
     palette = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    feasible_col = table["feasible"].astype(bool) if "feasible" in table else table["rejected"].isna()
+    # (rows merged from an older pareto.csv may lack a flag: NaN counts as false, not as bool(nan) = True)
+    feasible_col = (table["feasible"].eq(True) if "feasible" in table
+                    else table["rejected"].isna())
     for i, controller in enumerate(dict.fromkeys(table["controller"])):
         rows = table[table["controller"] == controller]
         color = STYLE.get(str(controller).upper(), palette[(i + 3) % len(palette)])
@@ -295,13 +296,13 @@ def pareto_figure(table: pd.DataFrame, path_png: Path, robot: str | None = None)
         ax.scatter(bad[x_col], bad[y_col], marker="x", s=12, color=color, alpha=0.25, lw=0.8)
         ax.scatter(good[x_col], good[y_col], s=12, color=color, alpha=0.5,
                    label=f"{name}: {len(good)} feasible / {len(trials)} trials")
-        front = good[good["pareto"].astype(bool)].sort_values(x_col)
+        front = good[good["pareto"].eq(True)].sort_values(x_col)
         ax.plot(front[x_col], front[y_col], "-o", ms=3.5, color=color, lw=1.3)
         paper = rows[rows["source"] == "paper"]
         ax.scatter(paper[x_col], paper[y_col], marker="*", s=220, color=color, edgecolor="k", zorder=5,
                    label=f"{name} configured preset" + (" (infeasible)" if paper["rejected"].notna().any() else ""))
-        if len(front):
-            chosen = pick(trials)
+        if len(front):  # the pick (tuning.pick): the lowest J on the feasible front
+            chosen = front.loc[front["cost_J"].astype(float).idxmin()]
             ax.scatter([chosen[x_col]], [chosen[y_col]], marker="D", s=90, color=color, edgecolor="k", zorder=6,
                        label=f"{name} tuned pick (J {chosen['cost_J']:.3g})")
     ax.set_xscale("log")

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import re
 import signal
 import time
 from collections.abc import Callable, Sequence
@@ -571,14 +572,18 @@ def write_preset(path: Path, sections: dict[str, dict[str, Any]], header: list[s
     ...``); ``provenance``: this run's line per section it writes."""
     body: dict[str, Any] = {}
     kept: list[str] = []
+    provenance = provenance or {}
     if Path(path).is_file():
         text = Path(path).read_text()
         old = yaml.safe_load(text) or {}
         body.update({k: v for k, v in old.items() if k not in sections})
         for line in text.splitlines():  # the other sections' own provenance lines, as they were
-            if line.startswith("# [") and "]" in line and line[3:line.index("]")] not in (provenance or {}):
+            if line.startswith("# [") and "]" in line and line[3:line.index("]")] not in provenance:
                 kept.append(line[2:])
-    provenance = provenance or {}
+        # a file written before provenance per section (one header for every section): each section kept from it
+        # gets its own line, made of that header's common lines and the section's own pick line
+        kept += [line for section, line in legacy_provenance(text).items()
+                 if section not in provenance and section not in sections]
     header = [*header, *sorted(kept + list(provenance.values()))]
     for section, values in sections.items():
         node = body
@@ -588,6 +593,24 @@ def write_preset(path: Path, sections: dict[str, dict[str, Any]], header: list[s
         node[leaf] = values
     lines = ["# @package _global_"] + [f"# {line}".rstrip() for line in header]
     write_text(path, "\n".join(lines) + "\n" + yaml.safe_dump(body, sort_keys=True, default_flow_style=None))
+
+
+#: a pick line of a header written before provenance per section: "tdc: trial 236, RMS error ..."
+_LEGACY_PICK = re.compile(r"^([A-Za-z_][\w.]*): trial \d+")
+
+
+def legacy_provenance(text: str) -> dict[str, str]:
+    """The provenance lines, one per section (``[section] ...``), of a preset file whose header is the one block
+    of earlier versions (no ``# [section]`` line): its pick line of that section, then the header's lines common
+    to every section (when, commit, sampler, budget, objectives, constraint, pick rule). {} for a file that already
+    has lines per section, or none."""
+    header = [line[2:] for line in text.splitlines() if line.startswith("# ") and not line.startswith("# @package")]
+    if any(line.startswith("[") for line in header):
+        return {}
+    header = [line for line in header if not line.startswith("Tuned presets of robot=")]
+    picks = {m.group(1): line for line in header if (m := _LEGACY_PICK.match(line))}
+    common = "; ".join(line.rstrip(".") for line in header if line not in picks.values())
+    return {section: f"[{section}] {line}" + (f"; {common}" if common else "") for section, line in picks.items()}
 
 
 def load_preset(path: Path, section: str) -> dict[str, Any]:
