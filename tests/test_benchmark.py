@@ -472,3 +472,22 @@ def test_sigterm_in_the_test_phase_stops_it_at_once_and_keeps_the_recorded_group
     for line in lines:
         for row in json.loads(line)["rows"]:
             assert not row.get("error") and np.isfinite(row["rms_error_mean_deg"]), row
+
+
+def test_claims_for_a_focus_controller_the_failure_rule_left_untested_are_a_sentence_not_an_error(tmp_path):
+    """--focus NAME where NAME had no feasible trial (untested.csv names it, tests.csv has none of it): SUMMARY says
+    it was not tested, exit 0; a name that is neither tested nor untested is still refused (exit 2). The committed
+    default-protocol results: IMPC alone was tested."""
+    import shutil
+
+    from impc_bench.commands.benchmark import write_claims
+
+    committed = Path(__file__).resolve().parent.parent / "results" / "benchmark"
+    for name in ("tests.csv", "untested.csv"):
+        shutil.copy(committed / name, tmp_path / name)
+    assert set(pd.read_csv(tmp_path / "tests.csv")["controller"]) == {"impc"}
+    assert write_claims(tmp_path, "tdc,impc") == 0
+    summary = (tmp_path / "SUMMARY.md").read_text()
+    assert "**tdc**: not tested (no feasible trial under the failure rule" in summary
+    assert "**impc**: no other controller was tested beside it" in summary
+    assert write_claims(tmp_path, "nosuch") == 2

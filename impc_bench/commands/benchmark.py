@@ -66,8 +66,13 @@ def write_claims(results: Path, focus: str | None) -> int:
         return 2
     tests = pd.read_csv(tests_path)
     names = list(dict.fromkeys(tests["controller"])) if focus is None else focus.split(",")
+    # a focus controller the failure rule left untested (untested.csv) gets a sentence, not an error
+    untested_path = results / "untested.csv"
+    untested = pd.read_csv(untested_path) if untested_path.is_file() else pd.DataFrame(columns=["controller"])
+    not_tested = {str(c) for c in untested.get("controller", pd.Series(dtype=object)).dropna()} - set(
+        tests["controller"])
     try:
-        tables = [claims.claims_table(tests, name) for name in names]
+        tables = [claims.claims_table(tests, name) if name not in not_tested else pd.DataFrame() for name in names]
     except ValueError as exc:
         print(f"impc-bench benchmark: error: {exc}", file=sys.stderr)
         return 2
@@ -78,6 +83,10 @@ def write_claims(results: Path, focus: str | None) -> int:
                "ratio with a bootstrap 95 % interval, Holm-corrected per focus controller (results/claims.py, "
                "docs/benchmark.md).", ""]
     for name, table in zip(names, tables):
+        if name in not_tested:
+            section += [f"**{name}**: not tested (no feasible trial under the failure rule; untested.csv), so it has "
+                        "no claims.", ""]
+            continue
         section += [*claims.claims_markdown(table), ""] if not table.empty else [
             f"**{name}**: no other controller was tested beside it (the others had no feasible trial, or there are "
             "none), so there is nothing to compare it with.", ""]
@@ -255,9 +264,10 @@ def main(argv: list[str] | None = None) -> int:
     for target in problems:  # a result, not a crash: the controller is reported and left out of the test
         mine = trials[(trials["robot"] == target.robot) & (trials["controller"] == target.label)]
         if not mine["pareto"].astype(bool).any():
-            print(f"impc-bench benchmark: {target.robot}/{target.label}: no feasible trial among {len(mine)} "
-                  f"(max_saturated_fraction={settings.max_saturated_fraction}); not tested", file=sys.stderr)
-            untested.append({"robot": target.robot, "controller": target.label, "line": _untested_line(target, mine)})
+            line = _untested_line(target, mine)  # (its reason: the hardware limit or the scenario's input limit)
+            print(f"impc-bench benchmark: {line} (limit_rule={protocol.limit_rule}, max_saturated_fraction="
+                  f"{settings.max_saturated_fraction}); not tested", file=sys.stderr)
+            untested.append({"robot": target.robot, "controller": target.label, "line": line})
     if not tasks:
         print(f"impc-bench benchmark: error: protocol {protocol.name}: no controller has a feasible trial, so nothing "
               "can be tested; expected a larger budget or max_saturated_fraction (the studies are kept)",
