@@ -97,6 +97,8 @@ def write_claims(results: Path, focus: str | None) -> int:
     if more.is_file():
         tests = pd.concat([claims.picks(tests), pd.read_csv(more)], ignore_index=True)
     references = int(tests["reference"].nunique())
+    # --widths N counts trajectories: each is tracked in every scenario of the protocol (labels s3/..., s4/...)
+    trajectories = int(tests["reference"].astype(str).str.replace(r"^s\d+/", "", regex=True).nunique())
     if len(names) and len(dict.fromkeys(tests["controller"])) > 1 and references >= 3:
         other = next(c for c in dict.fromkeys(tests["controller"]) if c != names[0])
         counts = sorted({c for c in (3, 6, 12, 24, references) if c <= references})
@@ -108,8 +110,10 @@ def write_claims(results: Path, focus: str | None) -> int:
                         "width of the log-ratio interval over random subsets; claims_width.csv): "
                         + ", ".join(f"{int(k)}: {v:.3g}" for k, v in mean.items())
                         + f" (the protocol tests on {protocol_references} references"
-                        + (f"; its picks ran on {references} with benchmark --widths {references})" if references >
-                           protocol_references else ")") + ".", ""]
+                        + (f"; its picks ran on {references} with benchmark --widths {trajectories}"
+                           + (f", {trajectories} trajectories in each of {references // trajectories} scenarios"
+                              if trajectories != references else "") + ")"
+                           if references > protocol_references else ")") + ".", ""]
     write_text(summary, kept + "\n".join(section))
     print(f"claims of {', '.join(names)}: {results / 'claims.csv'}, {summary}")
     from impc_bench.results.report import refresh_benchmark_section
@@ -152,7 +156,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="only (re)write claims.csv and SUMMARY.md's claims from --results' tests.csv")
     parser.add_argument("--widths", type=int, default=None, metavar="N",
                         help="only the interval-width study: the picks of the protocol's complete studies on N test "
-                             "references (the protocol's and further seeds of its families; tests_widths.csv), then "
+                             "trajectories, each in every scenario of the protocol (the protocol's and further seeds "
+                             "of its families; tests_widths.csv), then "
                              "claims_width.csv and SUMMARY.md's width line at 3/6/12/24/N references")
     launch.add_arguments(parser)
     args = parser.parse_args(argv)
