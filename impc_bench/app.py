@@ -112,7 +112,9 @@ def _run_all(cfg: Any, runs: list[RunSpec], out_dir: Path, progress: bool) -> li
             if bar is not None:
                 bar.update(int(round(cfg.duration / spec.ts)))
             continue
-        log.info("running %s (scenario %s, ts=%g s, N=%d)", spec.label, spec.scenario, spec.ts, spec.horizon)
+        # an ad hoc plugin's label is its configuration section, "plugin": the log names its class too
+        who = f"{spec.label} {cfg.plugin.cls}" if spec.controller == "plugin" and cfg.get("plugin") else spec.label
+        log.info("running %s (scenario %s, ts=%g s, N=%d)", who, spec.scenario, spec.ts, spec.horizon)
         try:
             summary, frames[spec.label] = run_spec(cfg, spec, run_dir, progress=bar.update if bar is not None else None,
                                                    plots=cfg.output.plots)
