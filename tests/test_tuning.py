@@ -295,6 +295,5 @@ def test_tuning_one_plugin_beside_a_preset_file_of_the_one_header_format_keeps_e
         assert f"{section}: trial " in line and "at commit 16782b3e5f" in line and "250 trials" in line, line
         assert tuning.load_preset(tmp_path / "tuned_default.yaml", section) == tuning.load_preset(committed, section)
     (table,) = drawn
-    assert set(builtin["controller"]) | {"pid_gravity"} <= set(table["controller"]) or \
-        set(builtin["controller"]) < set(table["controller"])
+    assert set(builtin["controller"]) < set(table["controller"])  # the built-ins and the plugin
     assert len(table[table["controller"].isin(set(builtin["controller"]))]) == len(builtin)
