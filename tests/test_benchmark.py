@@ -491,3 +491,15 @@ def test_claims_for_a_focus_controller_the_failure_rule_left_untested_are_a_sent
     assert "**tdc**: not tested (no feasible trial under the failure rule" in summary
     assert "**impc**: no other controller was tested beside it" in summary
     assert write_claims(tmp_path, "nosuch") == 2
+
+
+def test_the_paper_claims_table_without_impc_is_a_sentence_not_an_empty_table():
+    from impc_bench.results.benchmark_figures import claims
+
+    numbers = {f"{m}_{k}": v for m in ("cost_J", "rms_delta_u_mean", "rms_error_mean_deg")
+               for k, v in (("mean", 1.0), ("lo", 0.9), ("hi", 1.1))}
+    board = pd.DataFrame([{"robot": "default", "sensing": "s0", "controller": "tdc", **numbers}])
+    (line,) = claims(board)
+    assert line.startswith("IMPC is not on the leaderboard")
+    with_impc = pd.concat([board, board.assign(controller="impc")], ignore_index=True)
+    assert claims(with_impc, [("default", "tsmc")])[0].startswith("| robot | sensing |")

@@ -131,6 +131,9 @@ def claims(board: pd.DataFrame, infeasible: Iterable[tuple[str, str]] = ()) -> l
                    f"{_verdict(imp, 'rms_delta_u_mean', paper, baselines)} | "
                    f"{_verdict(imp, 'rms_error_mean_deg', paper[paper['controller'] == 'tdc'], no_tdc)} | "
                    f"{_verdict(imp, 'cost_J', ctc, no_ctc)} / {_verdict(imp, 'rms_delta_u_mean', ctc, no_ctc)} |")
+    if len(out) == 2:  # a header without a row says nothing: say why instead
+        return ["IMPC is not on the leaderboard (not among the protocol's controllers, or no feasible trial), so the "
+                "paper's claims are not examined here; the claims per controller (SUMMARY.md) compare the others."]
     return out
 
 
