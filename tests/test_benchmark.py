@@ -94,7 +94,11 @@ def test_a_protocol_states_its_timing_and_every_episode_runs_with_it(tmp_path):
     test_cfg = proto.test_config(problem, protocol.test[0], protocol.test_sensing[0], 0.01)
     assert test_cfg.timing.mode == "measured"
     path.write_text(path.read_text().replace("timing: measured", "timing: late"))
-    with pytest.raises(ConfigError, match="timing='late' is not allowed"):
+    with pytest.raises(ConfigError, match=f"protocol {path.name} timing='late' is not allowed: expected one of "
+                                          "ideal, measured, fixed"):
+        proto.Protocol.load(path)
+    path.write_text(path.read_text().replace("timing: late", "limit_rule: clip"))
+    with pytest.raises(ConfigError, match=f"protocol {path.name} limit_rule='clip' is not allowed"):
         proto.Protocol.load(path)
 
 

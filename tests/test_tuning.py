@@ -129,6 +129,7 @@ def test_the_example_plugin_is_tuned_and_its_preset_loads(tmp_path):
     text = preset.read_text()
     assert "# [tdc] tdc: found on 2026-01-01 at commit abc; 250 trials" in text  # the built-in's line, untouched
     assert f"# [plugin.presets.{path}] " in text and tuning.load_preset(preset, "tdc") == {"omega_n": 9.5}
+    assert "30 startup trials, so all 5 are random search" in text  # (5 trials, fewer than TPE's start-up)
     pareto = pd.read_csv(tmp_path / "pareto.csv")
     kept = pareto[pareto["controller"].isin(["tdc", "impc"])]
     assert sorted(zip(kept["robot"], kept["trial"])) == [("default", 7), ("planar2", 3)]

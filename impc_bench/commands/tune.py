@@ -56,7 +56,9 @@ def arguments(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--fresh", action="store_true", help="delete existing studies first (else: continue them)")
     parser.add_argument("--runs-dir", type=Path, default=work_dir() / "outputs" / "tuning",
                         help="the journals, one per study (default ./outputs/tuning)")
-    parser.add_argument("--results", type=Path, default=work_dir() / "results")
+    parser.add_argument("--results", type=Path, default=work_dir() / "results",
+                        help="where pareto.csv (merged: only the rows of the studies run now are replaced), "
+                             "tuning_cost.csv and fig13_pareto_<robot>.png go (default: ./results)")
     parser.add_argument("--preset-dir", type=Path, default=default_preset_dir(),
                         help="where tuned_<robot>.yaml go (default: conf/presets, which tuning=tuned reads, when run "
                              "from the checkout's root; else ./presets, never into the installed package)")
@@ -257,9 +259,12 @@ def write_presets(args: argparse.Namespace, settings: tuning.Settings, picks: di
         counts = table[(table["robot"] == robot) & (table["source"] == "search")].groupby("controller").size()
         feasible = table[(table["robot"] == robot) & (table["source"] == "search")].groupby("controller")[
             "feasible"].sum()
+        # fewer trials than the start-up count: every one of them is a random draw (docs/tuning.md)
+        startup = (f"{settings.startup_trials} startup trials" if settings.trials > settings.startup_trials else
+                   f"{settings.startup_trials} startup trials, so all {settings.trials} are random search")
         found = (f"found on {time.strftime('%Y-%m-%d')} at commit {(prov['git_commit'] or 'unknown')[:10]}"
                  f"{' (dirty tree)' if prov['git_dirty'] else ''}; Optuna {metadata.version('optuna')} TPE "
-                 f"(multi-objective, multivariate, constraints; {settings.startup_trials} startup trials), seed "
+                 f"(multi-objective, multivariate, constraints; {startup}), seed "
                  f"{settings.seed} (worker i: seed + i); budget {settings.trials} trials, episode Scenario "
                  f"{settings.scenario}, {settings.duration:g} s; objectives {', '.join(settings.objectives)}; "
                  f"feasible: no divergence or run error, torque at the hardware limit on at most "

@@ -222,6 +222,15 @@ class Protocol:
             raise ConfigError(f"{where} pick={self.pick!r} is not allowed: expected one of {PICK_RULES}")
         if len(self.test) < 2:
             raise ConfigError(f"{where} is not allowed: expected at least 2 test references (an interval needs two)")
+        from impc_bench.config.schema import TIMING_MODES
+
+        # (the tuning settings check them too, but without naming the file)
+        if self.timing not in TIMING_MODES:
+            raise ConfigError(f"{where} timing={self.timing!r} is not allowed: expected one of "
+                              f"{', '.join(TIMING_MODES)}")
+        if self.limit_rule not in tuning.LIMIT_RULES:
+            raise ConfigError(f"{where} limit_rule={self.limit_rule!r} is not allowed: expected one of "
+                              f"{', '.join(tuning.LIMIT_RULES)}")
         self.settings().check()
 
     def settings(self) -> tuning.Settings:
