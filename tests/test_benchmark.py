@@ -494,6 +494,8 @@ def test_claims_for_a_focus_controller_the_failure_rule_left_untested_are_a_sent
     summary = (tmp_path / "SUMMARY.md").read_text()
     assert "**tdc**: not tested (no feasible trial under the failure rule" in summary
     assert "**impc**: no other controller was tested beside it" in summary
+    claims_csv = pd.read_csv(tmp_path / "claims.csv")  # no claim, but a valid CSV with its columns
+    assert claims_csv.empty and {"focus", "against", "ratio_low", "ratio_high", "p_holm", "verdict"} <= set(claims_csv)
     assert write_claims(tmp_path, "nosuch") == 2
 
 

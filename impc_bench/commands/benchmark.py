@@ -76,7 +76,10 @@ def write_claims(results: Path, focus: str | None) -> int:
     except ValueError as exc:
         print(f"impc-bench benchmark: error: {exc}", file=sys.stderr)
         return 2
-    write_csv(results / "claims.csv", pd.concat(tables, ignore_index=True))
+    # (no table with a row, e.g. one controller alone tested: the file still has its header, a valid empty CSV)
+    claim_columns = ["robot", "sensing", "metric", "focus", "against", "opponent", "references", "mean_log_ratio",
+                     "ratio", "ratio_low", "ratio_high", "p", "p_holm", "verdict"]
+    write_csv(results / "claims.csv", pd.concat([pd.DataFrame(columns=claim_columns), *tables], ignore_index=True))
     summary = results / "SUMMARY.md"
     kept = summary.read_text().split(CLAIMS_MARK)[0].rstrip() + "\n\n" if summary.is_file() else ""
     section = [CLAIMS_MARK, "", "Paired over the test references (every controller ran the same ones): the mean log "
