@@ -68,18 +68,16 @@ def write_claims(results: Path, focus: str | None) -> int:
     names = list(dict.fromkeys(tests["controller"])) if focus is None else focus.split(",")
     # a focus controller the failure rule left untested (untested.csv) gets a sentence, not an error
     untested_path = results / "untested.csv"
-    untested = pd.read_csv(untested_path) if untested_path.is_file() else pd.DataFrame(columns=["controller"])
-    not_tested = {str(c) for c in untested.get("controller", pd.Series(dtype=object)).dropna()} - set(
-        tests["controller"])
+    untested = pd.read_csv(untested_path) if untested_path.is_file() else pd.DataFrame()
+    listed = set(untested["controller"].dropna().astype(str)) if "controller" in untested else set()
+    not_tested = listed - set(tests["controller"])  # (an untested.csv of before names no controller)
     try:
-        tables = [claims.claims_table(tests, name) if name not in not_tested else pd.DataFrame() for name in names]
+        tables = [claims.claims_table(tests, name) if name not in not_tested else
+                  pd.DataFrame(columns=list(claims.COLUMNS)) for name in names]
     except ValueError as exc:
         print(f"impc-bench benchmark: error: {exc}", file=sys.stderr)
         return 2
-    # (no table with a row, e.g. one controller alone tested: the file still has its header, a valid empty CSV)
-    claim_columns = ["robot", "sensing", "metric", "focus", "against", "opponent", "references", "mean_log_ratio",
-                     "ratio", "ratio_low", "ratio_high", "p", "p_holm", "verdict"]
-    write_csv(results / "claims.csv", pd.concat([pd.DataFrame(columns=claim_columns), *tables], ignore_index=True))
+    write_csv(results / "claims.csv", pd.concat(tables, ignore_index=True))
     summary = results / "SUMMARY.md"
     kept = summary.read_text().split(CLAIMS_MARK)[0].rstrip() + "\n\n" if summary.is_file() else ""
     section = [CLAIMS_MARK, "", "Paired over the test references (every controller ran the same ones): the mean log "

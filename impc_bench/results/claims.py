@@ -75,6 +75,11 @@ def holm(p: Sequence[float]) -> np.ndarray:
     return adjusted
 
 
+#: claims.csv's columns (claims_table's rows; an empty table keeps them, so the file is a valid CSV)
+COLUMNS = ("robot", "sensing", "metric", "focus", "against", "opponent", "references", "mean_log_ratio", "ratio",
+           "ratio_low", "ratio_high", "p", "p_holm", "verdict")
+
+
 def claims_table(tests: pd.DataFrame, focus: str, alpha: float = 0.05, seed: int = 0,
                  built_ins: Sequence[str] = BUILT_INS) -> pd.DataFrame:
     """One row per robot, sensing level, metric and opponent (every other controller, and the best built-in of
@@ -106,7 +111,7 @@ def claims_table(tests: pd.DataFrame, focus: str, alpha: float = 0.05, seed: int
                              "ratio_high": float(np.exp(high)), "p": p})
     table = pd.DataFrame(rows)
     if table.empty:
-        return table
+        return pd.DataFrame(columns=list(COLUMNS))
     # the family: each distinct comparison once (a "best built-in" row restates one of the rows beside it)
     key = ["robot", "sensing", "metric", "opponent"]
     family = table.drop_duplicates(subset=key)
