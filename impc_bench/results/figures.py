@@ -279,13 +279,13 @@ def pareto_figure(table: pd.DataFrame, path_png: Path, robot: str | None = None)
     infeasible trials as crosses, feasible ones as dots, the feasible Pareto front as a line, the
     configured (paper) preset on the trials' episode as a star and the tuned pick (lowest J on the front)
     as a diamond."""
+    from impc_bench.study.tuning import pick
 
     fig, ax = plt.subplots(figsize=(8.0, 5.6))
     x_col, y_col = "rms_error_mean_deg", "rms_delta_u_mean"
     palette = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     # (rows merged from an older pareto.csv may lack a flag: NaN counts as false, not as bool(nan) = True)
-    feasible_col = (table["feasible"].eq(True) if "feasible" in table
-                    else table["rejected"].isna())
+    feasible_col = table["feasible"].eq(True) if "feasible" in table else table["rejected"].isna()
     for i, controller in enumerate(dict.fromkeys(table["controller"])):
         rows = table[table["controller"] == controller]
         color = STYLE.get(str(controller).upper(), palette[(i + 3) % len(palette)])
@@ -301,8 +301,8 @@ def pareto_figure(table: pd.DataFrame, path_png: Path, robot: str | None = None)
         paper = rows[rows["source"] == "paper"]
         ax.scatter(paper[x_col], paper[y_col], marker="*", s=220, color=color, edgecolor="k", zorder=5,
                    label=f"{name} configured preset" + (" (infeasible)" if paper["rejected"].notna().any() else ""))
-        if len(front):  # the pick (tuning.pick): the lowest J on the feasible front
-            chosen = front.loc[front["cost_J"].astype(float).idxmin()]
+        if len(front):
+            chosen = pick(trials)
             ax.scatter([chosen[x_col]], [chosen[y_col]], marker="D", s=90, color=color, edgecolor="k", zorder=6,
                        label=f"{name} tuned pick (J {chosen['cost_J']:.3g})")
     ax.set_xscale("log")

@@ -3,6 +3,7 @@ loop (``sim.episode``). The one path every episode takes (the CLI, ``simulate``,
 
 from __future__ import annotations
 
+import signal
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -47,6 +48,17 @@ def run_or_stop(cfg: Any, spec: RunSpec) -> EpisodeResult:
     if interrupts.received() is not None:
         raise interrupts.Interrupted(interrupts.received())
     return result
+
+
+def raise_if_cut_short(summary: dict[str, Any]) -> dict[str, Any]:
+    """``summary``, unless its episode stopped on SIGINT / SIGTERM (the loop keeps what it recorded and returns,
+    completed: false): then ``Interrupted``, so that a study stops instead of taking it for a finished episode
+    (``run_or_stop`` for the batch engine's results, whose episodes end together)."""
+    if not summary.get("completed", True):
+        from impc_bench.util import interrupts
+
+        raise interrupts.Interrupted(interrupts.received() or signal.SIGINT)
+    return summary
 
 
 def run_batch(items: Sequence[tuple[Any, RunSpec]], threads: int | None = None, batch: int = 64,

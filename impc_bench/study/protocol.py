@@ -14,7 +14,6 @@ t), ranks and train -> test ratios.
 from __future__ import annotations
 
 import math
-import signal
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -222,16 +221,10 @@ class Protocol:
             raise ConfigError(f"{where} pick={self.pick!r} is not allowed: expected one of {PICK_RULES}")
         if len(self.test) < 2:
             raise ConfigError(f"{where} is not allowed: expected at least 2 test references (an interval needs two)")
-        from impc_bench.config.schema import TIMING_MODES
-
-        # (the tuning settings check them too, but without naming the file)
-        if self.timing not in TIMING_MODES:
-            raise ConfigError(f"{where} timing={self.timing!r} is not allowed: expected one of "
-                              f"{', '.join(TIMING_MODES)}")
-        if self.limit_rule not in tuning.LIMIT_RULES:
-            raise ConfigError(f"{where} limit_rule={self.limit_rule!r} is not allowed: expected one of "
-                              f"{', '.join(tuning.LIMIT_RULES)}")
-        self.settings().check()
+        try:  # timing, limit_rule, the failure rule's share, batch: the tuning settings' checks, naming the file
+            self.settings().check()
+        except ConfigError as exc:
+            raise ConfigError(f"{where} {exc}") from None
 
     def settings(self) -> tuning.Settings:
         """The tuning engine's settings: the training references (with the training sensing) as the trial's
@@ -496,7 +489,7 @@ def demand_notes(demand: pd.DataFrame, allowance: float) -> list[str]:
 def evaluate_point(problem: tuning.Problem, params: dict[str, Any], reference: ReferenceSpec,
                    sensing: tuple[str, ...], duration: float) -> dict[str, float]:
     """One (parameters, test reference, sensing level) episode, through the CLI's path."""
-    from impc_bench.study.episode import run_episode
+    from impc_bench.study.episode import run_or_stop
     from impc_bench.study.plan import resolve_runs
 
     test_problem = tuning.Problem(problem.target, problem.settings,
@@ -504,30 +497,19 @@ def evaluate_point(problem: tuning.Problem, params: dict[str, Any], reference: R
     (cfg,) = test_problem.configured(params)
     try:
         (spec,) = resolve_runs(cfg)
-        summary = run_episode(cfg, spec).summary
+        # (an episode a signal cut short raises: never recorded as a test result, and the test phase stops)
+        return test_metrics(run_or_stop(cfg, spec).summary)
     except ConfigError:  # a bad setting is the protocol's error, never a controller's divergence
         raise
     except Exception as exc:  # a failed test episode is a result: no numbers, counted as diverged
         return {**{m: math.nan for m in TEST_METRICS}, "diverged": True, "error": f"{type(exc).__name__}: {exc}"}
-    return test_metrics(_completed(summary))
-
-
-def _completed(summary: dict[str, Any]) -> dict[str, Any]:
-    """``summary``, unless its episode stopped on SIGINT / SIGTERM (the loop keeps what it recorded and returns,
-    completed: false): then ``Interrupted``, so that a cut-short test episode is never recorded as a result
-    and the test phase stops instead of going on to its next episode."""
-    if not summary.get("completed", True):
-        from impc_bench.util import interrupts
-
-        raise interrupts.Interrupted(interrupts.received() or signal.SIGINT)
-    return summary
 
 
 def evaluate_points(problem: tuning.Problem, points: list[dict[str, Any]], reference: ReferenceSpec,
                     sensing: tuple[str, ...], duration: float) -> list[dict[str, float]]:
     """``evaluate_point`` for several parameter sets on one test episode kind, their episodes in the batch
     engine (each episode's numbers those of its single run); a failed construction falls back to one by one."""
-    from impc_bench.study.episode import run_batch
+    from impc_bench.study.episode import raise_if_cut_short, run_batch
     from impc_bench.study.plan import resolve_runs
 
     if len(points) == 1:
@@ -541,7 +523,7 @@ def evaluate_points(problem: tuning.Problem, points: list[dict[str, Any]], refer
         raise
     except Exception:  # one of them fails: each alone, so that only its own episode is the failure
         return [evaluate_point(problem, params, reference, sensing, duration) for params in points]
-    return [test_metrics(_completed(result.summary)) for result in results]
+    return [test_metrics(raise_if_cut_short(result.summary)) for result in results]
 
 
 def interval(values: np.ndarray) -> tuple[float, float, float]:

@@ -21,7 +21,6 @@ from __future__ import annotations
 import contextlib
 import copy
 import re
-import signal
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -37,7 +36,7 @@ from omegaconf import DictConfig, OmegaConf
 from impc_bench.config import ConfigError
 from impc_bench.study import storage as storage_mod
 from impc_bench.study.compose import compose_config
-from impc_bench.study.episode import run_episode
+from impc_bench.study.episode import raise_if_cut_short, run_episode
 from impc_bench.study.objectives import OBJECTIVES, rejection
 from impc_bench.study.plan import resolve_runs
 from impc_bench.study.search_space import SEARCH_DIR, Parameter, assemble, search_space
@@ -238,11 +237,7 @@ class Problem:
             except (ConfigError, Exception) as exc:  # a failed trial is data: recorded, infeasible
                 error = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
                 break
-            if not summary.get("completed", True):  # the episode stopped on SIGINT / SIGTERM: not a result
-                from impc_bench.util import interrupts
-
-                raise interrupts.Interrupted(interrupts.received() or signal.SIGINT)
-            summaries.append(summary)
+            summaries.append(raise_if_cut_short(summary))  # (an episode a signal stopped is not a result)
         return self._score(summaries, error, time.perf_counter() - t0)
 
     def evaluate_many(self, trials_params: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -267,11 +262,7 @@ class Problem:
         except (ConfigError, Exception):  # one construction failed: each trial alone, so only its own fails
             return [self.evaluate(params) for params in trials_params]
         for owner, result in zip(owners, results):
-            if not result.summary.get("completed", True):
-                from impc_bench.util import interrupts
-
-                raise interrupts.Interrupted(interrupts.received() or signal.SIGINT)
-            summaries[owner].append(result.summary)
+            summaries[owner].append(raise_if_cut_short(result.summary))
         wall = time.perf_counter() - t0
         share = wall / max(1, len(items))
         return [self._score(summaries[i], errors[i], share * owners.count(i)) for i in range(len(trials_params))]
@@ -542,7 +533,8 @@ def trials_table(study: optuna.Study, target: Target, settings: Settings) -> pd.
 
 def pick(trials: pd.DataFrame) -> pd.Series:
     """The tuned preset of one controller: on its feasible Pareto front, the lowest J (eq. 39, fixed metric)."""
-    front = trials[trials["pareto"] & (trials["source"] == "search")]
+    # (eq: rows merged from an older pareto.csv may lack the flag, NaN, which is not a front point)
+    front = trials[trials["pareto"].eq(True) & (trials["source"] == "search")]
     if front.empty:
         raise ValueError(f"no feasible trial for {trials['controller'].iloc[0]} on {trials['robot'].iloc[0]}")
     return front.loc[front["cost_J"].astype(float).idxmin()]
